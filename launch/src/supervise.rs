@@ -121,6 +121,7 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
             break 130;
         }
         let mut outcome: Option<i32> = None;
+        let arena_done = procs.iter().any(|p| p.spec.kind == ProcessKind::Arena && p.done);
         for p in procs.iter_mut() {
             let Some(child) = p.child.as_mut() else { continue };
             let Some(st) = child.try_wait().context("waiting for a child")? else { continue };
@@ -134,6 +135,13 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
                     break;
                 }
                 continue;
+            }
+            // The arena owns simulated time: once it has finished, a restarted process would
+            // wait for a clock that never ticks again.
+            if arena_done {
+                eprintln!("lcsbot: {name} failed ({}) after the arena finished; not restarted", describe(&st));
+                outcome = Some(1);
+                break;
             }
             if p.spec.restart == RestartPolicy::OnFailure && p.restarts < p.spec.max_restarts {
                 p.restarts += 1;
@@ -153,6 +161,26 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
         if let Some(c) = outcome {
             stop_all(&mut procs, opts.grace);
             break c;
+        }
+        // Nothing ticks without the arena: once it has finished, this machine's sensors, tile
+        // monitor and motor driver have nothing left to do (a learner here finishes by
+        // itself, writing its run folder; on a machine without the learner nobody else would
+        // tell them the run is over).
+        if procs.iter().any(|p| p.spec.kind == ProcessKind::Arena && p.done) {
+            let idle = |p: &Proc<'_>| {
+                p.child.is_some()
+                    && matches!(p.spec.kind, ProcessKind::Sensors | ProcessKind::TileMonitor | ProcessKind::MotorDriver)
+            };
+            if procs.iter().any(idle) {
+                stop_where(&mut procs, opts.grace, idle);
+                for p in procs.iter_mut().filter(|p| p.child.is_none() && !p.done) {
+                    if matches!(p.spec.kind, ProcessKind::Sensors | ProcessKind::TileMonitor | ProcessKind::MotorDriver)
+                    {
+                        eprintln!("lcsbot: {} stopped (the arena has finished)", p.spec.name.get_ref());
+                        p.done = true;
+                    }
+                }
+            }
         }
         // Bridges serve the others and never finish by themselves: once every other process
         // of this machine is done, stop them and finish.
@@ -216,7 +244,14 @@ fn spawn(p: &mut Proc<'_>, graph: &Path, run_dir: &Path, pass: &[String], resume
 /// SIGTERM to every running child (the learner last, so its final checkpoint sees the others
 /// stop first is not needed: order is reverse start order), then SIGKILL after the grace period.
 fn stop_all(procs: &mut [Proc<'_>], grace: Duration) {
-    for p in procs.iter().rev() {
+    stop_where(procs, grace, |_| true)
+}
+
+/// Stops the running processes `which` selects: SIGTERM (last started first), then SIGKILL
+/// for any still running after `grace`.
+fn stop_where(procs: &mut [Proc<'_>], grace: Duration, which: impl Fn(&Proc<'_>) -> bool) {
+    let chosen: Vec<bool> = procs.iter().map(&which).collect();
+    for (p, _) in procs.iter().zip(&chosen).rev().filter(|(_, c)| **c) {
         if let Some(c) = &p.child {
             signal(c, libc::SIGTERM);
         }
@@ -224,7 +259,7 @@ fn stop_all(procs: &mut [Proc<'_>], grace: Duration) {
     let deadline = Instant::now() + grace;
     loop {
         let mut running = false;
-        for p in procs.iter_mut() {
+        for (p, _) in procs.iter_mut().zip(&chosen).filter(|(_, c)| **c) {
             if let Some(c) = p.child.as_mut() {
                 match c.try_wait() {
                     Ok(Some(_)) | Err(_) => p.child = None,
@@ -236,7 +271,7 @@ fn stop_all(procs: &mut [Proc<'_>], grace: Duration) {
             return;
         }
         if Instant::now() >= deadline {
-            for p in procs.iter_mut() {
+            for (p, _) in procs.iter_mut().zip(&chosen).filter(|(_, c)| **c) {
                 if let Some(mut c) = p.child.take() {
                     eprintln!("lcsbot: {} did not stop within {:?}; killing it", p.spec.name.get_ref(), grace);
                     let _ = c.kill();

@@ -78,28 +78,43 @@ pub fn spawn_lcsbot(args: &[&str]) -> Child {
         .expect("start lcsbot")
 }
 
-/// Waits for a child with a watchdog; kills it (and fails) past `limit`.
+/// Waits for a child with a watchdog; kills it (and fails) past `limit`. Its output is read
+/// while it runs (a child blocked on a full pipe would never exit).
 pub fn wait_with_watchdog(mut child: Child, limit: Duration, what: &str) -> Output {
+    fn drain(r: Option<impl std::io::Read + Send + 'static>) -> std::thread::JoinHandle<Vec<u8>> {
+        std::thread::spawn(move || {
+            let mut buf = Vec::new();
+            if let Some(mut r) = r {
+                let _ = r.read_to_end(&mut buf);
+            }
+            buf
+        })
+    }
+    let (out, err) = (drain(child.stdout.take()), drain(child.stderr.take()));
     let t0 = Instant::now();
-    loop {
+    let (status, timed_out) = loop {
         match child.try_wait().expect("wait") {
-            Some(_) => return child.wait_with_output().expect("output"),
+            Some(st) => break (st, false),
             None if t0.elapsed() > limit => {
                 // The launcher's children run in their own process groups: kill them too.
                 for k in children_of(child.id()) {
                     signal(k, libc::SIGKILL);
                 }
                 let _ = child.kill();
-                let out = child.wait_with_output().expect("output");
-                panic!(
-                    "{what} did not finish within {limit:?}\nstdout:\n{}\nstderr:\n{}",
-                    String::from_utf8_lossy(&out.stdout),
-                    String::from_utf8_lossy(&out.stderr)
-                );
+                break (child.wait().expect("wait"), true);
             }
             None => std::thread::sleep(Duration::from_millis(50)),
         }
+    };
+    let output = Output { status, stdout: out.join().unwrap_or_default(), stderr: err.join().unwrap_or_default() };
+    if timed_out {
+        panic!(
+            "{what} did not finish within {limit:?}\nstdout:\n{}\nstderr:\n{}",
+            String::from_utf8_lossy(&output.stdout),
+            String::from_utf8_lossy(&output.stderr)
+        );
     }
+    output
 }
 
 /// Runs `lcsbot` to completion under a watchdog.

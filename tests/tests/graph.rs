@@ -101,7 +101,6 @@ fn sigint_to_the_launcher_leaves_no_child_and_no_shared_memory() {
 }
 
 #[test]
-#[ignore = "flaky: passes about two runs in three; a learner resumed after SIGSTOP can meet a time reversal in its sample backlog, and one restarted before its first checkpoint cannot calibrate (see issue 6 note)"]
 fn a_hung_learner_stops_the_wheels_and_a_killed_one_resumes() {
     let _serial = serial();
     let s = Scratch::new("kill");
@@ -112,7 +111,9 @@ fn a_hung_learner_stops_the_wheels_and_a_killed_one_resumes() {
         &[
             ("iceoryx2_prefix = \"lcsbot_sim_\"", "iceoryx2_prefix = \"lcsbot_t4_\""),
             ("lockstep_timeout_ms = 1000", "lockstep_timeout_ms = 50"),
-            ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 4\nteleport_home = true"),
+            // Long enough that the run is still going when the learner is killed 1 s after
+            // it resumes (a trial takes a few milliseconds of wall time in lockstep).
+            ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 300\nteleport_home = true"),
         ],
     );
     let child = spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", s.0.join("r").to_str().unwrap()]);
@@ -154,7 +155,7 @@ fn a_hung_learner_stops_the_wheels_and_a_killed_one_resumes() {
     assert!(all.contains("resuming from the checkpoint"), "learner did not resume\n{all}");
     assert!(out.status.success(), "the run did not go on after the learner came back\n{all}");
     let rows = trials_csv(&s.0.join("r"));
-    assert_eq!(rows.len(), 5, "4 trials and a header\n{rows:?}");
+    assert_eq!(rows.len(), 301, "300 trials and a header\n{rows:?}");
     assert!(shm_files("lcsbot_t4_").is_empty());
 }
 
@@ -197,4 +198,44 @@ fn robot_and_pc_split_over_zenoh_completes_a_short_run() {
     let rows = trials_csv(&s.0.join("robot-run"));
     assert_eq!(rows.len(), 3, "{rows:?}");
     assert!(shm_files("lcsbot_t5_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_t5_"));
+}
+
+#[test]
+fn remote_learner_over_zenoh_completes_a_short_run() {
+    let _serial = serial();
+    let s = Scratch::new("remote");
+    let g = graph_copy(
+        "remote-learner.toml",
+        &s.0,
+        "remote-learner.toml",
+        &[
+            ("iceoryx2_prefix = \"lcsbot_remote_\"", "iceoryx2_prefix = \"lcsbot_t6_\""),
+            ("listen = [\"tcp/127.0.0.1:7448\"]", "listen = [\"tcp/127.0.0.1:17548\"]"),
+            ("connect = [\"tcp/127.0.0.1:7448\"]", "connect = [\"tcp/127.0.0.1:17548\"]"),
+            ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 2\nteleport_home = true"),
+        ],
+    );
+    let gs = g.to_str().unwrap();
+    // One launcher per machine, the same graph file: the robot side (arena, sensors, tile
+    // monitor, motor driver, bridge) and the learner alone, joined over zenoh on loopback.
+    let robot_out = s.0.join("robot-run");
+    let learner_out = s.0.join("learner-run");
+    let r = spawn_lcsbot(&["run", gs, "--machine", "robot", "--out", robot_out.to_str().unwrap()]);
+    let l = spawn_lcsbot(&["run", gs, "--machine", "learner-pc", "--out", learner_out.to_str().unwrap()]);
+    let lo = wait_with_watchdog(l, LIMIT, "learner launcher");
+    if !lo.status.success() {
+        for k in children_of(r.id()) {
+            signal(k, libc::SIGKILL);
+        }
+        signal(r.id(), libc::SIGKILL);
+        let ro = r.wait_with_output().expect("robot output");
+        panic!("learner side failed\n{}\nrobot side:\n{}", text(&lo), text(&ro));
+    }
+    let ro = wait_with_watchdog(r, Duration::from_secs(60), "robot launcher");
+    assert!(ro.status.success(), "robot side failed\n{}", text(&ro));
+    // The learner writes the per-trial log on its own machine.
+    let rows = trials_csv(&learner_out);
+    assert_eq!(rows.len(), 3, "2 trials and a header\n{rows:?}");
+    assert!(text(&lo).contains("run finished"), "{}", text(&lo));
+    assert!(shm_files("lcsbot_t6_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_t6_"));
 }

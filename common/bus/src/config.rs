@@ -241,7 +241,7 @@ pub enum ZenohMode {
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TlsConfig {
-    /// CA certificate used to verify the other side.
+    /// CA certificate used to verify the other side (empty: not set).
     pub root_ca_certificate: String,
     /// Private key of a listener.
     pub listen_private_key: Option<String>,

@@ -220,8 +220,18 @@ impl<M: Payload> IoxSub<M> {
     /// A wait cut short by a signal (EINTR: SIGTERM, a debugger attaching, ...) is a plain
     /// early wake-up: the caller polls again and checks its own stop flag, so a signal never
     /// turns into an error of the service.
+    ///
+    /// iceoryx2 0.10 turns the timeout into a socket receive timeout of whole microseconds, and
+    /// a receive timeout of zero means *no* timeout: a wait of less than a microsecond would
+    /// sleep until the next notification, however late. So a sub-microsecond wait is a
+    /// non-blocking check, and any other is rounded up to whole microseconds.
     pub(crate) fn wait(&self, timeout: Duration) -> Result<(), BusError> {
-        match self.listener.timed_wait(|_| {}, timeout) {
+        let r = if timeout < Duration::from_micros(1) {
+            self.listener.try_wait(|_| {})
+        } else {
+            self.listener.timed_wait(|_| {}, round_up_to_micros(timeout))
+        };
+        match r {
             Ok(n) => {
                 tracing::trace!(topic = %self.topic, notifications = n, "iceoryx2 listener woke");
                 Ok(())
@@ -230,6 +240,12 @@ impl<M: Payload> IoxSub<M> {
             Err(e) => Err(err(&self.topic, "wait", e)),
         }
     }
+}
+
+/// `d` rounded up to a whole number of microseconds.
+fn round_up_to_micros(d: Duration) -> Duration {
+    let us = d.as_nanos().div_ceil(1000);
+    Duration::from_micros(u64::try_from(us).unwrap_or(u64::MAX))
 }
 
 /// A notifier on a topic's wake service, for waking a subscriber from another source (a

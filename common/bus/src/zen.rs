@@ -43,7 +43,10 @@ pub(crate) fn zenoh_config(cfg: &BusConfig) -> Result<zenoh::Config, BusError> {
     set("transport/link/tx/lease", json!(z.lease_ms))?;
     set("transport/link/tx/keep_alive", json!(z.keep_alive))?;
     if let Some(tls) = &z.tls {
-        set("transport/link/tls/root_ca_certificate", json!(tls.root_ca_certificate))?;
+        // Empty means "not set" (zenoh would try to open a file named "").
+        if !tls.root_ca_certificate.is_empty() {
+            set("transport/link/tls/root_ca_certificate", json!(tls.root_ca_certificate))?;
+        }
         if let Some(v) = &tls.listen_private_key {
             set("transport/link/tls/listen_private_key", json!(v))?;
         }

@@ -72,6 +72,26 @@ fn recv_timeout_times_out_when_silent(cfg: &BusConfig) {
     assert_eq!(rx.try_recv().unwrap(), None);
 }
 
+/// A wait shorter than the back-end's clock resolution (iceoryx2 0.10 rounds socket timeouts
+/// down to whole microseconds, and zero means "forever") still returns.
+fn a_sub_microsecond_wait_returns(cfg: &BusConfig) {
+    let bus = Bus::new(cfg.clone()).unwrap();
+    let mut rx = bus.subscriber::<SensorSample>("sensors").unwrap();
+    let tx = bus.publisher::<SensorSample>("sensors").unwrap();
+    connect(&tx);
+    let (done_tx, done_rx) = std::sync::mpsc::channel();
+    let h = std::thread::spawn(move || {
+        for ns in [1, 400, 999] {
+            assert_eq!(rx.recv_timeout(Duration::from_nanos(ns)).unwrap(), None);
+        }
+        let _ = done_tx.send(());
+    });
+    // Generous bound: the waits take microseconds; a hang is what this catches.
+    assert!(done_rx.recv_timeout(Duration::from_secs(10)).is_ok(), "a sub-microsecond wait did not return");
+    h.join().unwrap();
+    drop(tx);
+}
+
 fn wakes_a_sleeping_subscriber(cfg: &BusConfig) {
     let bus = Bus::new(cfg.clone()).unwrap();
     let mut rx = bus.subscriber::<SensorSample>("sensors").unwrap();
@@ -174,6 +194,7 @@ macro_rules! conformance {
             use super::*;
             #[test] fn delivers_in_order() { run(delivers_in_order_and_stamps_sequence, Backend::$backend, "order") }
             #[test] fn times_out() { run(recv_timeout_times_out_when_silent, Backend::$backend, "silent") }
+            #[test] fn tiny_wait() { run(a_sub_microsecond_wait_returns, Backend::$backend, "tiny") }
             #[test] fn wakes() { run(wakes_a_sleeping_subscriber, Backend::$backend, "wake") }
             #[test] fn in_place() { run(send_with_builds_in_place, Backend::$backend, "inplace") }
             #[test] fn fan_out() { run(fan_out_to_two_subscribers, Backend::$backend, "fanout") }

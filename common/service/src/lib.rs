@@ -239,21 +239,18 @@ pub fn exit(r: Result<()>) -> std::process::ExitCode {
     }
 }
 
-/// How long [`recv`] polls back to back (yielding the core between polls) before it sleeps.
-pub const SPIN: std::time::Duration = std::time::Duration::from_micros(200);
-
-/// The sleep between polls after [`SPIN`].
-pub const POLL: std::time::Duration = std::time::Duration::from_micros(100);
+/// How long [`recv`] polls back to back (yielding the core between polls) before it sleeps
+/// on the bus's wake-up (an iceoryx2 event, or a condition variable for zenoh / in-process).
+pub const SPIN: std::time::Duration = std::time::Duration::from_micros(100);
 
 /// Receives the next message within `timeout`: polls, yielding the core between polls, for
-/// [`SPIN`], then polls every [`POLL`].
+/// [`SPIN`], then sleeps until the publisher's wake-up or the timeout.
 ///
-/// Why not block on the bus: in a lockstep graph the next message is nearly always
-/// microseconds away, and measured here an iceoryx2 wake-up event can arrive before the
-/// sample it announces is visible (several sends share one wake-up), after which the
-/// subscriber sleeps until its timeout, whose granularity is the kernel's tick (10 ms). A
-/// high-resolution sleep between polls bounds the added latency by [`POLL`] whatever the
-/// wake-up events do, at the cost of a few thousand cheap polls a second while idle.
+/// Why spin first: in a lockstep graph the next message is nearly always a few microseconds
+/// away, and a sleeping receiver pays a wake-up through the kernel (a socket datagram for
+/// iceoryx2 events) on every hop. Measured on the 2-core machine with the 20-trial sim graph:
+/// blocking at once 3.0 s of simulation loop, spinning 100 µs first 0.55 s; longer spins gain
+/// nothing and cost CPU while idle (docs/architecture.md, "Time").
 pub fn recv<M: bus::Payload>(sub: &mut bus::Subscriber<M>, timeout: std::time::Duration) -> Result<Option<M>> {
     let t0 = std::time::Instant::now();
     loop {
@@ -267,7 +264,7 @@ pub fn recv<M: bus::Payload>(sub: &mut bus::Subscriber<M>, timeout: std::time::D
         if el < SPIN {
             std::thread::yield_now();
         } else {
-            std::thread::sleep(POLL.min(timeout - el));
+            return Ok(sub.recv_timeout(timeout - el)?);
         }
     }
 }

@@ -16,7 +16,10 @@ use service::lockstep::{participant_id, RunSpec, READY};
 use service::{Context, Shutdown};
 use std::collections::{BTreeSet, VecDeque};
 use std::time::{Duration, Instant};
-use tracing::{debug, info, warn};
+use tracing::{info, warn};
+
+/// The longest a lockstep wait sleeps before it looks at the stop flag again.
+const STOP_CHECK: Duration = Duration::from_millis(50);
 
 struct Ports {
     pose: Publisher<RobotPose>,
@@ -104,59 +107,60 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut finished = false;
     ports.clock.send(&ClockTick { header: Header::new(0, 0), tick: 0 })?;
     let mut g: u64 = 0;
-    let (mut wait_ack_s, mut wait_all_s) = (0.0f64, 0.0f64);
     while !stop.requested() && !finished {
         let t_g = spec.group_start_ns(g);
         // 3. wheel targets of group g and, from g >= 1, the learner's answer to the sample at t(g).
-        let wait0 = Instant::now();
-        let deadline = wait0 + spec.timeout;
+        // The learner answers within one lockstep timeout or is skipped for this group; the
+        // motor driver itself waits up to one timeout for the learner's command before it sends
+        // the group's wheel targets, so those get two (a hung learner must not make the arena
+        // hold the old wheel targets and miss the driver's watchdog stop).
+        let start = Instant::now();
+        let ack_deadline = start + spec.timeout;
+        let state_deadline = start + 2 * spec.timeout;
         if spec.lockstep {
             let mut have_ack = g == 0 || learner_id.is_none();
-            while !(have_ack && targets.iter().filter(|s| s.header.stamp_ns >= t_g).count() as u64 >= p) {
+            loop {
+                // Take whatever has arrived, then decide: done, out of time, or sleep on the
+                // input still missing (the other one is drained again on waking).
+                drain_motor(&mut ports.motor, &mut targets)?;
+                if let Some(acks) = ports.acks.as_mut() {
+                    drain_acks(acks, learner_id, g, &mut have_ack, &mut learner_silent)?;
+                }
+                let enough = targets.iter().filter(|s| s.header.stamp_ns >= t_g).count() as u64 >= p;
+                if have_ack && enough {
+                    break;
+                }
                 if stop.requested() {
                     return Ok(());
                 }
                 let now = Instant::now();
-                if now >= deadline {
-                    if !have_ack && !learner_silent {
+                if !have_ack && now >= ack_deadline {
+                    if !learner_silent {
                         warn!(group = g, "learner silent: stepping on without it");
                         learner_silent = true;
                     }
-                    if targets.iter().filter(|s| s.header.stamp_ns >= t_g).count() as u64 >= p {
-                        break;
-                    }
+                    have_ack = true;
+                    continue;
+                }
+                if now >= state_deadline {
                     warn!(group = g, "no wheel targets from the motor driver within the lockstep timeout; wheels held");
                     break;
                 }
-                // Short slices: measured here, a subscriber polled within one long wait could
-                // miss samples that a fresh wait saw at once (5 ms per group instead of 0.5).
-                let slice = (deadline - now).min(Duration::from_micros(300));
-                // Poll both inputs; block briefly on the one still missing.
-                drain_motor(&mut ports.motor, &mut targets)?;
-                if let Some(acks) = ports.acks.as_mut() {
-                    drain_acks(acks, learner_id, g, &mut have_ack, &mut learner_silent)?;
-                    if !have_ack {
+                // Bounded so a stop request is seen within STOP_CHECK.
+                match ports.acks.as_mut() {
+                    Some(acks) if !have_ack => {
+                        let slice = (ack_deadline - now).min(STOP_CHECK);
                         if let Some(a) = service::recv(acks, slice)? {
                             note_ack(&a, learner_id, g, &mut have_ack, &mut learner_silent);
                         }
-                        if have_ack {
-                            wait_ack_s += wait0.elapsed().as_secs_f64();
+                    }
+                    _ => {
+                        let slice = (state_deadline - now).min(STOP_CHECK);
+                        if let Some(s) = service::recv(&mut ports.motor, slice)? {
+                            targets.push_back(s);
                         }
-                        continue;
                     }
                 }
-                if let Some(s) = service::recv(&mut ports.motor, slice)? {
-                    targets.push_back(s);
-                }
-            }
-            wait_all_s += wait0.elapsed().as_secs_f64();
-            if g.is_multiple_of(2000) && g > 0 {
-                debug!(
-                    group = g,
-                    mean_wait_ack_us = 1e6 * wait_ack_s / g as f64,
-                    mean_wait_all_us = 1e6 * wait_all_s / g as f64,
-                    "lockstep waits"
-                );
             }
         } else {
             // Realtime / speed: pace by the wall clock, take what has arrived.

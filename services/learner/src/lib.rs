@@ -133,7 +133,6 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut last_t = 0u64;
     let mut checkpoints = true;
     let mut finished_event: Option<TrialEvent> = None;
-    let (mut ack_wait_s, mut work_s, mut n_samples) = (0.0f64, 0.0f64, 0u64);
     let mut span = info_span!("trial", n = learner.trial_index()).entered();
     while !stop.requested() {
         while clock.try_recv()?.is_some() {}
@@ -142,7 +141,6 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         last_t = t;
         let tick = t / group_ns.max(1);
         // Every tile report stamped at or before t is out once the monitor has acked tick t.
-        let w0 = Instant::now();
         if let (Some(m), Some(acks)) = (monitor, acks.as_mut()) {
             let deadline = Instant::now() + spec.timeout;
             while monitor_acked < tick && Instant::now() < deadline && !stop.requested() {
@@ -156,24 +154,12 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                 warn!(tick, "tile monitor did not acknowledge in time; going on with the reports at hand");
             }
         }
-        ack_wait_s += w0.elapsed().as_secs_f64();
-        let w1 = Instant::now();
         while let Some(r) = tiles.try_recv()? {
             learner.on_tile_report(&r);
         }
         out_events.clear();
         let cmd = learner.on_sample(&s, &mut out_events)?;
         cmds.send(&cmd)?;
-        work_s += w1.elapsed().as_secs_f64();
-        n_samples += 1;
-        if n_samples.is_multiple_of(2000) {
-            tracing::debug!(
-                n_samples,
-                mean_monitor_wait_us = 1e6 * ack_wait_s / n_samples as f64,
-                mean_work_us = 1e6 * work_s / n_samples as f64,
-                "lockstep waits"
-            );
-        }
         for e in &out_events {
             events.send(e)?;
             if e.kind() == TrialEventKind::RunFinished {

@@ -36,9 +36,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut reported_stop = false;
     let mut stamp = 0u64;
     let mut waited_out = false;
-    let (mut cmd_wait_s, mut groups, mut clock_wait_s, mut send_s) = (0.0f64, 0u64, 0.0f64, 0.0f64);
     while !stop.requested() {
-        let c0 = Instant::now();
         let tick = match pending.take() {
             Some(t) => t,
             None => match service::recv(&mut clock, Duration::from_millis(100))? {
@@ -48,8 +46,6 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         };
         let t = tick.header.stamp_ns;
         stamp = t;
-        let w0 = Instant::now();
-        clock_wait_s += (w0 - c0).as_secs_f64();
         // From the second group on, the learner answers the sample stamped t with a command.
         if tick.tick > 0 {
             let deadline = Instant::now() + spec.timeout;
@@ -77,23 +73,11 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                     }
                 }
             }
-            cmd_wait_s += w0.elapsed().as_secs_f64();
-            groups += 1;
-            if groups.is_multiple_of(2000) {
-                tracing::debug!(
-                    groups,
-                    mean_clock_wait_us = 1e6 * clock_wait_s / groups as f64,
-                    mean_cmd_wait_us = 1e6 * cmd_wait_s / groups as f64,
-                    mean_send_us = 1e6 * send_s / groups as f64,
-                    "lockstep waits"
-                );
-            }
             if !got && !waited_out {
                 warn!(stamp_s = t as f64 * 1e-9, "no motor command for this sample; the watchdog decides");
             }
             waited_out = !got;
         }
-        let s0 = Instant::now();
         for k in 0..p {
             let (_, state) = driver.update(t + k * dt);
             let stopped = state.stop_reason() == StopReason::Watchdog && last_cmd.is_some();
@@ -104,7 +88,6 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
             reported_stop = stopped;
             states.send(&state)?;
         }
-        send_s += s0.elapsed().as_secs_f64();
     }
     // Fail safe on the way out.
     states.send(&MotorState {
