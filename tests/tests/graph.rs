@@ -201,7 +201,7 @@ fn robot_and_pc_split_over_zenoh_completes_a_short_run() {
 }
 
 #[test]
-fn remote_learner_over_zenoh_completes_a_short_run() {
+fn a_remote_learner_lost_over_zenoh_stops_the_wheels_and_the_run_goes_on() {
     let _serial = serial();
     let s = Scratch::new("remote");
     let g = graph_copy(
@@ -212,7 +212,7 @@ fn remote_learner_over_zenoh_completes_a_short_run() {
             ("iceoryx2_prefix = \"lcsbot_remote_\"", "iceoryx2_prefix = \"lcsbot_t6_\""),
             ("listen = [\"tcp/127.0.0.1:7448\"]", "listen = [\"tcp/127.0.0.1:17548\"]"),
             ("connect = [\"tcp/127.0.0.1:7448\"]", "connect = [\"tcp/127.0.0.1:17548\"]"),
-            ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 2\nteleport_home = true"),
+            ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 20\nteleport_home = true"),
         ],
     );
     let gs = g.to_str().unwrap();
@@ -222,6 +222,17 @@ fn remote_learner_over_zenoh_completes_a_short_run() {
     let learner_out = s.0.join("learner-run");
     let r = spawn_lcsbot(&["run", gs, "--machine", "robot", "--out", robot_out.to_str().unwrap()]);
     let l = spawn_lcsbot(&["run", gs, "--machine", "learner-pc", "--out", learner_out.to_str().unwrap()]);
+    // Once the learner has calibrated (its first checkpoint), kill it: the robot side must
+    // see its liveliness vanish and stop the wheels; the learner side restarts it, it
+    // resumes, and the run completes.
+    let t0 = std::time::Instant::now();
+    let ck = learner_out.join("checkpoint.lcsbot");
+    while !ck.is_file() {
+        assert!(t0.elapsed() < Duration::from_secs(120), "no checkpoint after calibration");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let learner = children_of(l.id()).into_iter().find(|&k| comm(k).starts_with("lcsbot-learner")).expect("learner");
+    signal(learner, libc::SIGKILL);
     let lo = wait_with_watchdog(l, LIMIT, "learner launcher");
     if !lo.status.success() {
         for k in children_of(r.id()) {
@@ -232,10 +243,14 @@ fn remote_learner_over_zenoh_completes_a_short_run() {
         panic!("learner side failed\n{}\nrobot side:\n{}", text(&lo), text(&ro));
     }
     let ro = wait_with_watchdog(r, Duration::from_secs(60), "robot launcher");
-    assert!(ro.status.success(), "robot side failed\n{}", text(&ro));
+    let (robot, learner_side) = (text(&ro), text(&lo));
+    assert!(ro.status.success(), "robot side failed\n{robot}");
+    assert!(robot.contains("learner lost (its liveliness token vanished): wheels stopped"), "{robot}");
+    assert!(robot.contains("learner reachable again"), "{robot}");
+    assert!(learner_side.contains("restart 1 of"), "learner not restarted\n{learner_side}");
+    assert!(learner_side.contains("resuming from the checkpoint"), "{learner_side}");
     // The learner writes the per-trial log on its own machine.
     let rows = trials_csv(&learner_out);
-    assert_eq!(rows.len(), 3, "2 trials and a header\n{rows:?}");
-    assert!(text(&lo).contains("run finished"), "{}", text(&lo));
+    assert_eq!(rows.len(), 21, "20 trials and a header\n{rows:?}");
     assert!(shm_files("lcsbot_t6_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_t6_"));
 }

@@ -3,7 +3,9 @@
 //! The driver keeps the newest command (by sequence number; an older or duplicate one is
 //! ignored) and applies it until it goes stale: when the graph clock is more than
 //! `watchdog_ns` past the command's stamp, the wheels are stopped
-//! ([`StopReason::Watchdog`]). Before the first command the wheels are stopped too.
+//! ([`StopReason::Watchdog`]). Before the first command the wheels are stopped too. When the
+//! learner is known to be gone (its liveliness was lost, [`MotorDriver::peer_lost`]) the
+//! wheels stop at once ([`StopReason::PeerLost`]) until a new command is accepted.
 use msgs::{Action, Header, MotorCommand, MotorState, StopReason};
 use serde::{Deserialize, Serialize};
 
@@ -39,12 +41,13 @@ pub struct MotorDriver {
     last: Option<MotorCommand>,
     seq: u64,
     stale_count: u64,
+    peer_lost: bool,
 }
 
 impl MotorDriver {
     /// A driver with the wheels stopped.
     pub fn new(cfg: MotorConfig) -> Self {
-        Self { cfg, last: None, seq: 0, stale_count: 0 }
+        Self { cfg, last: None, seq: 0, stale_count: 0, peer_lost: false }
     }
     /// Takes a command; returns false when it was older than (or the same as) the one held.
     pub fn on_command(&mut self, cmd: &MotorCommand) -> bool {
@@ -54,7 +57,13 @@ impl MotorDriver {
             }
         }
         self.last = Some(*cmd);
+        self.peer_lost = false;
         true
+    }
+    /// The learner is known to be gone: stop the wheels now rather than when its last
+    /// command goes stale. The next accepted command lifts this.
+    pub fn peer_lost(&mut self) {
+        self.peer_lost = true;
     }
     /// How many updates found the command stale.
     pub fn stale_count(&self) -> u64 {
@@ -64,6 +73,9 @@ impl MotorDriver {
     pub fn update(&mut self, now_ns: u64) -> (WheelTargets, MotorState) {
         let m = self.cfg.max_wheel_mps;
         let (targets, reason, action, cmd_seq) = match &self.last {
+            _ if self.peer_lost => {
+                (WheelTargets::default(), StopReason::PeerLost, Action::Stop, self.last.map_or(0, |c| c.header.seq))
+            }
             None => (WheelTargets::default(), StopReason::Watchdog, Action::Stop, 0),
             Some(c) if now_ns.saturating_sub(c.header.stamp_ns) > self.cfg.watchdog_ns => {
                 self.stale_count += 1;
@@ -96,6 +108,24 @@ impl MotorDriver {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_lost_peer_stops_the_wheels_until_the_next_command() {
+        let mut d = MotorDriver::new(MotorConfig::default());
+        assert!(d.on_command(&MotorCommand::new(Header::new(0, 1_000_000_000), Action::Forward, 0.3, 0.3)));
+        d.peer_lost();
+        // Still fresh by the watchdog, stopped all the same.
+        let (t, s) = d.update(1_100_000_000);
+        assert_eq!(t, WheelTargets::default());
+        assert_eq!(s.stop_reason(), StopReason::PeerLost);
+        assert_eq!(s.cmd_seq, 0);
+        // An old duplicate does not lift it; a new command does.
+        assert!(!d.on_command(&MotorCommand::new(Header::new(0, 1_000_000_000), Action::Forward, 0.3, 0.3)));
+        assert_eq!(d.update(1_150_000_000).1.stop_reason(), StopReason::PeerLost);
+        assert!(d.on_command(&MotorCommand::new(Header::new(1, 1_200_000_000), Action::Forward, 0.2, 0.2)));
+        let (t, s) = d.update(1_250_000_000);
+        assert_eq!((t.left_mps, s.stop_reason()), (0.2, StopReason::Running));
+    }
 
     #[test]
     fn applies_fresh_commands_and_stops_stale_ones() {

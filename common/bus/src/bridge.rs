@@ -139,6 +139,7 @@ impl Bridge {
                 "lcsbot::LockstepAck" => b.start::<msgs::LockstepAck>(bus, t)?,
                 "lcsbot::RobotPose" => b.start::<msgs::RobotPose>(bus, t)?,
                 "lcsbot::WorldState" => b.start::<msgs::WorldState>(bus, t)?,
+                "lcsbot::PeerStatus" => b.start::<msgs::PeerStatus>(bus, t)?,
                 other => {
                     return Err(BusError::Topic {
                         topic: t.topic.clone(),

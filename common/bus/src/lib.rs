@@ -575,6 +575,7 @@ mod tests {
         same::<msgs::LockstepAck>();
         same::<msgs::RobotPose>();
         same::<msgs::WorldState>();
+        same::<msgs::PeerStatus>();
     }
 
     #[test]

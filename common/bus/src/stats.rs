@@ -4,13 +4,19 @@
 //! Sequence numbers are per publisher, so the counts are meaningful for a topic with one
 //! publisher (the graphs have exactly one per topic). On iceoryx2 a sample from a different
 //! publisher than the previous one (a restarted process) restarts the tracker; on every
-//! back-end a sequence number far behind the highest seen (more than [`WINDOW`] back) is
-//! also taken as a restart. A restart is counted in `resets`, not as duplicates.
+//! back-end a sequence number far behind the highest seen (more than [`WINDOW`] back), or a
+//! 0 once the stream has passed [`RESTART_AFTER`], is also taken as a restart (the only sign
+//! of one for a stream that came over zenoh or through a bridge). A restart is counted in
+//! `resets`, not as duplicates.
 
 use serde::Serialize;
 
 /// How far back (in sequence numbers) duplicates and late arrivals are told apart.
 pub const WINDOW: u64 = 1024;
+
+/// A sequence number 0 once the stream has passed this is a restarted publisher's first
+/// message, not a late duplicate of the old one's first.
+pub const RESTART_AFTER: u64 = 64;
 
 /// Counts kept by every subscriber.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
@@ -112,8 +118,9 @@ impl SeqTracker {
             return SeqVerdict::Deliver;
         }
         let back = max - seq;
-        if back >= WINDOW {
-            // A restarted publisher counts from 0 again.
+        if back >= WINDOW || (seq == 0 && max >= RESTART_AFTER) {
+            // A restarted publisher counts from 0 again (through a bridge, or over zenoh,
+            // nothing else tells a new publisher from the old one).
             self.stats.resets += 1;
             self.max = Some(seq);
             self.seen = [0; (WINDOW / 64) as usize];
@@ -166,15 +173,32 @@ mod tests {
     #[test]
     fn window_shift_keeps_bits_across_words() {
         let mut t = SeqTracker::new();
-        for s in (0..300).step_by(3) {
+        for s in (3..303).step_by(3) {
             t.observe(s);
         }
-        // 297 is max; 297-99*3 = 0 seen 297 back: inside the window.
-        assert_eq!(t.observe(0), SeqVerdict::Duplicate);
+        // 300 is max; 300-99*3 = 3 seen 297 back: inside the window.
+        assert_eq!(t.observe(3), SeqVerdict::Duplicate);
         assert_eq!(t.observe(150), SeqVerdict::Duplicate);
         assert_eq!(t.observe(151), SeqVerdict::Deliver);
         assert_eq!(t.stats().reordered, 1);
         assert_eq!(t.stats().gaps, 99 * 2 - 1);
+    }
+
+    #[test]
+    fn a_zero_after_the_stream_has_moved_on_is_a_restart() {
+        // Early on a 0 is a duplicate of the first message; past RESTART_AFTER it is a new
+        // publisher's first (a learner restarted behind a bridge, seq 300 -> 0).
+        let (s, v) = run(&[0, 1, 0]);
+        assert_eq!((v[2], s.duplicates, s.resets), (SeqVerdict::Duplicate, 1, 0));
+        let mut t = SeqTracker::new();
+        for s in 0..=300 {
+            t.observe(s);
+        }
+        assert_eq!(t.observe(0), SeqVerdict::Deliver);
+        assert_eq!(t.observe(1), SeqVerdict::Deliver);
+        assert_eq!(t.observe(1), SeqVerdict::Duplicate);
+        let s = t.stats();
+        assert_eq!((s.resets, s.duplicates, s.gaps, s.received), (1, 1, 0, 303));
     }
 
     #[test]

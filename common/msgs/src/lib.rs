@@ -27,6 +27,7 @@
 //! - [`tile_to_learner`]: [`TileReport`] and [`Tile`].
 //! - [`learner_to_motor`]: [`MotorCommand`], [`MotorState`] and [`Action`].
 //! - [`learner_out`]: [`TrialEvent`], [`LearnerStats`].
+//! - [`peers`]: [`PeerStatus`] (a process of another machine appearing or vanishing).
 //! - [`sim`]: [`ClockTick`], [`LockstepAck`], [`RobotPose`], [`WorldState`].
 //! - [`topics`]: topic names under one prefix per robot.
 #![deny(missing_docs)]
@@ -37,6 +38,7 @@ use serde::{de::DeserializeOwned, Deserialize, Serialize};
 
 pub mod learner_out;
 pub mod learner_to_motor;
+pub mod peers;
 pub mod sensors_to_learner;
 pub mod sim;
 pub mod tile_to_learner;
@@ -44,6 +46,7 @@ pub mod topics;
 
 pub use learner_out::{LearnerStats, TrialEvent, TrialEventKind};
 pub use learner_to_motor::{Action, MotorCommand, MotorState, StopReason};
+pub use peers::PeerStatus;
 pub use sensors_to_learner::SensorSample;
 pub use sim::{ClockTick, LockstepAck, RobotPose, WorldState};
 pub use tile_to_learner::{Tile, TileReport};

@@ -28,6 +28,9 @@ pub const POSE: &str = "world/pose";
 
 /// [`crate::WorldState`]s (simulation: arena → simulated sensors).
 pub const WORLD_STATE: &str = "world/state";
+/// Processes of other machines appearing and vanishing ([`crate::PeerStatus`]), published by
+/// a machine's bridge from zenoh liveliness.
+pub const PEERS: &str = "peers";
 
 /// Every topic with its payload's type name, for graph validation.
 pub const ALL: &[(&str, &str)] = &[
@@ -41,6 +44,7 @@ pub const ALL: &[(&str, &str)] = &[
     (LOCKSTEP_ACK, "lcsbot::LockstepAck"),
     (POSE, "lcsbot::RobotPose"),
     (WORLD_STATE, "lcsbot::WorldState"),
+    (PEERS, "lcsbot::PeerStatus"),
 ];
 
 /// The full key of a topic for a robot: `lcsbot/<robot>/<topic>`.

@@ -7,13 +7,20 @@
 //! lcsbot-bridge --print-default-config
 //! ```
 //! Stops cleanly (threads joined, ports closed) on SIGINT or SIGTERM.
+//!
+//! Run from a graph (`--graph`), it also watches the zenoh liveliness of the graph's other
+//! machines' processes and republishes each appearance and disappearance on this machine's
+//! iceoryx2 bus as a `PeerStatus` on `peers` (the motor driver stops the wheels when the
+//! learner vanishes).
 
 use anyhow::{bail, Context, Result};
 use bus::bridge::{Bridge, BridgeTopic, Direction};
-use bus::{Bus, BusConfig};
+use bus::{Bus, BusConfig, PeerEvent};
 use clap::Parser;
+use msgs::{Header, PeerStatus};
 use serde::{Deserialize, Serialize};
 use std::sync::mpsc;
+use std::time::Duration;
 
 /// The bridge's configuration file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -94,8 +101,12 @@ struct GraphParams {
     into: Vec<String>,
 }
 
-/// Bus and topics from a graph file.
-fn from_graph(args: &Args, graph: &std::path::Path) -> Result<(Bus, Vec<BridgeTopic>)> {
+/// The processes of the graph's other machines, by name, with their participant ids: the
+/// peers whose liveliness this machine's bridge reports on the local bus.
+type RemotePeers = Vec<(String, u32)>;
+
+/// Bus, topics and remote peers from a graph file.
+fn from_graph(args: &Args, graph: &std::path::Path) -> Result<(Bus, Vec<BridgeTopic>, RemotePeers)> {
     let sargs = service::Args {
         graph: Some(graph.to_path_buf()),
         name: args.name.clone(),
@@ -110,7 +121,52 @@ fn from_graph(args: &Args, graph: &std::path::Path) -> Result<(Bus, Vec<BridgeTo
     if topics.is_empty() {
         bail!("process '{}': params names no topic to bridge (out = [...], in = [...])", args.name);
     }
-    Ok((ctx.bus, topics))
+    let here = ctx.graph.machine_of(&ctx.process).to_string();
+    let remote = ctx
+        .graph
+        .processes
+        .iter()
+        .filter(|q| ctx.graph.machine_of(q) != here)
+        .map(|q| (q.name.get_ref().clone(), service::lockstep::participant_id(&ctx, q.name.get_ref())))
+        .collect();
+    Ok((ctx.bus, topics, remote))
+}
+
+/// Republishes the liveliness of the other machines' processes on this machine's bus.
+struct PeerWatch {
+    alive: bus::Liveliness,
+    out: bus::Publisher<PeerStatus>,
+    remote: RemotePeers,
+}
+
+impl PeerWatch {
+    fn new(bus: &Bus, remote: RemotePeers) -> Result<Self> {
+        let alive = bus.liveliness().context("declaring the bridge's liveliness token")?;
+        let out = bus.publisher_on::<PeerStatus>(msgs::topics::PEERS, bus::Backend::Iceoryx2)?;
+        Ok(Self { alive, out, remote })
+    }
+
+    /// Waits up to `timeout` for a change and republishes every change of a remote process.
+    fn pump(&mut self, timeout: Duration) -> Result<()> {
+        let mut next = self.alive.event_timeout(timeout);
+        while let Some(ev) = next {
+            let (name, up) = match ev {
+                PeerEvent::Appeared(n) => (n, true),
+                PeerEvent::Vanished(n) => (n, false),
+            };
+            if let Some((_, id)) = self.remote.iter().find(|(n, _)| *n == name) {
+                tracing::info!(peer = %name, alive = up, "remote process {}", if up { "appeared" } else { "vanished" });
+                self.out.send(&PeerStatus {
+                    header: Header::new(0, 0),
+                    participant: *id,
+                    alive: u8::from(up),
+                    _pad: [0; 3],
+                })?;
+            }
+            next = self.alive.try_event();
+        }
+        Ok(())
+    }
 }
 
 fn main() -> std::process::ExitCode {
@@ -172,11 +228,11 @@ fn run(args: Args) -> Result<()> {
         print!("{}", toml::to_string(&BridgeConfig::default())?);
         return Ok(());
     }
-    let (bus, topics) = match &args.graph {
+    let (bus, topics, remote) = match &args.graph {
         Some(g) => from_graph(&args, g)?,
         None => {
             let cfg = load(&args)?;
-            (Bus::new(cfg.bus.clone()).context("opening the bus")?, cfg.topics)
+            (Bus::new(cfg.bus.clone()).context("opening the bus")?, cfg.topics, Vec::new())
         }
     };
     let (tx, rx) = mpsc::channel();
@@ -187,7 +243,17 @@ fn run(args: Args) -> Result<()> {
     let bridge = Bridge::new(&bus, &topics).context("starting the bridge")?;
     let z = &bus.config().zenoh;
     tracing::info!(prefix = %z.key_prefix, topics = topics.len(), listen = ?z.listen, connect = ?z.connect, "bridge running");
-    let _ = rx.recv();
+    let mut watch = if remote.is_empty() { None } else { Some(PeerWatch::new(&bus, remote)?) };
+    loop {
+        match rx.try_recv() {
+            Ok(()) | Err(mpsc::TryRecvError::Disconnected) => break,
+            Err(mpsc::TryRecvError::Empty) => {}
+        }
+        match watch.as_mut() {
+            Some(w) => w.pump(Duration::from_millis(50))?,
+            None => std::thread::sleep(Duration::from_millis(50)),
+        }
+    }
     let stats = bridge.stats();
     bridge.stop();
     tracing::info!(?stats, "bridge stopped");

@@ -88,6 +88,15 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     } else {
         arena::experiment::build_learner(&spec.cfg, spec.seed)?
     };
+    // On another machine than the motor driver, this process's zenoh liveliness token tells
+    // the robot side (its bridge, and from it the motor driver) that the learner is there.
+    let here = ctx.graph.machine_of(&ctx.process);
+    let remote = ctx
+        .graph
+        .processes
+        .iter()
+        .any(|p| p.kind == graph::ProcessKind::MotorDriver && ctx.graph.machine_of(p) != here);
+    let _alive = if remote { Some(ctx.bus.liveliness().context("declaring the learner's liveliness")?) } else { None };
     let mut samples = ctx.bus.subscriber::<SensorSample>(topics::SENSORS)?;
     let mut tiles = ctx.bus.subscriber::<TileReport>(topics::TILE)?;
     let mut clock = ctx.bus.subscriber::<ClockTick>(topics::CLOCK)?;

@@ -5,12 +5,14 @@
 //! command applies until it is older than the watchdog time (0.5 s of the graph clock by
 //! default), then the wheels stop. A learner that restarts numbers its commands from zero
 //! again; a command whose sequence number falls while its stamp rises is taken as such a
-//! restart, not as a stale duplicate. On SIGINT/SIGTERM the driver publishes a final
-//! stopped state before it exits.
+//! restart, not as a stale duplicate. When this machine's bridge reports that the learner
+//! (on another machine) has lost its liveliness, the wheels stop at once, before the
+//! watchdog would, until the learner commands again. On SIGINT/SIGTERM the driver publishes
+//! a final stopped state before it exits.
 
 use anyhow::Result;
 use arena::MotorDriver;
-use msgs::{topics, ClockTick, Header, LockstepAck, MotorCommand, MotorState, StopReason};
+use msgs::{topics, ClockTick, Header, LockstepAck, MotorCommand, MotorState, PeerStatus, StopReason};
 use service::lockstep::{participant_id, RunSpec, READY};
 use service::{Context, Shutdown};
 use std::time::{Duration, Instant};
@@ -25,6 +27,14 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut clock = ctx.bus.subscriber::<ClockTick>(topics::CLOCK)?;
     let mut states = ctx.bus.publisher::<MotorState>(topics::MOTOR_STATE)?;
     let mut acks = ctx.bus.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
+    // Processes of other machines appearing and vanishing, from this machine's bridge.
+    let mut peers = ctx.bus.subscriber::<PeerStatus>(topics::PEERS)?;
+    let learner_id = ctx
+        .graph
+        .processes
+        .iter()
+        .find(|p| p.kind == graph::ProcessKind::Learner)
+        .map(|p| participant_id(ctx, p.name.get_ref()));
     let me = participant_id(ctx, ctx.name());
     let mut pending: Option<ClockTick> = None;
     while pending.is_none() && !stop.requested() {
@@ -46,6 +56,17 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         };
         let t = tick.header.stamp_ns;
         stamp = t;
+        while let Some(st) = peers.try_recv()? {
+            if Some(st.participant) != learner_id {
+                continue;
+            }
+            if st.is_alive() {
+                info!("learner reachable again");
+            } else {
+                warn!(at_s = t as f64 * 1e-9, "learner lost (its liveliness token vanished): wheels stopped");
+                driver.peer_lost();
+            }
+        }
         // From the second group on, the learner answers the sample stamped t with a command.
         if tick.tick > 0 {
             let deadline = Instant::now() + spec.timeout;
