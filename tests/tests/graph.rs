@@ -28,13 +28,13 @@ fn sim_graph_in_lockstep_matches_the_in_process_run() {
         "sim.toml",
         &[
             ("iceoryx2_prefix = \"lcsbot_sim_\"", "iceoryx2_prefix = \"lcsbot_t1_\""),
-            ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 8"),
+            ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 20"),
         ],
     );
     let run_dir = s.0.join("graph-run");
     let out = run_lcsbot(&["run", g.to_str().unwrap(), "--out", run_dir.to_str().unwrap()], LIMIT);
     assert!(out.status.success(), "graph failed\n{}", text(&out));
-    for f in ["graph.toml", "trials.csv", "summary.json", "checkpoint.lcsbot"] {
+    for f in ["graph.toml", "trials.csv", "summary.json", "summary.md", "success.svg", "checkpoint.lcsbot"] {
         assert!(run_dir.join(f).is_file(), "run folder lacks {f}\n{}", text(&out));
     }
     let summary: serde_json::Value =
@@ -44,12 +44,12 @@ fn sim_graph_in_lockstep_matches_the_in_process_run() {
     }
     let lab_dir = s.0.join("lab-run");
     let lab = run_lcsbot(
-        &["lab", "run", "xtcs-two", "--runs", "1", "--set", "trials=8", "--quiet", "--out", lab_dir.to_str().unwrap()],
+        &["lab", "run", "xtcs-two", "--runs", "1", "--set", "trials=20", "--quiet", "--out", lab_dir.to_str().unwrap()],
         LIMIT,
     );
     assert!(lab.status.success(), "lab run failed\n{}", text(&lab));
     let (a, b) = (trials_csv(&run_dir), trials_csv(&lab_dir));
-    assert_eq!(a.len(), 9, "8 trials and a header\n{a:?}");
+    assert_eq!(a.len(), 21, "20 trials and a header\n{a:?}");
     assert_eq!(a, b, "the multi-process trial log differs from the in-process one");
     assert!(shm_files("lcsbot_t1_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_t1_"));
 }
@@ -253,4 +253,31 @@ fn a_remote_learner_lost_over_zenoh_stops_the_wheels_and_the_run_goes_on() {
     let rows = trials_csv(&learner_out);
     assert_eq!(rows.len(), 21, "20 trials and a header\n{rows:?}");
     assert!(shm_files("lcsbot_t6_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_t6_"));
+}
+
+#[test]
+fn speed_mode_paces_simulated_time_by_the_wall_clock() {
+    let _serial = serial();
+    let s = Scratch::new("speed");
+    let g = graph_copy(
+        "sim.toml",
+        &s.0,
+        "sim.toml",
+        &[
+            ("clock = \"lockstep\"", "clock = \"speed\"\nspeed = 100.0"),
+            ("iceoryx2_prefix = \"lcsbot_sim_\"", "iceoryx2_prefix = \"lcsbot_t7_\""),
+            ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 2\nteleport_home = true"),
+        ],
+    );
+    let out = run_lcsbot(&["run", g.to_str().unwrap(), "--out", s.0.join("r").to_str().unwrap()], LIMIT);
+    let all = text(&out);
+    assert!(out.status.success(), "{all}");
+    assert_eq!(trials_csv(&s.0.join("r")).len(), 3, "2 trials and a header\n{all}");
+    // Paced, not free-running: simulated time ran at most 100x the wall clock (and kept up
+    // well enough on a loaded machine).
+    let line = all.lines().find(|l| l.contains("arena stopped")).unwrap_or_else(|| panic!("no arena summary\n{all}"));
+    let ratio: f64 = field(line, "ratio");
+    assert!(ratio <= 100.0 * 1.02, "ran ahead of the wall clock: {ratio:.1}x\n{line}");
+    assert!(ratio >= 20.0, "fell far behind: {ratio:.1}x\n{line}");
+    assert!(shm_files("lcsbot_t7_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_t7_"));
 }
