@@ -153,3 +153,12 @@ impl RunSpec {
 pub fn participant_id(ctx: &Context, name: &str) -> u32 {
     ctx.graph.processes.iter().position(|p| p.name.get_ref() == name).map(|i| i as u32).unwrap_or(u32::MAX)
 }
+
+/// The first process of `kind` in the graph (its name and participant id), if there is one.
+pub fn process_of_kind(ctx: &Context, kind: graph::ProcessKind) -> Option<(&str, u32)> {
+    ctx.graph
+        .processes
+        .iter()
+        .find(|p| p.kind == kind)
+        .map(|p| (p.name.get_ref().as_str(), participant_id(ctx, p.name.get_ref())))
+}

@@ -22,7 +22,7 @@ use msgs::{
     TrialEventKind,
 };
 use serde::{Deserialize, Serialize};
-use service::lockstep::{participant_id, RunSpec, READY};
+use service::lockstep::{participant_id, process_of_kind, RunSpec, READY};
 use service::{Context, Shutdown};
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -105,15 +105,11 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut stats = ctx.bus.publisher::<LearnerStats>(topics::LEARNER_STATS)?;
     let mut ack_pub = ctx.bus.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
     let me = participant_id(ctx, ctx.name());
-    let monitor = ctx
-        .graph
-        .processes
-        .iter()
-        .find(|p| p.kind == graph::ProcessKind::TileMonitor)
-        .map(|p| participant_id(ctx, p.name.get_ref()));
+    let tile_monitor = process_of_kind(ctx, graph::ProcessKind::TileMonitor);
+    let monitor = tile_monitor.map(|(_, id)| id);
     // The tile monitor's acknowledgements (it may run on another machine).
-    let mut acks = match ctx.graph.processes.iter().find(|p| p.kind == graph::ProcessKind::TileMonitor) {
-        Some(p) => Some(ctx.bus.subscriber::<LockstepAck>(&topics::ack(p.name.get_ref()))?),
+    let mut acks = match tile_monitor {
+        Some((name, _)) => Some(ctx.bus.subscriber::<LockstepAck>(&topics::ack(name))?),
         None => None,
     };
     if ctx.resume {

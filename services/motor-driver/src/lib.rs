@@ -13,7 +13,7 @@
 use anyhow::Result;
 use arena::MotorDriver;
 use msgs::{topics, ClockTick, Header, LockstepAck, MotorCommand, MotorState, PeerStatus, StopReason};
-use service::lockstep::{participant_id, RunSpec, READY};
+use service::lockstep::{participant_id, process_of_kind, RunSpec, READY};
 use service::{Context, Shutdown};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -29,12 +29,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut acks = ctx.bus.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
     // Processes of other machines appearing and vanishing, from this machine's bridge.
     let mut peers = ctx.bus.subscriber::<PeerStatus>(topics::PEERS)?;
-    let learner_id = ctx
-        .graph
-        .processes
-        .iter()
-        .find(|p| p.kind == graph::ProcessKind::Learner)
-        .map(|p| participant_id(ctx, p.name.get_ref()));
+    let learner_id = process_of_kind(ctx, graph::ProcessKind::Learner).map(|(_, id)| id);
     let me = participant_id(ctx, ctx.name());
     let mut pending: Option<ClockTick> = None;
     while pending.is_none() && !stop.requested() {
