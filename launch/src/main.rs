@@ -92,6 +92,10 @@ enum LabCmd {
         /// Only the sections whose title contains this text (e.g. `--only "Robot arena"`).
         #[arg(long)]
         only: Option<String>,
+        /// Reuse experiments already run with the same request in the runs folder (a long
+        /// report can be built over several sittings).
+        #[arg(long)]
+        resume: bool,
     },
 }
 
@@ -171,8 +175,8 @@ fn lab_cmd(cmd: LabCmd) -> Result<()> {
             println!("wrote {}", report.out_dir.display());
             Ok(())
         }
-        LabCmd::Report { out, runs, scale, scale_for, runs_dir, threads, quiet, only } => {
-            report_cmd(&cat, out, runs, scale, &scale_for, runs_dir, threads, quiet, only)
+        LabCmd::Report { out, runs, scale, scale_for, runs_dir, threads, quiet, only, resume } => {
+            report_cmd(&cat, out, runs, scale, &scale_for, runs_dir, threads, quiet, only, resume)
         }
     }
 }
@@ -188,6 +192,7 @@ fn report_cmd(
     threads: Option<usize>,
     quiet: bool,
     only: Option<String>,
+    resume: bool,
 ) -> Result<()> {
     let mut sections = catalogue::report_sections();
     if let Some(o) = &only {
@@ -221,6 +226,7 @@ fn report_cmd(
         threads: threads.unwrap_or_else(|| lab::runner::default_threads(usize::MAX)),
         progress: &progress,
         command: format!("lcsbot {}", args.join(" ")),
+        resume,
     };
     let md = lab::report::build(cat, &sections, &opts);
     bar.finish_and_clear();

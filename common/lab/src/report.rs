@@ -11,6 +11,12 @@
 //! `scale=F` (grid experiments multiply their trial counts by it; an experiment added later
 //! should accept the same key), and `runs` as the run count. The report states the scale and
 //! the lengths actually used, and the command that regenerates it.
+//!
+//! Resuming: every finished experiment leaves `report-entry.json` in its run folder (what
+//! was asked: name, overrides, runs; and what came out). With [`ReportOptions::resume`] an
+//! experiment whose folder holds an entry for exactly the same request is not run again, so
+//! a report of several hours can be built over several sittings; the report says which
+//! experiments it reused. An unreadable entry is run again, never trusted.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -91,6 +97,9 @@ pub struct ReportOptions<'a> {
     pub progress: &'a (dyn Fn(&str, usize, usize) + Sync),
     /// The command line that produced the report (printed in it).
     pub command: String,
+    /// Reuse the results of experiments already run with the same request (see the module
+    /// docs).
+    pub resume: bool,
 }
 
 impl ReportOptions<'_> {
@@ -290,6 +299,39 @@ struct Done {
     report: RunReport,
     wall_s: f64,
     scale: f64,
+    reused: bool,
+}
+
+/// The file a finished experiment leaves in its run folder for [`ReportOptions::resume`].
+pub const ENTRY_FILE: &str = "report-entry.json";
+
+/// What was asked of an experiment: the key a cached result must match.
+fn request(label: &str, overrides: &[Override], runs: Option<usize>) -> Value {
+    let o: Vec<String> = overrides.iter().map(|o| format!("{}={}", o.key, o.value)).collect();
+    serde_json::json!({ "experiment": label, "overrides": o, "runs": runs })
+}
+
+/// A cached result for exactly `req`, if its run folder holds one that reads back whole.
+fn cached(dir: &std::path::Path, req: &Value) -> Option<(RunReport, f64)> {
+    let text = std::fs::read_to_string(dir.join(ENTRY_FILE)).ok()?;
+    let v: Value = serde_json::from_str(&text).ok()?;
+    if v.get("request")? != req {
+        return None;
+    }
+    let report = RunReport {
+        out_dir: dir.to_path_buf(),
+        summary_md: v.get("summary_md")?.as_str()?.to_string(),
+        summary: v.get("summary")?.clone(),
+    };
+    Some((report, v.get("wall_s")?.as_f64()?))
+}
+
+fn save_entry(report: &RunReport, req: &Value, wall_s: f64) -> Result<(), LabError> {
+    let v = serde_json::json!({
+        "request": req, "summary_md": report.summary_md, "summary": report.summary, "wall_s": wall_s
+    });
+    let text = serde_json::to_string_pretty(&v).map_err(|e| LabError::Other(format!("report entry: {e}")))?;
+    Ok(crate::out::write_atomic(&report.out_dir.join(ENTRY_FILE), text.as_bytes())?)
 }
 
 /// Runs every experiment of `sections` and returns the Markdown report.
@@ -329,9 +371,19 @@ pub fn build(
                 threads: opts.threads,
                 progress: &progress,
             };
-            let t = Instant::now();
-            let report = exp.run(&ro)?;
-            let wall_s = t.elapsed().as_secs_f64();
+            let req = request(&name, &ro.overrides, ro.runs);
+            let hit = if opts.resume { cached(&ro.out_dir, &req) } else { None };
+            let reused = hit.is_some();
+            let (report, wall_s) = match hit {
+                Some(h) => h,
+                None => {
+                    let t = Instant::now();
+                    let report = exp.run(&ro)?;
+                    let wall_s = t.elapsed().as_secs_f64();
+                    save_entry(&report, &req, wall_s)?;
+                    (report, wall_s)
+                }
+            };
             body.push_str(&format!(
                 "### {}\n\n{} {} (`{}`; run folder `{}`; {:.0} s.)\n\n",
                 e.label(),
@@ -343,7 +395,7 @@ pub fn build(
             ));
             body.push_str(&(e.render)(&report));
             body.push('\n');
-            done.push(Done { name: e.label(), report, wall_s, scale });
+            done.push(Done { name: e.label(), report, wall_s, scale, reused });
         }
         if !s.comparisons.is_empty() {
             body.push_str("### Comparisons between experiments\n\n");
@@ -374,6 +426,17 @@ fn header(done: &[Done], opts: &ReportOptions<'_>, total_s: f64) -> String {
          the last window of reported trials, mean ± sd over runs (seeds 0..R-1).\n\n",
     );
     md.push_str(&format!("Command: `{}` ({:.0} s on {} threads).\n\n", opts.command, total_s, opts.threads));
+    let reused: Vec<&str> = done.iter().filter(|d| d.reused).map(|d| d.name.as_str()).collect();
+    if !reused.is_empty() {
+        md.push_str(&format!(
+            "Resumed: {} of {} experiments were taken from earlier runs of the same request in `{}` ({}); their \
+             wall times are those of the runs that produced them.\n\n",
+            reused.len(),
+            done.len(),
+            opts.runs_dir.display(),
+            reused.join(", ")
+        ));
+    }
     let scaled: Vec<&Done> = done.iter().filter(|d| d.scale != 1.0).collect();
     if scaled.is_empty() && opts.runs.is_none() {
         md.push_str("Lengths: every experiment at its default length and run count.\n\n");
@@ -444,6 +507,67 @@ mod tests {
         assert!(!at_optimum(&c(2.0, 900.0)));
         let v = grid_verdict(&c(3.0, 1000.0));
         assert!(v.contains("+50%") && v.contains("does not reach"), "{v}");
+    }
+
+    /// An experiment that counts its runs and reports a fixed one-cell summary.
+    struct Counting(std::sync::atomic::AtomicUsize);
+
+    impl Experiment for Counting {
+        fn name(&self) -> &str {
+            "counting"
+        }
+        fn system(&self) -> &str {
+            "xcs"
+        }
+        fn describe(&self) -> String {
+            "counts its runs".into()
+        }
+        fn run(&self, opts: &RunOptions<'_>) -> Result<RunReport, LabError> {
+            let n = self.0.fetch_add(1, std::sync::atomic::Ordering::SeqCst) + 1;
+            std::fs::create_dir_all(&opts.out_dir).map_err(|e| LabError::Other(e.to_string()))?;
+            Ok(RunReport {
+                out_dir: opts.out_dir.clone(),
+                summary_md: format!("run {n}"),
+                summary: serde_json::json!({"final": {"performance": 0.5, "steps_mean": 3.0, "reward_mean": 1.0}}),
+            })
+        }
+    }
+
+    #[test]
+    fn resume_reuses_a_finished_experiment_of_the_same_request_only() {
+        let dir = std::env::temp_dir().join(format!("lcsbot-report-resume-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let cat: Vec<Box<dyn Experiment>> = vec![Box::new(Counting(Default::default()))];
+        let render: Render = |r| r.summary_md.clone();
+        let sections = vec![Section {
+            title: "T".into(),
+            intro: String::new(),
+            entries: vec![Entry { experiment: "counting".into(), note: String::new(), render }],
+            comparisons: vec![],
+        }];
+        let progress = |_: &str, _: usize, _: usize| {};
+        let opts = |resume: bool, scale: f64| ReportOptions {
+            runs: Some(2),
+            scale,
+            scale_for: vec![],
+            runs_dir: dir.clone(),
+            threads: 1,
+            progress: &progress,
+            command: "test".into(),
+            resume,
+        };
+        let first = build(&cat, &sections, &opts(true, 1.0)).unwrap();
+        assert!(first.contains("run 1") && !first.contains("Resumed:"), "{first}");
+        // Same request: reused, not run again.
+        let second = build(&cat, &sections, &opts(true, 1.0)).unwrap();
+        assert!(second.contains("run 1") && second.contains("Resumed: 1 of 1"), "{second}");
+        // Without --resume, or for another request (another scale), it runs again.
+        assert!(build(&cat, &sections, &opts(false, 1.0)).unwrap().contains("run 2"));
+        assert!(build(&cat, &sections, &opts(true, 0.5)).unwrap().contains("run 3"));
+        // A torn entry is not trusted.
+        std::fs::write(dir.join("counting").join(ENTRY_FILE), "{\"request\": ").unwrap();
+        assert!(build(&cat, &sections, &opts(true, 0.5)).unwrap().contains("run 4"));
+        let _ = std::fs::remove_dir_all(&dir);
     }
 
     #[test]
