@@ -93,7 +93,8 @@ enum LabCmd {
         #[arg(long)]
         only: Option<String>,
         /// Reuse experiments already run with the same request in the runs folder (a long
-        /// report can be built over several sittings).
+        /// report can be built over several sittings; after changing the code, start from an
+        /// empty runs folder).
         #[arg(long)]
         resume: bool,
     },

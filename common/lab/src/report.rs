@@ -16,7 +16,8 @@
 //! was asked: name, overrides, runs; and what came out). With [`ReportOptions::resume`] an
 //! experiment whose folder holds an entry for exactly the same request is not run again, so
 //! a report of several hours can be built over several sittings; the report says which
-//! experiments it reused. An unreadable entry is run again, never trusted.
+//! experiments it reused. An unreadable entry is run again, never trusted. The request does
+//! not identify the code: after changing an algorithm, start from an empty runs folder.
 
 use std::path::PathBuf;
 use std::time::Instant;
