@@ -281,3 +281,62 @@ fn speed_mode_paces_simulated_time_by_the_wall_clock() {
     assert!(ratio >= 20.0, "fell far behind: {ratio:.1}x\n{line}");
     assert!(shm_files("lcsbot_t7_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_t7_"));
 }
+
+#[test]
+fn a_learner_killed_before_its_first_checkpoint_calibrates_again() {
+    use std::io::BufRead;
+    let _serial = serial();
+    let s = Scratch::new("precal");
+    let g = graph_copy(
+        "sim.toml",
+        &s.0,
+        "sim.toml",
+        &[
+            ("iceoryx2_prefix = \"lcsbot_sim_\"", "iceoryx2_prefix = \"lcsbot_t8_\""),
+            ("lockstep_timeout_ms = 1000", "lockstep_timeout_ms = 100"),
+            ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 10\nteleport_home = true"),
+        ],
+    );
+    // Catch the learner after the graph is up (its ports are open) but before it has
+    // calibrated; a run where it got as far as its checkpoint is let go and tried again.
+    for attempt in 0..8 {
+        let out_dir = s.0.join(format!("r{attempt}"));
+        let mut child = spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+        let (tx, rx) = std::sync::mpsc::channel();
+        let stderr = child.stderr.take().expect("stderr");
+        let reader = std::thread::spawn(move || {
+            let mut all = String::new();
+            for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
+                if line.contains("graph ready") {
+                    let _ = tx.send(());
+                }
+                all.push_str(&line);
+                all.push('\n');
+            }
+            all
+        });
+        rx.recv_timeout(Duration::from_secs(60)).expect("the graph did not come up");
+        let learner = children_of(child.id())
+            .into_iter()
+            .find(|&k| comm(k).starts_with("lcsbot-learner"))
+            .expect("learner process");
+        signal(learner, libc::SIGSTOP);
+        let caught = !out_dir.join("checkpoint.lcsbot").is_file();
+        signal(learner, if caught { libc::SIGKILL } else { libc::SIGCONT });
+        let out = wait_with_watchdog(child, LIMIT, "graph after an early kill");
+        let all = reader.join().expect("stderr reader");
+        assert!(out.status.success(), "{all}");
+        if !caught {
+            continue;
+        }
+        // The restarted learner had nothing to resume: it asked for the calibration pose and
+        // calibrated (off the lamp a calibration fails: bright end not below dark end).
+        assert!(all.contains("restart 1 of"), "learner not restarted\n{all}");
+        assert!(!all.contains("resuming from the checkpoint"), "{all}");
+        assert!(!all.contains("calibration:"), "a calibration failed\n{all}");
+        assert_eq!(trials_csv(&out_dir).len(), 11, "10 trials and a header\n{all}");
+        assert!(shm_files("lcsbot_t8_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_t8_"));
+        return;
+    }
+    panic!("the learner always reached its first checkpoint before it could be stopped");
+}

@@ -30,8 +30,8 @@
 //! groups by the wall clock instead of waiting (3), using the newest wheel targets it has.
 //!
 //! Start-up: each participant opens its subscribers, then repeats a `LockstepAck` with
-//! `tick = READY` until it hears from the arena; the arena starts once every participant of
-//! its graph is ready.
+//! `tick = READY` (a learner about to calibrate: [`READY_TO_CALIBRATE`]) until it hears from
+//! the arena; the arena starts once every participant of its graph is ready.
 
 use crate::Context;
 use anyhow::{bail, Context as _, Result};
@@ -41,6 +41,17 @@ use std::time::Duration;
 
 /// The `tick` of a start-up "ready" acknowledgement.
 pub const READY: u64 = u64::MAX;
+
+/// The `tick` of a learner's start-up acknowledgement when it has no checkpoint and will
+/// calibrate first: calibration needs the robot next to the lamp (arena.md), so an arena
+/// that hears this mid-run (a learner restarted before its first checkpoint) puts the robot
+/// back in the calibration pose, as the operator of the real pen would.
+pub const READY_TO_CALIBRATE: u64 = u64::MAX - 1;
+
+/// Whether an acknowledgement's `tick` is a start-up announcement rather than an answer.
+pub fn is_ready(tick: u64) -> bool {
+    tick >= READY_TO_CALIBRATE
+}
 
 /// The graph's `[run]` section: which experiment the rig runs.
 #[derive(Debug, Clone, Deserialize)]

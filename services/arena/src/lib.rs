@@ -12,11 +12,11 @@ use arena::rig::{calibration_pose, random_home_pose};
 use arena::World;
 use bus::{Publisher, Subscriber};
 use msgs::{topics, ClockTick, Header, LockstepAck, MotorState, RobotPose, TrialEvent, TrialEventKind, WorldState};
-use service::lockstep::{participant_id, RunSpec, READY};
+use service::lockstep::{is_ready, participant_id, RunSpec, READY_TO_CALIBRATE};
 use service::{Context, Shutdown};
 use std::collections::{BTreeSet, VecDeque};
 use std::time::{Duration, Instant};
-use tracing::{info, warn};
+use tracing::{debug, info, warn};
 
 /// The longest a lockstep wait sleeps before it looks at the stop flag again.
 const STOP_CHECK: Duration = Duration::from_millis(50);
@@ -79,7 +79,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         }
         for (id, sub) in ready_subs.iter_mut() {
             while let Some(a) = sub.try_recv()? {
-                if a.tick == READY {
+                if is_ready(a.tick) {
                     waiting.remove(id);
                 }
             }
@@ -102,6 +102,8 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut targets: VecDeque<MotorState> = VecDeque::new();
     let mut last_target = (0.0f32, 0.0f32);
     let mut teleport_pending = false;
+    // A learner (re)starting without a calibration asked for the calibration pose.
+    let mut recalibrate = false;
     let mut learner_silent = false;
     let wall0 = Instant::now();
     let mut finished = false;
@@ -124,7 +126,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                 // input still missing (the other one is drained again on waking).
                 drain_motor(&mut ports.motor, &mut targets)?;
                 if let Some(acks) = ports.acks.as_mut() {
-                    drain_acks(acks, learner_id, g, &mut have_ack, &mut learner_silent)?;
+                    drain_acks(acks, learner_id, g, &mut have_ack, &mut learner_silent, &mut recalibrate)?;
                 }
                 let enough = targets.iter().filter(|s| s.header.stamp_ns >= t_g).count() as u64 >= p;
                 if have_ack && enough {
@@ -151,7 +153,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                     Some(acks) if !have_ack => {
                         let slice = (ack_deadline - now).min(STOP_CHECK);
                         if let Some(a) = service::recv(acks, slice)? {
-                            note_ack(&a, learner_id, g, &mut have_ack, &mut learner_silent);
+                            note_ack(&a, learner_id, g, &mut have_ack, &mut learner_silent, &mut recalibrate);
                         }
                     }
                     _ => {
@@ -192,6 +194,12 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
             world.teleport(random_home_pose(&mut teleport_rng));
             teleport_pending = false;
         }
+        if recalibrate {
+            // At the start the robot is there already (and stopped): a no-op then.
+            debug!(group = g, "the learner will calibrate: robot placed next to the lamp");
+            world.teleport(calibration_pose());
+            recalibrate = false;
+        }
         // Step the group.
         for k in 0..p {
             let t_k = t_g + k * dt;
@@ -227,8 +235,13 @@ fn drain_motor(sub: &mut Subscriber<MotorState>, q: &mut VecDeque<MotorState>) -
     Ok(())
 }
 
-fn note_ack(a: &LockstepAck, learner: Option<u32>, g: u64, have: &mut bool, silent: &mut bool) {
-    if Some(a.participant) == learner && a.tick != READY && a.tick >= g {
+/// Takes one of the learner's acknowledgements: an answer for group `g` (or later) sets
+/// `have`; a start-up announcement that it will calibrate sets `recalibrate`.
+fn note_ack(a: &LockstepAck, learner: Option<u32>, g: u64, have: &mut bool, silent: &mut bool, recalibrate: &mut bool) {
+    if Some(a.participant) == learner && a.tick == READY_TO_CALIBRATE {
+        *recalibrate = true;
+    }
+    if Some(a.participant) == learner && !is_ready(a.tick) && a.tick >= g {
         *have = true;
         if *silent {
             info!(group = g, "learner answering again");
@@ -243,9 +256,10 @@ fn drain_acks(
     g: u64,
     have: &mut bool,
     silent: &mut bool,
+    recalibrate: &mut bool,
 ) -> Result<()> {
     while let Some(a) = sub.try_recv()? {
-        note_ack(&a, learner, g, have, silent);
+        note_ack(&a, learner, g, have, silent, recalibrate);
     }
     Ok(())
 }

@@ -22,7 +22,7 @@ use msgs::{
     TrialEventKind,
 };
 use serde::{Deserialize, Serialize};
-use service::lockstep::{participant_id, process_of_kind, RunSpec, READY};
+use service::lockstep::{is_ready, participant_id, process_of_kind, RunSpec, READY, READY_TO_CALIBRATE};
 use service::{Context, Shutdown};
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -122,9 +122,12 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
             ..Default::default()
         })?;
     }
+    // Without a calibration to resume, the learner calibrates first and asks for the robot
+    // to be next to the lamp.
+    let ready = if learner.calibration().is_some() { READY } else { READY_TO_CALIBRATE };
     let mut heard = false;
     while !heard && !stop.requested() {
-        ack_pub.send(&LockstepAck { header: Header::new(0, 0), participant: me, _pad: 0, tick: READY })?;
+        ack_pub.send(&LockstepAck { header: Header::new(0, 0), participant: me, _pad: 0, tick: ready })?;
         heard = service::recv(&mut clock, Duration::from_millis(50))?.is_some() || samples.try_recv()?.is_some();
     }
     // Keep the handshake subscriber alive and drained: dropping a subscriber while its
@@ -150,7 +153,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
             let deadline = Instant::now() + spec.timeout;
             while monitor_acked < tick && Instant::now() < deadline && !stop.requested() {
                 if let Some(a) = service::recv(acks, Duration::from_millis(20))? {
-                    if a.participant == m && a.tick != READY {
+                    if a.participant == m && !is_ready(a.tick) {
                         monitor_acked = monitor_acked.max(a.tick);
                     }
                 }
