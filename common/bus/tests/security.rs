@@ -27,7 +27,7 @@
 //! listener and checks that it does receive, so "nothing arrived" cannot come from a broken
 //! listener. The TLS fixtures and how they were made are in `tests/fixtures/tls/README.md`.
 
-use bus::{AuthConfig, Backend, Bus, BusConfig, Subscriber, TlsConfig};
+use bus::{AuthConfig, Backend, Bus, BusConfig, Subscriber, TlsConfig, WhenFull};
 use msgs::{Header, SensorSample};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -58,6 +58,9 @@ fn config(test: &str, node: &str) -> BusConfig {
     let mut c = BusConfig::with_backend(Backend::Zenoh);
     c.node_name = node.to_string();
     c.zenoh.key_prefix = format!("lcsbot/sec{}{test}", std::process::id());
+    // Lossless: the default (drop-oldest, zenoh congestion control "drop") may drop part of
+    // a burst on a loaded machine, and these tests count every sample.
+    c.when_full = WhenFull::Block;
     c
 }
 
