@@ -245,8 +245,10 @@ fn a_remote_learner_lost_over_zenoh_stops_the_wheels_and_the_run_goes_on() {
     let ro = wait_with_watchdog(r, Duration::from_secs(60), "robot launcher");
     let (robot, learner_side) = (text(&ro), text(&lo));
     assert!(ro.status.success(), "robot side failed\n{robot}");
-    assert!(robot.contains("learner lost (its liveliness token vanished): wheels stopped"), "{robot}");
-    assert!(robot.contains("learner reachable again"), "{robot}");
+    // Lost, then reachable again after that (the start-up "reachable" does not count).
+    let lost = robot.find("learner lost (its liveliness token vanished): wheels stopped");
+    let lost = lost.unwrap_or_else(|| panic!("the robot side never saw the learner go\n{robot}"));
+    assert!(robot[lost..].contains("learner reachable again"), "the learner never came back\n{robot}");
     assert!(learner_side.contains("restart 1 of"), "learner not restarted\n{learner_side}");
     assert!(learner_side.contains("resuming from the checkpoint"), "{learner_side}");
     // The learner writes the per-trial log on its own machine.
@@ -294,12 +296,16 @@ fn a_learner_killed_before_its_first_checkpoint_calibrates_again() {
         &[
             ("iceoryx2_prefix = \"lcsbot_sim_\"", "iceoryx2_prefix = \"lcsbot_t8_\""),
             ("lockstep_timeout_ms = 1000", "lockstep_timeout_ms = 100"),
+            // The published calibration (100 readings an end): a kill inside it often comes
+            // while the robot is turned away from the lamp, which is what fails without the
+            // calibration pose (a longer calibration would be killed while still at the lamp
+            // and pass either way).
             ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 10\nteleport_home = true"),
         ],
     );
     // Catch the learner after the graph is up (its ports are open) but before it has
     // calibrated; a run where it got as far as its checkpoint is let go and tried again.
-    for attempt in 0..8 {
+    for attempt in 0..20 {
         let out_dir = s.0.join(format!("r{attempt}"));
         let mut child = spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
         let (tx, rx) = std::sync::mpsc::channel();

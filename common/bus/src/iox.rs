@@ -276,3 +276,58 @@ impl Waker {
         let _ = self.notifier.notify();
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn waits_round_up_to_whole_microseconds() {
+        assert_eq!(round_up_to_micros(Duration::from_nanos(1)), Duration::from_micros(1));
+        assert_eq!(round_up_to_micros(Duration::from_nanos(1000)), Duration::from_micros(1));
+        assert_eq!(round_up_to_micros(Duration::from_nanos(1001)), Duration::from_micros(2));
+        assert_eq!(round_up_to_micros(Duration::from_millis(3)), Duration::from_millis(3));
+    }
+
+    /// Removes every file of `prefix` that iceoryx2 keeps in its two places.
+    fn purge(prefix: &str) {
+        fn walk(dir: &std::path::Path, prefix: &str) {
+            let Ok(entries) = std::fs::read_dir(dir) else { return };
+            for e in entries.flatten() {
+                let p = e.path();
+                if p.is_dir() {
+                    walk(&p, prefix);
+                } else if e.file_name().to_string_lossy().starts_with(prefix) {
+                    let _ = std::fs::remove_file(&p);
+                }
+            }
+        }
+        walk(std::path::Path::new("/dev/shm"), prefix);
+        walk(std::path::Path::new("/tmp/iceoryx2"), prefix);
+    }
+
+    #[test]
+    fn a_sub_microsecond_wait_on_the_listener_returns() {
+        let mut cfg = BusConfig::default();
+        cfg.iceoryx2.prefix = format!("iowait{}_", std::process::id());
+        cfg.node_name = "tiny".into();
+        let (tx, rx) = std::sync::mpsc::channel();
+        let c = cfg.clone();
+        // The wait runs on its own thread so a regression (a wait that never returns) fails
+        // the test instead of hanging it.
+        std::thread::spawn(move || {
+            {
+                let node = create_node(&c).unwrap();
+                let sub = IoxSub::<msgs::SensorSample>::new(&node, &c, "lcsbot/t/tiny").unwrap();
+                for ns in [1, 500, 999] {
+                    sub.wait(Duration::from_nanos(ns)).unwrap();
+                }
+            }
+            // Ports and node are gone before the files are purged.
+            let _ = tx.send(());
+        });
+        let r = rx.recv_timeout(Duration::from_secs(10));
+        purge(&cfg.iceoryx2.prefix);
+        assert!(r.is_ok(), "a sub-microsecond wait on the iceoryx2 listener did not return");
+    }
+}

@@ -254,7 +254,7 @@ impl Bus {
         let cfg = &self.inner.cfg;
         let mut s = Subscriber {
             topic: topic.to_string(),
-            tracker: SeqTracker::new(),
+            tracker: if backend == Backend::Both { SeqTracker::for_two_transports() } else { SeqTracker::new() },
             inproc: None,
             iox: None,
             zenoh: None,

@@ -5,17 +5,19 @@
 //! publisher (the graphs have exactly one per topic). On iceoryx2 a sample from a different
 //! publisher than the previous one (a restarted process) restarts the tracker; on every
 //! back-end a sequence number far behind the highest seen (more than [`WINDOW`] back), or a
-//! 0 once the stream has passed [`RESTART_AFTER`], is also taken as a restart (the only sign
-//! of one for a stream that came over zenoh or through a bridge). A restart is counted in
-//! `resets`, not as duplicates.
+//! 0 after a higher number, is also taken as a restart (the only sign of one for a stream
+//! that came over zenoh or through a bridge, where a restarted remote publisher keeps the
+//! same origin). A stream over two transports at once ("both") can deliver each message
+//! twice, so there a 0 counts as a restart only once the stream has passed
+//! [`RESTART_AFTER`]. A restart is counted in `resets`, not as duplicates.
 
 use serde::Serialize;
 
 /// How far back (in sequence numbers) duplicates and late arrivals are told apart.
 pub const WINDOW: u64 = 1024;
 
-/// A sequence number 0 once the stream has passed this is a restarted publisher's first
-/// message, not a late duplicate of the old one's first.
+/// On a stream over two transports, a sequence number 0 once the stream has passed this is
+/// a restarted publisher's first message, not a late second copy of the old one's first.
 pub const RESTART_AFTER: u64 = 64;
 
 /// Counts kept by every subscriber.
@@ -47,6 +49,9 @@ pub enum SeqVerdict {
 /// Tracks the sequence numbers of one publisher's stream.
 #[derive(Debug, Clone, Default)]
 pub struct SeqTracker {
+    /// The stream arrives over two transports (a "both" subscriber): a 0 may be the late
+    /// second copy of the first message, so only a 0 past [`RESTART_AFTER`] is a restart.
+    two_transports: bool,
     stats: ReceiverStats,
     /// Highest sequence number seen, if any.
     max: Option<u64>,
@@ -55,9 +60,16 @@ pub struct SeqTracker {
 }
 
 impl SeqTracker {
-    /// A fresh tracker.
+    /// A fresh tracker for a stream over one transport, where nothing is delivered twice:
+    /// a 0 after any higher number is a restarted publisher.
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// A fresh tracker for a stream that arrives over two transports (each message possibly
+    /// twice): a 0 is a restart only once the stream has passed [`RESTART_AFTER`].
+    pub fn for_two_transports() -> Self {
+        Self { two_transports: true, ..Self::default() }
     }
 
     /// The counts so far.
@@ -118,7 +130,8 @@ impl SeqTracker {
             return SeqVerdict::Deliver;
         }
         let back = max - seq;
-        if back >= WINDOW || (seq == 0 && max >= RESTART_AFTER) {
+        let zero_restarts = if self.two_transports { max >= RESTART_AFTER } else { max > 0 };
+        if back >= WINDOW || (seq == 0 && zero_restarts) {
             // A restarted publisher counts from 0 again (through a bridge, or over zenoh,
             // nothing else tells a new publisher from the old one).
             self.stats.resets += 1;
@@ -185,12 +198,27 @@ mod tests {
     }
 
     #[test]
-    fn a_zero_after_the_stream_has_moved_on_is_a_restart() {
-        // Early on a 0 is a duplicate of the first message; past RESTART_AFTER it is a new
-        // publisher's first (a learner restarted behind a bridge, seq 300 -> 0).
-        let (s, v) = run(&[0, 1, 0]);
-        assert_eq!((v[2], s.duplicates, s.resets), (SeqVerdict::Duplicate, 1, 0));
-        let mut t = SeqTracker::new();
+    fn a_zero_after_a_higher_number_is_a_restart() {
+        // One transport: nothing comes twice, so a 0 is a new publisher's first message
+        // (a learner restarted behind a bridge, its trial events at seq 3 -> 0).
+        let (s, v) = run(&[0, 1, 2, 3, 0, 1]);
+        assert_eq!(
+            (v[4], v[5], s.duplicates, s.resets, s.received),
+            (SeqVerdict::Deliver, SeqVerdict::Deliver, 0, 1, 6)
+        );
+        // The very first message twice is still a duplicate.
+        let (s, v) = run(&[0, 0, 1]);
+        assert_eq!((v[1], s.duplicates, s.resets), (SeqVerdict::Duplicate, 1, 0));
+    }
+
+    #[test]
+    fn over_two_transports_a_zero_is_a_restart_only_past_restart_after() {
+        // Early on a 0 is the second copy of the first message; past RESTART_AFTER it is a
+        // new publisher's first (seq 300 -> 0).
+        let mut t = SeqTracker::for_two_transports();
+        let v: Vec<SeqVerdict> = [0, 1, 0].iter().map(|&s| t.observe(s)).collect();
+        assert_eq!((v[2], t.stats().duplicates, t.stats().resets), (SeqVerdict::Duplicate, 1, 0));
+        let mut t = SeqTracker::for_two_transports();
         for s in 0..=300 {
             t.observe(s);
         }
