@@ -167,18 +167,12 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
         // itself, writing its run folder; on a machine without the learner nobody else would
         // tell them the run is over).
         if procs.iter().any(|p| p.spec.kind == ProcessKind::Arena && p.done) {
-            let idle = |p: &Proc<'_>| {
-                p.child.is_some()
-                    && matches!(p.spec.kind, ProcessKind::Sensors | ProcessKind::TileMonitor | ProcessKind::MotorDriver)
-            };
+            let idle = |p: &Proc<'_>| p.child.is_some() && follows_the_clock(p.spec.kind);
             if procs.iter().any(idle) {
                 stop_where(&mut procs, opts.grace, idle);
-                for p in procs.iter_mut().filter(|p| p.child.is_none() && !p.done) {
-                    if matches!(p.spec.kind, ProcessKind::Sensors | ProcessKind::TileMonitor | ProcessKind::MotorDriver)
-                    {
-                        eprintln!("lcsbot: {} stopped (the arena has finished)", p.spec.name.get_ref());
-                        p.done = true;
-                    }
+                for p in procs.iter_mut().filter(|p| p.child.is_none() && !p.done && follows_the_clock(p.spec.kind)) {
+                    eprintln!("lcsbot: {} stopped (the arena has finished)", p.spec.name.get_ref());
+                    p.done = true;
                 }
             }
         }
@@ -243,6 +237,11 @@ fn spawn(p: &mut Proc<'_>, graph: &Path, run_dir: &Path, pass: &[String], resume
 
 /// SIGTERM to every running child (the learner last, so its final checkpoint sees the others
 /// stop first is not needed: order is reverse start order), then SIGKILL after the grace period.
+/// Processes that only act on the arena's clock (nothing left to do once it has finished).
+fn follows_the_clock(kind: ProcessKind) -> bool {
+    matches!(kind, ProcessKind::Sensors | ProcessKind::TileMonitor | ProcessKind::MotorDriver)
+}
+
 fn stop_all(procs: &mut [Proc<'_>], grace: Duration) {
     stop_where(procs, grace, |_| true)
 }

@@ -151,6 +151,11 @@ pub fn comm(pid: u32) -> String {
     std::fs::read_to_string(format!("/proc/{pid}/comm")).map(|s| s.trim().to_string()).unwrap_or_default()
 }
 
+/// The first child of `parent` whose command name starts with `name` (e.g. `lcsbot-learner`).
+pub fn child_named(parent: u32, name: &str) -> Option<u32> {
+    children_of(parent).into_iter().find(|&k| comm(k).starts_with(name))
+}
+
 /// Files in /dev/shm (and iceoryx2's temp folder) whose name contains `prefix`.
 pub fn shm_files(prefix: &str) -> Vec<PathBuf> {
     let mut out = Vec::new();

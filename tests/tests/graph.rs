@@ -119,9 +119,8 @@ fn a_hung_learner_stops_the_wheels_and_a_killed_one_resumes() {
     let child = spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", s.0.join("r").to_str().unwrap()]);
     let pid = child.id();
     let t0 = std::time::Instant::now();
-    let find_learner = || children_of(pid).into_iter().find(|&k| comm(k).starts_with("lcsbot-learner"));
     let learner = loop {
-        if let Some(k) = find_learner() {
+        if let Some(k) = child_named(pid, "lcsbot-learner") {
             break k;
         }
         assert!(t0.elapsed() < Duration::from_secs(60), "no learner process");
@@ -231,7 +230,7 @@ fn a_remote_learner_lost_over_zenoh_stops_the_wheels_and_the_run_goes_on() {
         assert!(t0.elapsed() < Duration::from_secs(120), "no checkpoint after calibration");
         std::thread::sleep(Duration::from_millis(20));
     }
-    let learner = children_of(l.id()).into_iter().find(|&k| comm(k).starts_with("lcsbot-learner")).expect("learner");
+    let learner = child_named(l.id(), "lcsbot-learner").expect("learner");
     signal(learner, libc::SIGKILL);
     let lo = wait_with_watchdog(l, LIMIT, "learner launcher");
     if !lo.status.success() {
@@ -322,10 +321,7 @@ fn a_learner_killed_before_its_first_checkpoint_calibrates_again() {
             all
         });
         rx.recv_timeout(Duration::from_secs(60)).expect("the graph did not come up");
-        let learner = children_of(child.id())
-            .into_iter()
-            .find(|&k| comm(k).starts_with("lcsbot-learner"))
-            .expect("learner process");
+        let learner = child_named(child.id(), "lcsbot-learner").expect("learner process");
         signal(learner, libc::SIGSTOP);
         let caught = !out_dir.join("checkpoint.lcsbot").is_file();
         signal(learner, if caught { libc::SIGKILL } else { libc::SIGCONT });
