@@ -97,6 +97,10 @@ enum LabCmd {
         /// empty runs folder).
         #[arg(long)]
         resume: bool,
+        /// Also keep every finished entry in this folder and, with --resume, look there
+        /// first (docs/reproduction-cache for the committed report).
+        #[arg(long)]
+        cache: Option<PathBuf>,
     },
 }
 
@@ -176,8 +180,8 @@ fn lab_cmd(cmd: LabCmd) -> Result<()> {
             println!("wrote {}", report.out_dir.display());
             Ok(())
         }
-        LabCmd::Report { out, runs, scale, scale_for, runs_dir, threads, quiet, only, resume } => {
-            report_cmd(&cat, out, runs, scale, &scale_for, runs_dir, threads, quiet, only, resume)
+        LabCmd::Report { out, runs, scale, scale_for, runs_dir, threads, quiet, only, resume, cache } => {
+            report_cmd(&cat, out, runs, scale, &scale_for, runs_dir, threads, quiet, only, resume, cache)
         }
     }
 }
@@ -194,6 +198,7 @@ fn report_cmd(
     quiet: bool,
     only: Option<String>,
     resume: bool,
+    cache: Option<PathBuf>,
 ) -> Result<()> {
     let mut sections = catalogue::report_sections();
     if let Some(o) = &only {
@@ -228,6 +233,7 @@ fn report_cmd(
         progress: &progress,
         command: format!("lcsbot {}", args.join(" ")),
         resume,
+        cache,
     };
     let md = lab::report::build(cat, &sections, &opts);
     bar.finish_and_clear();

@@ -16,8 +16,18 @@
 //! was asked: name, overrides, runs; and what came out). With [`ReportOptions::resume`] an
 //! experiment whose folder holds an entry for exactly the same request is not run again, so
 //! a report of several hours can be built over several sittings; the report says which
-//! experiments it reused. An unreadable entry is run again, never trusted. The request does
-//! not identify the code: after changing an algorithm, start from an empty runs folder.
+//! experiments it reused. An unreadable entry is run again, never trusted.
+//!
+//! The request also carries [`RESULTS_VERSION`], the version of what the experiments
+//! measure: a change that alters any experiment's numbers (an algorithm, a preset, a map, a
+//! reward rule) bumps it, and every entry of an older version is run again. A change that
+//! only makes the code faster keeps it, and must be checked to leave the per-trial records
+//! byte-identical.
+//!
+//! Entries can also be kept outside the (machine-local) runs folder: with
+//! [`ReportOptions::cache`] every finished entry is copied to `<cache>/<label>.json`, and a
+//! resumed report looks there first. `docs/reproduction-cache/` is that folder for the
+//! committed report, so a report longer than one sitting carries over between machines.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -101,6 +111,9 @@ pub struct ReportOptions<'a> {
     /// Reuse the results of experiments already run with the same request (see the module
     /// docs).
     pub resume: bool,
+    /// A folder that keeps a copy of every finished entry as `<label>.json`, read first when
+    /// resuming (see the module docs).
+    pub cache: Option<PathBuf>,
 }
 
 impl ReportOptions<'_> {
@@ -306,33 +319,48 @@ struct Done {
 /// The file a finished experiment leaves in its run folder for [`ReportOptions::resume`].
 pub const ENTRY_FILE: &str = "report-entry.json";
 
+/// The version of what the experiments measure, part of every report entry's request (see
+/// the module docs): bump it with any change that alters an experiment's numbers.
+pub const RESULTS_VERSION: u32 = 1;
+
 /// What was asked of an experiment: the key a cached result must match.
 fn request(label: &str, overrides: &[Override], runs: Option<usize>) -> Value {
     let o: Vec<String> = overrides.iter().map(|o| format!("{}={}", o.key, o.value)).collect();
-    serde_json::json!({ "experiment": label, "overrides": o, "runs": runs })
+    serde_json::json!({ "experiment": label, "overrides": o, "runs": runs, "results_version": RESULTS_VERSION })
 }
 
-/// A cached result for exactly `req`, if its run folder holds one that reads back whole.
-fn cached(dir: &std::path::Path, req: &Value) -> Option<(RunReport, f64)> {
-    let text = std::fs::read_to_string(dir.join(ENTRY_FILE)).ok()?;
+/// The cache file of the experiment labelled `label`.
+fn cache_file(cache: &std::path::Path, label: &str) -> PathBuf {
+    cache.join(format!("{label}.json"))
+}
+
+/// A cached result for exactly `req` from the entry file `file`, if it reads back whole.
+/// `run_dir` is the run folder the result refers to.
+fn cached(file: &std::path::Path, run_dir: &std::path::Path, req: &Value) -> Option<(RunReport, f64)> {
+    let text = std::fs::read_to_string(file).ok()?;
     let v: Value = serde_json::from_str(&text).ok()?;
     if v.get("request")? != req {
         return None;
     }
     let report = RunReport {
-        out_dir: dir.to_path_buf(),
+        out_dir: run_dir.to_path_buf(),
         summary_md: v.get("summary_md")?.as_str()?.to_string(),
         summary: v.get("summary")?.clone(),
     };
     Some((report, v.get("wall_s")?.as_f64()?))
 }
 
-fn save_entry(report: &RunReport, req: &Value, wall_s: f64) -> Result<(), LabError> {
+/// Writes the entry into the run folder and, when there is one, into the cache.
+fn save_entry(report: &RunReport, req: &Value, wall_s: f64, cache: Option<&std::path::Path>) -> Result<(), LabError> {
     let v = serde_json::json!({
         "request": req, "summary_md": report.summary_md, "summary": report.summary, "wall_s": wall_s
     });
-    let text = serde_json::to_string_pretty(&v).map_err(|e| LabError::Other(format!("report entry: {e}")))?;
-    Ok(crate::out::write_atomic(&report.out_dir.join(ENTRY_FILE), text.as_bytes())?)
+    let text = serde_json::to_string_pretty(&v).map_err(|e| LabError::Other(format!("report entry: {e}")))? + "\n";
+    crate::out::write_atomic(&report.out_dir.join(ENTRY_FILE), text.as_bytes())?;
+    if let (Some(cache), Some(label)) = (cache, req["experiment"].as_str()) {
+        crate::out::write_atomic(&cache_file(cache, label), text.as_bytes())?;
+    }
+    Ok(())
 }
 
 /// Runs every experiment of `sections` and returns the Markdown report.
@@ -373,7 +401,12 @@ pub fn build(
                 progress: &progress,
             };
             let req = request(&name, &ro.overrides, ro.runs);
-            let hit = if opts.resume { cached(&ro.out_dir, &req) } else { None };
+            let hit = if opts.resume {
+                let from_cache = opts.cache.as_deref().and_then(|c| cached(&cache_file(c, &name), &ro.out_dir, &req));
+                from_cache.or_else(|| cached(&ro.out_dir.join(ENTRY_FILE), &ro.out_dir, &req))
+            } else {
+                None
+            };
             let reused = hit.is_some();
             let (report, wall_s) = match hit {
                 Some(h) => h,
@@ -381,7 +414,7 @@ pub fn build(
                     let t = Instant::now();
                     let report = exp.run(&ro)?;
                     let wall_s = t.elapsed().as_secs_f64();
-                    save_entry(&report, &req, wall_s)?;
+                    save_entry(&report, &req, wall_s, opts.cache.as_deref())?;
                     (report, wall_s)
                 }
             };
@@ -556,6 +589,7 @@ mod tests {
             progress: &progress,
             command: "test".into(),
             resume,
+            cache: None,
         };
         let first = build(&cat, &sections, &opts(true, 1.0)).unwrap();
         assert!(first.contains("run 1") && !first.contains("Resumed:"), "{first}");
@@ -569,6 +603,46 @@ mod tests {
         std::fs::write(dir.join("counting").join(ENTRY_FILE), "{\"request\": ").unwrap();
         assert!(build(&cat, &sections, &opts(true, 0.5)).unwrap().contains("run 4"));
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_cache_folder_carries_entries_to_an_empty_runs_folder() {
+        let base = std::env::temp_dir().join(format!("lcsbot-report-cache-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&base);
+        let cache = base.join("cache");
+        let cat: Vec<Box<dyn Experiment>> = vec![Box::new(Counting(Default::default()))];
+        let render: Render = |r| r.summary_md.clone();
+        let sections = vec![Section {
+            title: "T".into(),
+            intro: String::new(),
+            entries: vec![Entry { experiment: "counting".into(), note: String::new(), render }],
+            comparisons: vec![],
+        }];
+        let progress = |_: &str, _: usize, _: usize| {};
+        let opts = |runs_dir: &str| ReportOptions {
+            runs: Some(2),
+            scale: 1.0,
+            scale_for: vec![],
+            runs_dir: base.join(runs_dir),
+            threads: 1,
+            progress: &progress,
+            command: "test".into(),
+            resume: true,
+            cache: Some(cache.clone()),
+        };
+        assert!(build(&cat, &sections, &opts("a")).unwrap().contains("run 1"));
+        let file = cache.join("counting.json");
+        let text = std::fs::read_to_string(&file).unwrap();
+        assert!(text.contains(&format!("\"results_version\": {RESULTS_VERSION}")), "{text}");
+        // Another machine: empty runs folder, same cache: reused.
+        let other = build(&cat, &sections, &opts("b")).unwrap();
+        assert!(other.contains("run 1") && other.contains("Resumed: 1 of 1"), "{other}");
+        // An entry of another results version is run again.
+        std::fs::write(&file, text.replace("\"results_version\": 1", "\"results_version\": 0")).unwrap();
+        let _ = std::fs::remove_dir_all(base.join("a"));
+        let _ = std::fs::remove_dir_all(base.join("b"));
+        assert!(build(&cat, &sections, &opts("c")).unwrap().contains("run 2"));
+        let _ = std::fs::remove_dir_all(&base);
     }
 
     #[test]

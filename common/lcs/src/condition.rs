@@ -67,6 +67,18 @@ pub trait Condition:
     }
     /// Whether the condition matches `x` (lengths are checked by the systems).
     fn matches(&self, x: &Self::Input) -> bool;
+    /// A small copy of the part of the condition that decides most matches. The accuracy-based
+    /// core keeps one per classifier in a dense array beside the population, so forming
+    /// \[M\] reads a few bytes per classifier instead of the whole classifier.
+    type Key: Copy + fmt::Debug + PartialEq + Send + 'static;
+    /// This condition's key. Conditions that are equal have equal keys.
+    fn key(&self) -> Self::Key;
+    /// Whether the key alone decides every match of its condition ([`Self::key_may_match`]
+    /// is then exactly [`Self::matches`]).
+    fn key_decides(key: &Self::Key) -> bool;
+    /// `false` when the condition of this key cannot match `x`; when the key decides, exactly
+    /// whether it matches.
+    fn key_may_match(key: &Self::Key, x: &Self::Input) -> bool;
     /// A new condition matching `x`.
     fn cover(x: &Self::Input, ops: &OperatorParams, rng: &mut Rng) -> Self;
     /// A random condition of `len` positions (initial populations).
@@ -290,6 +302,15 @@ impl fmt::Display for Ternary {
     }
 }
 
+/// The first word of a [`Ternary`] condition (positions 0-63), which decides every match of
+/// an input of up to 64 bits, and whether there are more words.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TernaryKey {
+    care0: u64,
+    value0: u64,
+    long: bool,
+}
+
 impl Condition for Ternary {
     fn is_valid(&self) -> bool {
         let len = self.len as usize;
@@ -312,6 +333,20 @@ impl Condition for Ternary {
     type Input = BitInput;
     type Owned = BitInput;
     const KIND: &'static str = "ternary";
+    type Key = TernaryKey;
+
+    #[inline]
+    fn key(&self) -> TernaryKey {
+        TernaryKey { care0: self.care0, value0: self.value0, long: !self.rest.is_empty() }
+    }
+    #[inline]
+    fn key_decides(key: &TernaryKey) -> bool {
+        !key.long
+    }
+    #[inline]
+    fn key_may_match(key: &TernaryKey, x: &BitInput) -> bool {
+        (x.words[0] ^ key.value0) & key.care0 == 0
+    }
 
     fn input_len(x: &BitInput) -> usize {
         x.len()
@@ -472,6 +507,15 @@ impl Condition for Interval {
     type Input = [f64];
     type Owned = Vec<f64>;
     const KIND: &'static str = "interval";
+    type Key = ();
+
+    fn key(&self) {}
+    fn key_decides(_key: &()) -> bool {
+        false
+    }
+    fn key_may_match(_key: &(), _x: &[f64]) -> bool {
+        true
+    }
 
     fn input_len(x: &[f64]) -> usize {
         x.len()

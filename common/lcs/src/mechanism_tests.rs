@@ -1,14 +1,14 @@
 //! Mechanism tests with hand-computed values (crate-internal access).
 
-use rand::SeedableRng;
+use rand::{Rng as _, SeedableRng};
 
 use crate::api::{Decision, EndReason, Event, Learner, Mode, StepLearner, TemporalLearner};
-use crate::condition::{BitInput, Condition, Interval, Rng, Ternary};
+use crate::condition::{BitInput, Condition, Interval, OperatorParams, Rng, Ternary};
 use crate::config::{Explore, TcsConfig, XcsConfig, XtcsConfig, ZcsConfig};
 use crate::sets::Set;
 use crate::xcs_core::{XClassifier, XcsCore, XcsParams};
 use crate::zcs_core::ZClassifier;
-use crate::{Tcs, Xtcs, Zcs};
+use crate::{Tcs, Xcs, Xtcs, Zcs};
 
 fn close(a: f64, b: f64) {
     assert!((a - b).abs() < 1e-9 * (1.0 + b.abs()), "{a} != {b}");
@@ -567,4 +567,77 @@ fn population_smaller_than_theta_mna_is_a_config_error() {
     assert!(c.is_valid());
     c.p.theta_mna = 3;
     assert!(!c.is_valid());
+}
+
+#[test]
+fn a_ternary_key_decides_exactly_the_matches_of_short_inputs_and_never_rejects_a_match() {
+    let ops = OperatorParams { p_hash: 0.5, c_max: 0.1, mu: 0.04, mutation_step: 0.1 };
+    let mut rng = Rng::seed_from_u64(11);
+    for len in [1usize, 4, 24, 63, 64, 65, 130] {
+        for _ in 0..400 {
+            let t = Ternary::random(len, &ops, &mut rng);
+            let bits: Vec<bool> = (0..len).map(|_| rng.random::<bool>()).collect();
+            // Half the inputs are made to match, or nearly every long one would miss.
+            let x = if rng.random::<bool>() {
+                BitInput::from_bools(&bits)
+            } else {
+                let b: Vec<bool> = (0..len).map(|i| t.get(i).unwrap_or(bits[i])).collect();
+                BitInput::from_bools(&b)
+            };
+            let key = t.key();
+            assert_eq!(Ternary::key_decides(&key), len <= 64, "len {len}");
+            let (may, is) = (Ternary::key_may_match(&key, &x), t.matches(&x));
+            if Ternary::key_decides(&key) {
+                assert_eq!(may, is, "{t} on {x:?}");
+            } else {
+                assert!(may || !is, "the key rejected a match: {t} on {x:?}");
+            }
+        }
+    }
+}
+
+/// [M] by the definition: every classifier whose condition matches.
+fn brute_match(c: &XcsCore<Ternary>, x: &BitInput) -> Vec<u32> {
+    (0..c.pop.len() as u32).filter(|&i| c.pop[i as usize].cond.matches(x)).collect()
+}
+
+#[test]
+fn the_match_set_follows_every_change_of_the_population() {
+    // Inputs longer than one word exercise the keys that do not decide alone.
+    for len in [6usize, 70] {
+        let cfg = XcsConfig { n: 60, theta_mna: 1, ..Default::default() };
+        let mut c = XcsCore::new(XcsParams::from_xcs(&cfg, 2), 2, len, Rng::seed_from_u64(5));
+        let mut rng = Rng::seed_from_u64(6);
+        let ops = OperatorParams { p_hash: 0.6, c_max: 0.1, mu: 0.04, mutation_step: 0.1 };
+        for step in 0..300 {
+            let bits: Vec<bool> = (0..len).map(|_| rng.random::<bool>()).collect();
+            let x = BitInput::from_bools(&bits);
+            c.match_set(&x);
+            let mut got = c.sets.m.clone();
+            got.sort_unstable();
+            assert_eq!(got, brute_match(&c, &x), "len {len}, step {step}");
+            for a in 0..2 {
+                let advocated = got.iter().any(|&i| c.pop[i as usize].action == a as u32);
+                assert_eq!(c.present[a], advocated, "present[{a}] at step {step}");
+            }
+            // Grow and shrink the population the way the GA does: insert (merging into an
+            // identical classifier) and delete down to N.
+            let cond = Ternary::random(len, &ops, &mut rng);
+            let action = rng.random_range(0..2u32);
+            c.micro += 1;
+            c.insert(XClassifier { cond, action, p: 10.0, eps: 0.0, f: 0.01, exp: 0, ts: 0, as_size: 1.0, n: 1 });
+            c.enforce_size();
+            assert!(c.is_valid());
+        }
+    }
+}
+
+#[test]
+fn a_condition_edited_through_the_test_hook_is_matched_as_edited() {
+    let mut x: Xcs = Xcs::new(XcsConfig { n: 10, theta_mna: 1, ..Default::default() }, 1, 4, 1).unwrap();
+    x.insert_classifier(xcl("1111", 0, 10.0, 0.0, 0.1, 0, 1, 1.0));
+    let input = BitInput::parse("0000").unwrap();
+    assert_eq!(x.match_only(&input), 0);
+    x.population_mut()[0].cond = Ternary::parse("0###").unwrap();
+    assert_eq!(x.match_only(&input), 1, "a stale match key hid the edited condition");
 }

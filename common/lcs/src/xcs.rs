@@ -129,7 +129,7 @@ impl<C: Condition> Xcs<C> {
     #[doc(hidden)]
     pub fn insert_classifier(&mut self, cl: XClassifier<C>) {
         self.core.micro += cl.n as u64;
-        self.core.pop.push(cl);
+        self.core.push(cl);
         self.core.sets = Default::default();
         self.core.enforce_size();
     }
@@ -137,6 +137,7 @@ impl<C: Condition> Xcs<C> {
     #[doc(hidden)]
     pub fn population_mut(&mut self) -> &mut Vec<XClassifier<C>> {
         self.core.sets = Default::default();
+        self.core.population_edited();
         &mut self.core.pop
     }
     /// Test hook: recount the summed numerosity after editing by hand.
@@ -158,14 +159,8 @@ impl<C: Condition> Xcs<C> {
     /// Benchmark hook: forms \[M\] for `x` without covering; returns its size.
     #[doc(hidden)]
     pub fn match_only(&mut self, x: &C::Input) -> usize {
-        let m = &mut self.core.sets.m;
-        m.clear();
-        for (i, cl) in self.core.pop.iter().enumerate() {
-            if cl.cond.matches(x) {
-                m.push(i as u32);
-            }
-        }
-        m.len()
+        self.core.scan(x);
+        self.core.sets.m.len()
     }
 
     /// Saves the whole state (population, sets, counters, RNG, config).

@@ -144,6 +144,15 @@ impl XcsParams {
 /// Index of a roulette draw over `weights` (uniform if they sum to <= 0).
 pub(crate) fn roulette(rng: &mut Rng, weights: impl Iterator<Item = f64> + Clone) -> usize {
     let total: f64 = weights.clone().map(|w| w.max(0.0)).sum();
+    roulette_over(rng, weights, total)
+}
+
+/// [`roulette`] over a slice whose total (the sum of `w.max(0.0)` in order) is known.
+pub(crate) fn roulette_with_total(rng: &mut Rng, weights: &[f64], total: f64) -> usize {
+    roulette_over(rng, weights.iter().copied(), total)
+}
+
+fn roulette_over(rng: &mut Rng, weights: impl Iterator<Item = f64>, total: f64) -> usize {
     if total <= 0.0 || !total.is_finite() {
         let count = weights.count();
         return rng.random_range(0..count.max(1));
@@ -233,6 +242,31 @@ pub(crate) fn deletion_vote<C: Condition>(p: &XcsParams, cl: &XClassifier<C>, me
     }
 }
 
+/// The match key ([`Condition::key`]) and action of every classifier, in step with the
+/// population: forming \[M\] and looking for an identical classifier scan this dense array
+/// instead of the classifiers. It is a cache: not saved, rebuilt whenever it is out of step
+/// (after a load, or a test hook that edits the population), and never part of equality.
+#[derive(Clone, Debug)]
+pub(crate) struct KeyCache<K> {
+    keys: Vec<(K, u32)>,
+    /// Set when the population may have been edited in place.
+    stale: bool,
+    /// Whether every key decides its matches alone (false may be pessimistic after removals).
+    all_decide: bool,
+}
+
+impl<K> Default for KeyCache<K> {
+    fn default() -> Self {
+        Self { keys: Vec::new(), stale: false, all_decide: true }
+    }
+}
+
+impl<K> PartialEq for KeyCache<K> {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
 /// The accuracy-based core.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound = "C: Condition")]
@@ -254,6 +288,11 @@ pub(crate) struct XcsCore<C: Condition> {
     /// Scratch for deletion votes; always empty between calls.
     #[serde(skip)]
     pub votes: Vec<f64>,
+    /// Scratch for what each vote is made of (as x n, micro fitness, experienced).
+    #[serde(skip)]
+    vote_parts: Vec<(f64, f64, bool)>,
+    #[serde(skip)]
+    keys: KeyCache<C::Key>,
 }
 
 impl<C: Condition> XcsCore<C> {
@@ -272,24 +311,100 @@ impl<C: Condition> XcsCore<C> {
             present: vec![false; n_actions],
             rec: StepRecord::default(),
             votes: Vec::new(),
+            vote_parts: Vec::new(),
+            keys: KeyCache::default(),
         }
+    }
+
+    /// Whether the key cache is in step with the population.
+    fn keys_in_step(&self) -> bool {
+        !self.keys.stale && self.keys.keys.len() == self.pop.len()
+    }
+
+    /// Rebuilds the key cache if it is out of step.
+    fn refresh_keys(&mut self) {
+        if !self.keys_in_step() {
+            self.keys.keys.clear();
+            self.keys.keys.extend(self.pop.iter().map(|c| (c.cond.key(), c.action)));
+            self.keys.stale = false;
+            self.keys.all_decide = self.keys.keys.iter().all(|(k, _)| C::key_decides(k));
+        }
+    }
+
+    /// Marks the key cache out of step (the population was handed out mutably).
+    pub fn population_edited(&mut self) {
+        self.keys.stale = true;
+    }
+
+    /// Appends a classifier to the population (numerosity is the caller's to count).
+    pub fn push(&mut self, cl: XClassifier<C>) {
+        if self.keys_in_step() {
+            let key = cl.cond.key();
+            self.keys.all_decide &= C::key_decides(&key);
+            self.keys.keys.push((key, cl.action));
+        }
+        self.pop.push(cl);
+    }
+
+    /// Removes classifier `i` (the last one takes its index; sets are patched).
+    fn remove(&mut self, i: usize) {
+        if self.keys_in_step() {
+            self.keys.keys.swap_remove(i);
+        }
+        remove_at(&mut self.pop, &mut self.sets, i);
     }
 
     fn could_subsume(&self, cl: &XClassifier<C>) -> bool {
         cl.exp > self.p.theta_sub && cl.eps < self.p.eps0
     }
 
+    /// Fills \[M\] with the classifiers matching `x` and `present` with their actions (no
+    /// covering).
+    pub fn scan(&mut self, x: &C::Input) {
+        self.refresh_keys();
+        // Branch-free on the outcome (which is data, and would be mispredicted often):
+        // every index is written, and the length moves on only for a match. The actions
+        // present gather in a register mask (actions 0-63), not in memory, so iterations do
+        // not wait on each other's stores.
+        let (keys, pop) = (&self.keys.keys, &self.pop);
+        let m = &mut self.sets.m;
+        m.clear();
+        m.resize(keys.len(), 0);
+        let buf = &mut m[..];
+        let mut len = 0;
+        let mut mask = 0u64;
+        if self.keys.all_decide {
+            for (i, (key, action)) in keys.iter().enumerate() {
+                let hit = C::key_may_match(key, x);
+                buf[len] = i as u32;
+                len += hit as usize;
+                mask |= (hit as u64) << (action & 63);
+            }
+        } else {
+            for (i, (key, action)) in keys.iter().enumerate() {
+                let hit = C::key_may_match(key, x) && (C::key_decides(key) || pop[i].cond.matches(x));
+                buf[len] = i as u32;
+                len += hit as usize;
+                mask |= (hit as u64) << (action & 63);
+            }
+        }
+        m.truncate(len);
+        if self.n_actions <= 64 {
+            for (a, p) in self.present.iter_mut().enumerate() {
+                *p = mask >> a & 1 == 1;
+            }
+        } else {
+            self.present.iter_mut().for_each(|b| *b = false);
+            for &i in m.iter() {
+                self.present[self.keys.keys[i as usize].1 as usize] = true;
+            }
+        }
+    }
+
     /// Forms \[M\] for `x`, covering until `theta_mna` actions are present.
     pub fn match_set(&mut self, x: &C::Input) {
         loop {
-            self.sets.m.clear();
-            self.present.iter_mut().for_each(|b| *b = false);
-            for (i, cl) in self.pop.iter().enumerate() {
-                if cl.cond.matches(x) {
-                    self.sets.m.push(i as u32);
-                    self.present[cl.action as usize] = true;
-                }
-            }
+            self.scan(x);
             let distinct = self.present.iter().filter(|&&b| b).count();
             if distinct >= self.p.theta_mna {
                 return;
@@ -313,7 +428,7 @@ impl<C: Condition> XcsCore<C> {
                     }
                 }
                 let cond = C::cover(x, &ops, &mut self.rng);
-                self.pop.push(XClassifier {
+                self.push(XClassifier {
                     cond,
                     action: a as u32,
                     p: self.p.p_i,
@@ -485,7 +600,7 @@ impl<C: Condition> XcsCore<C> {
             self.pop[b].n += n;
             self.rec.as_subsumed += n;
             // Numerosity moves to the subsumer: the micro count is unchanged.
-            remove_at(&mut self.pop, &mut self.sets, v as usize);
+            self.remove(v as usize);
         }
     }
 
@@ -601,11 +716,13 @@ impl<C: Condition> XcsCore<C> {
 
     /// Adds a classifier (numerosity already counted in `micro`), merging
     /// into an identical one (same condition and action) if present.
-    fn insert(&mut self, c: XClassifier<C>) {
-        if let Some(same) = self.pop.iter_mut().find(|o| o.action == c.action && o.cond == c.cond) {
-            same.n += c.n;
-        } else {
-            self.pop.push(c);
+    pub(crate) fn insert(&mut self, c: XClassifier<C>) {
+        self.refresh_keys();
+        let key = (c.cond.key(), c.action);
+        let same = self.keys.keys.iter().enumerate().position(|(i, k)| *k == key && self.pop[i].cond == c.cond);
+        match same {
+            Some(i) => self.pop[i].n += c.n,
+            None => self.push(c),
         }
     }
 
@@ -622,20 +739,36 @@ impl<C: Condition> XcsCore<C> {
     }
 
     fn delete_one(&mut self) {
-        let sum_f: f64 = self.pop.iter().map(|c| c.f).sum();
+        // One pass over the classifiers gathers what the votes need (and the fitness sum);
+        // the votes are then computed from that dense copy, with the roulette's total in
+        // the same pass. Every figure is computed as in [`deletion_vote`] and [`roulette`],
+        // in the same order, so the draw is the same.
+        let mut parts = std::mem::take(&mut self.vote_parts);
+        let mut sum_f = 0.0;
+        parts.extend(self.pop.iter().map(|c| {
+            sum_f += c.f;
+            (c.as_size * c.n as f64, c.f / c.n as f64, c.exp > self.p.theta_del)
+        }));
         let mean_f = sum_f / self.micro as f64;
-        // Votes computed once into a reused buffer, then the roulette.
+        let limit = self.p.delta * mean_f;
         let mut votes = std::mem::take(&mut self.votes);
-        votes.extend(self.pop.iter().map(|c| deletion_vote(&self.p, c, mean_f)));
-        let k = roulette(&mut self.rng, votes.iter().copied());
+        let mut total = 0.0;
+        votes.extend(parts.iter().map(|&(vote, micro_f, experienced)| {
+            let v = if experienced && micro_f < limit { vote * mean_f / micro_f } else { vote };
+            total += v.max(0.0);
+            v
+        }));
+        let k = roulette_with_total(&mut self.rng, &votes, total);
         votes.clear();
+        parts.clear();
         self.votes = votes;
+        self.vote_parts = parts;
         self.rec.deletions += 1;
         self.micro -= 1;
         if self.pop[k].n > 1 {
             self.pop[k].n -= 1;
         } else {
-            remove_at(&mut self.pop, &mut self.sets, k);
+            self.remove(k);
         }
     }
 

@@ -100,7 +100,7 @@ impl<C: Condition> Xtcs<C> {
     #[doc(hidden)]
     pub fn insert_classifier(&mut self, cl: XClassifier<C>) {
         self.core.micro += cl.n as u64;
-        self.core.pop.push(cl);
+        self.core.push(cl);
         self.core.sets = Default::default();
         self.core.enforce_size();
     }
