@@ -88,12 +88,12 @@ struct Row {
 
 fn print_rows(rows: &[Row]) {
     println!(
-        "{:<44} {:>9} {:>9} {:>10} | {:>9} {:>9} {:>10}",
+        "{:<50} {:>9} {:>9} {:>10} | {:>9} {:>9} {:>10}",
         "case (µs)", "rt p50", "rt p99", "rt max", "1way p50", "1way p99", "1way max"
     );
     for r in rows {
         println!(
-            "{:<44} {:>9.2} {:>9.2} {:>10.1} | {:>9.2} {:>9.2} {:>10.1}",
+            "{:<50} {:>9.2} {:>9.2} {:>10.1} | {:>9.2} {:>9.2} {:>10.1}",
             r.name, r.rt.p50, r.rt.p99, r.rt.max, r.ow.p50, r.ow.p99, r.ow.max
         );
     }
@@ -103,10 +103,28 @@ fn sample(i: u64) -> SensorSample {
     SensorSample { header: Header::new(i, 0), ldr_ohm: [i as f32, 1.0, 2.0], ..Default::default() }
 }
 
-/// Ping-pong over our API; `spin`: poll with `try_recv` instead of sleeping.
+/// Ping-pong over our API (`Shared` ports); `spin`: poll with `try_recv` instead of sleeping.
 fn ours(name: &str, bus: &Bus, topic: &str, n: usize, spin: bool) -> Row {
-    let mut tx = bus.publisher::<SensorSample>(&format!("{topic}/ping")).unwrap();
-    let mut rx = bus.subscriber::<SensorSample>(&format!("{topic}/pong")).unwrap();
+    let tx = bus.publisher::<SensorSample>(&format!("{topic}/ping")).unwrap();
+    let rx = bus.subscriber::<SensorSample>(&format!("{topic}/pong")).unwrap();
+    ping_pong(name, tx, rx, n, spin)
+}
+
+/// As [`ours`] with `Local` ports (the single-thread flavour).
+fn ours_local(name: &str, bus: &Bus, topic: &str, n: usize, spin: bool) -> Row {
+    let local = bus.local();
+    let tx = local.publisher::<SensorSample>(&format!("{topic}/ping")).unwrap();
+    let rx = local.subscriber::<SensorSample>(&format!("{topic}/pong")).unwrap();
+    ping_pong(name, tx, rx, n, spin)
+}
+
+fn ping_pong<F: bus::Flavour>(
+    name: &str,
+    mut tx: bus::Publisher<SensorSample, F>,
+    mut rx: bus::Subscriber<SensorSample, F>,
+    n: usize,
+    spin: bool,
+) -> Row {
     assert!(tx.wait_for_subscribers(Duration::from_secs(30)), "{name}: no peer");
     let (mut rt, mut ow) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for i in 0..(n + WARMUP) as u64 {
@@ -257,7 +275,7 @@ fn throughput(name: &str, mut pc: BusConfig, mut sc: BusConfig, n: usize) -> Str
     let dt = t0.elapsed().as_secs_f64();
     let _ = child.wait();
     assert!(result.contains(&format!("received={n} ")), "{name}: {result}");
-    format!("{name:<44} {:>10.0} msg/s ({n} samples, none lost)", n as f64 / dt)
+    format!("{name:<50} {:>10.0} msg/s ({n} samples, none lost)", n as f64 / dt)
 }
 
 fn main() {
@@ -275,8 +293,13 @@ fn main() {
     }
     {
         let c = cfg("b", Backend::Iceoryx2);
+        let _peer = Peer::spawn("echo-spin", "bench", n + WARMUP, &c, &[("BUS_LOCAL", "1")]);
+        rows.push(ours_local("bus iceoryx2 local, busy-poll (SensorSample)", &Bus::new(c).unwrap(), "bench", n, true));
+    }
+    {
+        let c = cfg("b2", Backend::Iceoryx2);
         let _peer = Peer::spawn("echo-spin", "bench", n + WARMUP, &c, &[]);
-        rows.push(ours("bus iceoryx2, busy-poll (SensorSample)", &Bus::new(c).unwrap(), "bench", n, true));
+        rows.push(ours("bus iceoryx2 shared, busy-poll (SensorSample)", &Bus::new(c).unwrap(), "bench", n, true));
     }
     // iceoryx2, event wake-up.
     {
@@ -286,8 +309,19 @@ fn main() {
     }
     {
         let c = cfg("d", Backend::Iceoryx2);
+        let _peer = Peer::spawn("echo", "bench", n + WARMUP, &c, &[("BUS_LOCAL", "1")]);
+        rows.push(ours_local(
+            "bus iceoryx2 local, event wake-up (SensorSample)",
+            &Bus::new(c).unwrap(),
+            "bench",
+            n,
+            false,
+        ));
+    }
+    {
+        let c = cfg("d2", Backend::Iceoryx2);
         let _peer = Peer::spawn("echo", "bench", n + WARMUP, &c, &[]);
-        rows.push(ours("bus iceoryx2, event wake-up (SensorSample)", &Bus::new(c).unwrap(), "bench", n, false));
+        rows.push(ours("bus iceoryx2 shared, event wake-up (SensorSample)", &Bus::new(c).unwrap(), "bench", n, false));
     }
     // zenoh, peer to peer over loopback TCP.
     {
@@ -332,9 +366,12 @@ fn main() {
     };
     println!();
     println!(
-        "overhead of our API at rt p50: iceoryx2 busy-poll {}, iceoryx2 event {}, zenoh {}",
-        ratio("bus iceoryx2, busy", "raw iceoryx2, busy"),
-        ratio("bus iceoryx2, event", "raw iceoryx2, event"),
+        "overhead of our API at rt p50: iceoryx2 busy-poll {} (local ports; shared {}), iceoryx2 event {} \
+         (local; shared {}), zenoh {}",
+        ratio("bus iceoryx2 local, busy", "raw iceoryx2, busy"),
+        ratio("bus iceoryx2 shared, busy", "raw iceoryx2, busy"),
+        ratio("bus iceoryx2 local, event", "raw iceoryx2, event"),
+        ratio("bus iceoryx2 shared, event", "raw iceoryx2, event"),
         ratio("bus zenoh", "raw zenoh")
     );
     if let (Some(b), Some(z)) = (by("bus iceoryx2 → bridge"), by("bus zenoh")) {

@@ -165,12 +165,13 @@ impl Bridge {
                 inproc: None,
                 iox: None,
                 zenoh: Some(ZPub::new(&bus.zenoh()?, topic, bus.config().when_full, true)?),
+                _flavour: std::marker::PhantomData,
             };
             let (stop, c) = (self.stop.clone(), self.counters.clone());
             self.threads.push(spawn(topic, "to-zenoh", move || forward(sub, zpub, &stop, &c.to_zenoh, &c.errors))?);
         }
         if let Some(iox_pub) = iox_pub {
-            let sub = bus.subscriber_impl::<M>(topic, Backend::Zenoh, true)?;
+            let sub = bus.subscriber_impl::<M, crate::Shared>(bus, topic, Backend::Zenoh, true)?;
             let (stop, c) = (self.stop.clone(), self.counters.clone());
             self.threads
                 .push(spawn(topic, "from-zenoh", move || forward(sub, iox_pub, &stop, &c.from_zenoh, &c.errors))?);

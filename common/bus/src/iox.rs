@@ -8,8 +8,12 @@
 //! notification when the listener has drained the previous one, so a busy-polling subscriber
 //! costs the publisher a few atomics per sample, not a syscall.
 //!
-//! Ports use `ipc_threadsafe::Service` so a [`crate::Publisher`] / [`crate::Subscriber`] can be
-//! moved to another thread; the cost is an uncontended lock per call.
+//! Ports are generic over the iceoryx2 service flavour: [`crate::Shared`] ports use
+//! `ipc_threadsafe::Service` so they can be moved to another thread (the cost is an
+//! uncontended lock per call); [`crate::Local`] ports use `ipc::Service`, without the lock,
+//! and stay on the thread that made them. The flavour is a property of this process's
+//! handles only: the shared memory is the same, so ports of both flavours talk to each other,
+//! in one process or across processes.
 
 use crate::config::{BusConfig, WhenFull};
 use crate::{BusError, Payload};
@@ -22,8 +26,11 @@ use iceoryx2::prelude::*;
 use iceoryx2::service::port_factory::publish_subscribe::PortFactory as PubSubFactory;
 use std::time::Duration;
 
-/// The iceoryx2 service flavour of our ports.
+/// The iceoryx2 service flavour of [`crate::Shared`] ports (and of the wakers).
 pub(crate) type Svc = ipc_threadsafe::Service;
+
+/// An iceoryx2 service flavour.
+pub(crate) use iceoryx2::service::Service as Flavoured;
 
 /// Identity of an iceoryx2 publisher (to recognise samples a bridge injected itself).
 pub(crate) type OriginId = iceoryx2::identifiers::UniquePublisherId;
@@ -39,8 +46,8 @@ pub(crate) fn iox_config(prefix: &str) -> Result<iceoryx2::config::Config, BusEr
     Ok(config)
 }
 
-/// Creates the node a bus uses for all its iceoryx2 ports.
-pub(crate) fn create_node(cfg: &BusConfig) -> Result<Node<Svc>, BusError> {
+/// Creates the node a bus uses for all its iceoryx2 ports of flavour `S`.
+pub(crate) fn create_node<S: Flavoured>(cfg: &BusConfig) -> Result<Node<S>, BusError> {
     let config = iox_config(&cfg.iceoryx2.prefix)?;
     let name = NodeName::new(&cfg.node_name).map_err(|e| err("-", "node name", e))?;
     NodeBuilder::new()
@@ -48,7 +55,7 @@ pub(crate) fn create_node(cfg: &BusConfig) -> Result<Node<Svc>, BusError> {
         .config(&config)
         // Signals belong to the application (ctrlc in the binaries), not to iceoryx2.
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<Svc>()
+        .create::<S>()
         .map_err(|e| err("-", "create node", e))
 }
 
@@ -97,12 +104,16 @@ pub fn cleanup(prefix: &str) -> Result<CleanupReport, BusError> {
 const NOTIFIER_CREATED: usize = 1;
 
 /// The two services of one topic.
-struct TopicServices<M: Payload> {
-    data: PubSubFactory<Svc, M, ()>,
-    wake: iceoryx2::service::port_factory::event::PortFactory<Svc>,
+struct TopicServices<M: Payload, S: Flavoured> {
+    data: PubSubFactory<S, M, ()>,
+    wake: iceoryx2::service::port_factory::event::PortFactory<S>,
 }
 
-fn open_services<M: Payload>(node: &Node<Svc>, cfg: &BusConfig, service: &str) -> Result<TopicServices<M>, BusError> {
+fn open_services<M: Payload, S: Flavoured>(
+    node: &Node<S>,
+    cfg: &BusConfig,
+    service: &str,
+) -> Result<TopicServices<M, S>, BusError> {
     let ic = &cfg.iceoryx2;
     let name = ServiceName::new(service).map_err(|e| err(service, "service name", e))?;
     let data = node
@@ -134,16 +145,16 @@ fn open_services<M: Payload>(node: &Node<Svc>, cfg: &BusConfig, service: &str) -
 }
 
 /// Publisher half of an iceoryx2 topic.
-pub(crate) struct IoxPub<M: Payload> {
+pub(crate) struct IoxPub<M: Payload, S: Flavoured> {
     topic: String,
-    publisher: Publisher<Svc, M, ()>,
-    notifier: Notifier<Svc>,
-    services: TopicServices<M>,
+    publisher: Publisher<S, M, ()>,
+    notifier: Notifier<S>,
+    services: TopicServices<M, S>,
 }
 
-impl<M: Payload> IoxPub<M> {
-    pub(crate) fn new(node: &Node<Svc>, cfg: &BusConfig, service: &str) -> Result<Self, BusError> {
-        let services = open_services::<M>(node, cfg, service)?;
+impl<M: Payload, S: Flavoured> IoxPub<M, S> {
+    pub(crate) fn new(node: &Node<S>, cfg: &BusConfig, service: &str) -> Result<Self, BusError> {
+        let services = open_services::<M, S>(node, cfg, service)?;
         let strategy = match cfg.when_full {
             WhenFull::DropOldest => BackpressureStrategy::DiscardData,
             WhenFull::Block => BackpressureStrategy::RetryUntilDelivered,
@@ -185,16 +196,16 @@ impl<M: Payload> IoxPub<M> {
 }
 
 /// Subscriber half of an iceoryx2 topic.
-pub(crate) struct IoxSub<M: Payload> {
+pub(crate) struct IoxSub<M: Payload, S: Flavoured> {
     topic: String,
-    subscriber: Subscriber<Svc, M, ()>,
-    listener: Listener<Svc>,
-    _services: TopicServices<M>,
+    subscriber: Subscriber<S, M, ()>,
+    listener: Listener<S>,
+    _services: TopicServices<M, S>,
 }
 
-impl<M: Payload> IoxSub<M> {
-    pub(crate) fn new(node: &Node<Svc>, cfg: &BusConfig, service: &str) -> Result<Self, BusError> {
-        let services = open_services::<M>(node, cfg, service)?;
+impl<M: Payload, S: Flavoured> IoxSub<M, S> {
+    pub(crate) fn new(node: &Node<S>, cfg: &BusConfig, service: &str) -> Result<Self, BusError> {
+        let services = open_services::<M, S>(node, cfg, service)?;
         let subscriber = services
             .data
             .subscriber_builder()
@@ -317,8 +328,8 @@ mod tests {
         // the test instead of hanging it.
         std::thread::spawn(move || {
             {
-                let node = create_node(&c).unwrap();
-                let sub = IoxSub::<msgs::SensorSample>::new(&node, &c, "lcsbot/t/tiny").unwrap();
+                let node = create_node::<Svc>(&c).unwrap();
+                let sub = IoxSub::<msgs::SensorSample, Svc>::new(&node, &c, "lcsbot/t/tiny").unwrap();
                 for ns in [1, 500, 999] {
                     sub.wait(Duration::from_nanos(ns)).unwrap();
                 }

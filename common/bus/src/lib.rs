@@ -8,7 +8,9 @@
 //! ([`ReceiverStats`]) and never panic on what a peer sends. [`Bus::liveliness`] declares
 //! this process's zenoh liveliness token and watches the others'. [`bridge::Bridge`]
 //! forwards chosen topics between iceoryx2 and zenoh; [`cleanup`] removes what crashed
-//! processes left in shared memory.
+//! processes left in shared memory. [`Bus::local`] gives a [`LocalBus`] whose ports use
+//! iceoryx2's single-threaded flavour ([`Local`]: no lock per call, cannot leave the thread);
+//! [`Shared`] ports, the default, can be moved between threads. Both talk to each other.
 //!
 //! ```
 //! use bus::{Bus, BusConfig};
@@ -59,11 +61,48 @@ pub use stats::{ReceiverStats, SeqTracker};
 pub use zen::{Liveliness, PeerEvent};
 
 use inproc::{Broker, InProcPub, Mailbox};
-use iox::{IoxPub, IoxSub, OriginId, Svc, Waker};
+use iox::{Flavoured, IoxPub, IoxSub, OriginId, Svc, Waker};
 use stats::SeqVerdict;
+use std::cell::RefCell;
+use std::marker::PhantomData;
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 use zen::{ZPub, ZSession, ZSub};
+
+mod sealed {
+    pub trait Sealed {}
+}
+
+/// How a port's iceoryx2 half is built: [`Shared`] (the default) or [`Local`]. Only the
+/// handles in this process differ; ports of both flavours talk to each other.
+pub trait Flavour: sealed::Sealed + 'static {
+    /// The iceoryx2 service flavour.
+    #[doc(hidden)]
+    type Svc: Flavoured;
+}
+
+/// Ports that can be moved to another thread (iceoryx2's `ipc_threadsafe` flavour: an
+/// uncontended lock per call). What [`Bus`] opens.
+#[derive(Debug, Clone, Copy)]
+pub struct Shared;
+impl sealed::Sealed for Shared {}
+impl Flavour for Shared {
+    type Svc = Svc;
+}
+
+/// Ports for one thread (iceoryx2's `ipc` flavour: no lock, about 0.1 µs less per send and
+/// per receive). What [`LocalBus`] opens; they cannot leave the thread that made them.
+#[derive(Debug, Clone, Copy)]
+pub struct Local;
+impl sealed::Sealed for Local {}
+impl Flavour for Local {
+    type Svc = iceoryx2::service::ipc::Service;
+}
+
+/// Something that hands out an iceoryx2 node of flavour `S`.
+trait NodeSource<S: Flavoured> {
+    fn with_node<R>(&self, f: impl FnOnce(&iceoryx2::node::Node<S>) -> Result<R, BusError>) -> Result<R, BusError>;
+}
 
 /// A message the bus can carry: a wire type from `msgs` (all of them qualify).
 pub trait Payload: msgs::Message + iceoryx2::prelude::ZeroCopySend + Default {}
@@ -186,6 +225,12 @@ impl Bus {
         f(g.as_ref().expect("set above"))
     }
 
+    /// A handle for opening [`Local`] ports on this thread (same config, broker and zenoh
+    /// session as this bus). Single-threaded loops use it for the cheaper iceoryx2 flavour.
+    pub fn local(&self) -> LocalBus {
+        LocalBus { bus: self.clone(), node: RefCell::new(None) }
+    }
+
     /// The zenoh session, opened on first use.
     fn zenoh(&self) -> Result<ZSession, BusError> {
         let mut g = lock(&self.inner.zenoh);
@@ -216,14 +261,24 @@ impl Bus {
 
     /// Opens a publisher on an explicit back-end, whatever the config says for the topic.
     pub fn publisher_on<M: Payload>(&self, topic: &str, backend: Backend) -> Result<Publisher<M>, BusError> {
+        self.open_publisher(self, topic, backend)
+    }
+
+    fn open_publisher<M: Payload, F: Flavour>(
+        &self,
+        nodes: &impl NodeSource<F::Svc>,
+        topic: &str,
+        backend: Backend,
+    ) -> Result<Publisher<M, F>, BusError> {
         Self::check_topic::<M>(topic)?;
         let cfg = &self.inner.cfg;
-        let mut p = Publisher { topic: topic.to_string(), seq: 0, inproc: None, iox: None, zenoh: None };
+        let mut p =
+            Publisher { topic: topic.to_string(), seq: 0, inproc: None, iox: None, zenoh: None, _flavour: PhantomData };
         match backend {
             Backend::InProcess => p.inproc = Some(self.inner.broker.publisher::<M>(topic)?),
             Backend::Iceoryx2 | Backend::Both => {
                 let svc = self.iox_service(topic);
-                p.iox = Some(self.with_node(|n| IoxPub::new(n, cfg, &svc))?);
+                p.iox = Some(nodes.with_node(|n| IoxPub::new(n, cfg, &svc))?);
             }
             Backend::Zenoh => {}
         }
@@ -240,16 +295,17 @@ impl Bus {
 
     /// Opens a subscriber on an explicit back-end, whatever the config says for the topic.
     pub fn subscriber_on<M: Payload>(&self, topic: &str, backend: Backend) -> Result<Subscriber<M>, BusError> {
-        self.subscriber_impl(topic, backend, false)
+        self.subscriber_impl(self, topic, backend, false)
     }
 
     /// `bridge`: zenoh side ignores this session's puts (see [`bridge`]).
-    fn subscriber_impl<M: Payload>(
+    fn subscriber_impl<M: Payload, F: Flavour>(
         &self,
+        nodes: &impl NodeSource<F::Svc>,
         topic: &str,
         backend: Backend,
         bridge: bool,
-    ) -> Result<Subscriber<M>, BusError> {
+    ) -> Result<Subscriber<M, F>, BusError> {
         Self::check_topic::<M>(topic)?;
         let cfg = &self.inner.cfg;
         let mut s = Subscriber {
@@ -260,6 +316,7 @@ impl Bus {
             zenoh: None,
             skip_origin: None,
             last_origin: None,
+            _flavour: PhantomData,
         };
         let mut waker = None;
         match backend {
@@ -268,8 +325,9 @@ impl Bus {
             }
             Backend::Iceoryx2 | Backend::Both => {
                 let svc = self.iox_service(topic);
-                s.iox = Some(self.with_node(|n| IoxSub::new(n, cfg, &svc))?);
+                s.iox = Some(nodes.with_node(|n| IoxSub::new(n, cfg, &svc))?);
                 if backend == Backend::Both {
+                    // zenoh's threads wake the subscriber: a shared-flavour notifier.
                     waker = Some(self.with_node(|n| Waker::new(n, cfg, &svc))?);
                 }
             }
@@ -292,19 +350,85 @@ impl Bus {
     }
 }
 
+impl NodeSource<Svc> for Bus {
+    fn with_node<R>(&self, f: impl FnOnce(&iceoryx2::node::Node<Svc>) -> Result<R, BusError>) -> Result<R, BusError> {
+        Bus::with_node(self, f)
+    }
+}
+
+/// A bus handle for one thread, from [`Bus::local`]: it opens [`Local`] ports (iceoryx2's
+/// single-threaded flavour, on a node of its own; in-process and zenoh halves as the bus's).
+/// It cannot be sent to another thread, nor can its ports.
+pub struct LocalBus {
+    bus: Bus,
+    node: RefCell<Option<iceoryx2::node::Node<<Local as Flavour>::Svc>>>,
+}
+
+impl std::fmt::Debug for LocalBus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LocalBus").field("bus", &self.bus).finish_non_exhaustive()
+    }
+}
+
+impl NodeSource<<Local as Flavour>::Svc> for LocalBus {
+    fn with_node<R>(
+        &self,
+        f: impl FnOnce(&iceoryx2::node::Node<<Local as Flavour>::Svc>) -> Result<R, BusError>,
+    ) -> Result<R, BusError> {
+        let mut g = self.node.borrow_mut();
+        if g.is_none() {
+            let cfg = &self.bus.inner.cfg;
+            if cfg.iceoryx2.cleanup_at_start {
+                cleanup(&cfg.iceoryx2.prefix)?;
+            }
+            *g = Some(iox::create_node(cfg)?);
+        }
+        f(g.as_ref().expect("set above"))
+    }
+}
+
+impl LocalBus {
+    /// The bus this handle was made from.
+    pub fn bus(&self) -> &Bus {
+        &self.bus
+    }
+
+    /// As [`Bus::publisher`], with a [`Local`] port.
+    pub fn publisher<M: Payload>(&self, topic: &str) -> Result<Publisher<M, Local>, BusError> {
+        self.publisher_on(topic, self.bus.inner.cfg.backend_for(topic))
+    }
+
+    /// As [`Bus::publisher_on`], with a [`Local`] port.
+    pub fn publisher_on<M: Payload>(&self, topic: &str, backend: Backend) -> Result<Publisher<M, Local>, BusError> {
+        self.bus.open_publisher(self, topic, backend)
+    }
+
+    /// As [`Bus::subscriber`], with a [`Local`] port.
+    pub fn subscriber<M: Payload>(&self, topic: &str) -> Result<Subscriber<M, Local>, BusError> {
+        self.subscriber_on(topic, self.bus.inner.cfg.backend_for(topic))
+    }
+
+    /// As [`Bus::subscriber_on`], with a [`Local`] port.
+    pub fn subscriber_on<M: Payload>(&self, topic: &str, backend: Backend) -> Result<Subscriber<M, Local>, BusError> {
+        self.bus.subscriber_impl(self, topic, backend, false)
+    }
+}
+
 /// How long [`Publisher::wait_for_subscribers`] lets iceoryx2 subscribers attach.
 const IOX_ATTACH_GRACE: Duration = Duration::from_millis(20);
 
-/// Sends messages of type `M` on one topic.
-pub struct Publisher<M: Payload> {
+/// Sends messages of type `M` on one topic; `F`: the iceoryx2 flavour ([`Shared`] unless made
+/// by a [`LocalBus`]).
+pub struct Publisher<M: Payload, F: Flavour = Shared> {
     topic: String,
     seq: u64,
     inproc: Option<InProcPub<M>>,
-    iox: Option<IoxPub<M>>,
+    iox: Option<IoxPub<M, F::Svc>>,
     zenoh: Option<ZPub>,
+    _flavour: PhantomData<F>,
 }
 
-impl<M: Payload> std::fmt::Debug for Publisher<M> {
+impl<M: Payload, F: Flavour> std::fmt::Debug for Publisher<M, F> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Publisher")
             .field("topic", &self.topic)
@@ -314,7 +438,7 @@ impl<M: Payload> std::fmt::Debug for Publisher<M> {
     }
 }
 
-impl<M: Payload> Publisher<M> {
+impl<M: Payload, F: Flavour> Publisher<M, F> {
     /// The topic.
     pub fn topic(&self) -> &str {
         &self.topic
@@ -411,20 +535,22 @@ impl<M: Payload> Publisher<M> {
     }
 }
 
-/// Receives messages of type `M` from one topic.
-pub struct Subscriber<M: Payload> {
+/// Receives messages of type `M` from one topic; `F`: the iceoryx2 flavour ([`Shared`] unless
+/// made by a [`LocalBus`]).
+pub struct Subscriber<M: Payload, F: Flavour = Shared> {
     topic: String,
     tracker: SeqTracker,
     inproc: Option<Arc<Mailbox<M>>>,
-    iox: Option<IoxSub<M>>,
+    iox: Option<IoxSub<M, F::Svc>>,
     zenoh: Option<ZSub>,
     /// iceoryx2 samples from this publisher are ignored (a bridge's own injections).
     skip_origin: Option<OriginId>,
     /// Publisher of the last iceoryx2 sample (a new one restarts the sequence check).
     last_origin: Option<OriginId>,
+    _flavour: PhantomData<F>,
 }
 
-impl<M: Payload> std::fmt::Debug for Subscriber<M> {
+impl<M: Payload, F: Flavour> std::fmt::Debug for Subscriber<M, F> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Subscriber")
             .field("topic", &self.topic)
@@ -434,7 +560,7 @@ impl<M: Payload> std::fmt::Debug for Subscriber<M> {
     }
 }
 
-impl<M: Payload> Subscriber<M> {
+impl<M: Payload, F: Flavour> Subscriber<M, F> {
     /// The topic.
     pub fn topic(&self) -> &str {
         &self.topic

@@ -178,6 +178,39 @@ fn overflow_drops_oldest_and_counts_the_gap(cfg: &BusConfig) {
     assert_eq!((st.received, st.gaps, st.duplicates), (8, 6, 0));
 }
 
+/// Ports of a [`bus::LocalBus`] (the single-thread iceoryx2 flavour) and of the bus itself
+/// (the shared flavour) talk to each other both ways, and a sleeping local subscriber wakes.
+fn local_and_shared_ports_talk_both_ways(cfg: &BusConfig) {
+    let bus = Bus::new(cfg.clone()).unwrap();
+    let local = bus.local();
+    let mut local_rx = local.subscriber::<SensorSample>("sensors").unwrap();
+    let mut shared_rx = bus.subscriber::<MotorCommand>("motor/cmd").unwrap();
+    let mut local_tx = local.publisher::<MotorCommand>("motor/cmd").unwrap();
+    let mut shared_tx = bus.publisher::<SensorSample>("sensors").unwrap();
+    connect(&shared_tx);
+    assert!(local_tx.wait_for_subscribers(PATIENCE), "local publisher never matched");
+    for i in 0..10 {
+        shared_tx.send(&sample(i)).unwrap();
+        local_tx.send_with(|m| m.header.stamp_ns = i).unwrap();
+    }
+    for i in 0..10 {
+        assert_eq!(local_rx.recv_timeout(PATIENCE).unwrap(), Some(sample(i)), "shared -> local {i}");
+        let got = shared_rx.recv_timeout(PATIENCE).unwrap().expect("local -> shared");
+        assert_eq!((got.header.seq, got.header.stamp_ns), (i, i));
+    }
+    assert_eq!(local_rx.stats().received, 10);
+    // A local subscriber asleep is woken by a shared publisher on another thread.
+    let h = std::thread::spawn(move || {
+        std::thread::sleep(Duration::from_millis(100));
+        shared_tx.send(&sample(10)).unwrap();
+        shared_tx
+    });
+    let t = Instant::now();
+    assert_eq!(local_rx.recv_timeout(Duration::from_secs(30)).unwrap(), Some(sample(10)));
+    assert!(t.elapsed() < Duration::from_secs(20), "{:?}", t.elapsed());
+    drop(h.join().unwrap());
+}
+
 /// Runs one conformance test, then removes its iceoryx2 files (even when it failed).
 fn run(test: fn(&BusConfig), backend: Backend, name: &str) {
     let cfg = isolated(backend, name);
@@ -199,6 +232,7 @@ macro_rules! conformance {
             #[test] fn in_place() { run(send_with_builds_in_place, Backend::$backend, "inplace") }
             #[test] fn fan_out() { run(fan_out_to_two_subscribers, Backend::$backend, "fanout") }
             #[test] fn overflow() { run(overflow_drops_oldest_and_counts_the_gap, Backend::$backend, "overflow") }
+            #[test] fn local_ports() { run(local_and_shared_ports_talk_both_ways, Backend::$backend, "local") }
         }
     )*};
 }

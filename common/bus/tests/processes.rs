@@ -72,9 +72,14 @@ struct Probe {
 
 impl Probe {
     fn spawn(mode: &str, topic: &str, count: u64, cfg: &BusConfig) -> Self {
+        Self::spawn_with_env(mode, topic, count, cfg, &[])
+    }
+
+    fn spawn_with_env(mode: &str, topic: &str, count: u64, cfg: &BusConfig, env: &[(&str, &str)]) -> Self {
         let text = toml::to_string(cfg).expect("config serialises");
         let mut child = Command::new(env!("CARGO_BIN_EXE_bus-probe"))
             .args([mode, topic, &count.to_string(), &text])
+            .envs(env.iter().copied())
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())
@@ -154,6 +159,29 @@ fn ten_thousand_samples_over_iceoryx2() {
     let mut publ = Probe::spawn("pub", "sensors", 10_000, &cfg);
     assert_eq!(publ.result().get("sent"), Some(&10_000));
     assert_clean_stream(&sub.result(), 10_000);
+}
+
+/// Single-thread (`Local`) ports in two processes: 2000 pings echoed back, each pong the
+/// ping it answers, in order, none lost.
+#[test]
+fn local_ports_echo_between_processes() {
+    let iso = Iso::new("ioxlocal", 5);
+    let cfg = iso.config("a", Backend::Iceoryx2);
+    let n = 2000;
+    let mut echo = Probe::spawn_with_env("echo", "bench", n, &cfg, &[("BUS_LOCAL", "1")]);
+    let bus = bus::Bus::new(iso.config("b", Backend::Iceoryx2)).unwrap();
+    let local = bus.local();
+    let mut tx = local.publisher::<SensorSample>("bench/ping").unwrap();
+    let mut rx = local.subscriber::<SensorSample>("bench/pong").unwrap();
+    assert!(tx.wait_for_subscribers(Duration::from_secs(30)), "the echo never subscribed");
+    for i in 0..n {
+        tx.send(&sample(i)).unwrap();
+        let back = rx.recv_timeout(Duration::from_secs(10)).unwrap().expect("pong");
+        assert_eq!((back.header.seq, back.ldr_ohm), (i, sample(i).ldr_ohm), "pong {i}");
+    }
+    assert_eq!(echo.result().get("echoed"), Some(&(n as i64)));
+    let st = rx.stats();
+    assert_eq!((st.received, st.gaps, st.duplicates, st.decode_errors), (n, 0, 0, 0));
 }
 
 #[test]

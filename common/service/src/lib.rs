@@ -251,7 +251,10 @@ pub const SPIN: std::time::Duration = std::time::Duration::from_micros(100);
 /// iceoryx2 events) on every hop. Measured on the 2-core machine with the 20-trial sim graph:
 /// blocking at once 3.0 s of simulation loop, spinning 100 µs first 0.55 s; longer spins gain
 /// nothing and cost CPU while idle (docs/architecture.md, "Time").
-pub fn recv<M: bus::Payload>(sub: &mut bus::Subscriber<M>, timeout: std::time::Duration) -> Result<Option<M>> {
+pub fn recv<M: bus::Payload, F: bus::Flavour>(
+    sub: &mut bus::Subscriber<M, F>,
+    timeout: std::time::Duration,
+) -> Result<Option<M>> {
     let t0 = std::time::Instant::now();
     loop {
         if let Some(m) = sub.try_recv()? {

@@ -88,6 +88,41 @@ fn main() -> ExitCode {
 
 type Res = Result<(), Box<dyn std::error::Error>>;
 
+/// Echoes `count` pings back as pongs stamped with their arrival time; returns how many.
+fn echo<F: bus::Flavour>(
+    s: &mut bus::Subscriber<SensorSample, F>,
+    p: &mut bus::Publisher<SensorSample, F>,
+    spin: bool,
+    count: u64,
+) -> Result<u64, Box<dyn std::error::Error>> {
+    say("READY");
+    let mut n = 0;
+    while n < count {
+        let got = if spin {
+            let t = std::time::Instant::now();
+            loop {
+                if let Some(m) = s.try_recv()? {
+                    break Some(m);
+                }
+                if t.elapsed() > Duration::from_secs(30) {
+                    break None;
+                }
+                std::hint::spin_loop();
+            }
+        } else {
+            s.recv_timeout(Duration::from_secs(30))?
+        };
+        let Some(mut m) = got else {
+            return Err(format!("echo: silence after {n} samples").into());
+        };
+        // The pong carries the time the ping arrived (one-way latency).
+        m.header.stamp_ns = mono_ns();
+        p.send(&m)?;
+        n += 1;
+    }
+    Ok(n)
+}
+
 fn run(mode: &str, topic: &str, count: u64, cfg: BusConfig) -> Res {
     let bus = Bus::new(cfg)?;
     match mode {
@@ -135,33 +170,17 @@ fn run(mode: &str, topic: &str, count: u64, cfg: BusConfig) -> Res {
         }
         "echo" | "echo-spin" => {
             let spin = mode == "echo-spin";
-            let mut s = bus.subscriber::<SensorSample>(&format!("{topic}/ping"))?;
-            let mut p = bus.publisher::<SensorSample>(&format!("{topic}/pong"))?;
-            say("READY");
-            let mut n = 0;
-            while n < count {
-                let got = if spin {
-                    let t = std::time::Instant::now();
-                    loop {
-                        if let Some(m) = s.try_recv()? {
-                            break Some(m);
-                        }
-                        if t.elapsed() > Duration::from_secs(30) {
-                            break None;
-                        }
-                        std::hint::spin_loop();
-                    }
-                } else {
-                    s.recv_timeout(Duration::from_secs(30))?
-                };
-                let Some(mut m) = got else {
-                    return Err(format!("echo: silence after {n} samples").into());
-                };
-                // The pong carries the time the ping arrived (one-way latency).
-                m.header.stamp_ns = mono_ns();
-                p.send(&m)?;
-                n += 1;
-            }
+            // BUS_LOCAL=1: the single-thread (`Local`) iceoryx2 flavour.
+            let n = if std::env::var("BUS_LOCAL").is_ok_and(|v| v == "1") {
+                let local = bus.local();
+                let mut s = local.subscriber::<SensorSample>(&format!("{topic}/ping"))?;
+                let mut p = local.publisher::<SensorSample>(&format!("{topic}/pong"))?;
+                echo(&mut s, &mut p, spin, count)?
+            } else {
+                let mut s = bus.subscriber::<SensorSample>(&format!("{topic}/ping"))?;
+                let mut p = bus.publisher::<SensorSample>(&format!("{topic}/pong"))?;
+                echo(&mut s, &mut p, spin, count)?
+            };
             std::thread::sleep(Duration::from_millis(200));
             say(&format!("RESULT echoed={n}"));
         }
