@@ -10,7 +10,7 @@
 use anyhow::{Context as _, Result};
 use arena::rig::{calibration_pose, random_home_pose};
 use arena::World;
-use bus::{Publisher, Subscriber};
+use bus::{Local, Publisher, Subscriber};
 use msgs::{topics, ClockTick, Header, LockstepAck, MotorState, RobotPose, TrialEvent, TrialEventKind, WorldState};
 use service::lockstep::{is_ready, participant_id, RunSpec, READY_TO_CALIBRATE};
 use service::{Context, Shutdown};
@@ -22,17 +22,19 @@ use tracing::{debug, info, warn};
 const STOP_CHECK: Duration = Duration::from_millis(50);
 
 struct Ports {
-    pose: Publisher<RobotPose>,
-    world: Publisher<WorldState>,
-    clock: Publisher<ClockTick>,
-    motor: Subscriber<MotorState>,
+    pose: Publisher<RobotPose, Local>,
+    world: Publisher<WorldState, Local>,
+    clock: Publisher<ClockTick, Local>,
+    motor: Subscriber<MotorState, Local>,
     /// The learner's acknowledgements, when the graph has a learner.
-    acks: Option<Subscriber<LockstepAck>>,
-    trial: Subscriber<TrialEvent>,
+    acks: Option<Subscriber<LockstepAck, Local>>,
+    trial: Subscriber<TrialEvent, Local>,
 }
 
 /// Runs the arena until the run finishes or a stop is requested.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
+    // One thread: the single-thread iceoryx2 port flavour (no lock per call).
+    let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
     let sim = &spec.cfg.sim;
     let mut world = World::new(sim.physics.clone(), spec.seed, calibration_pose()).context("arena physics")?;
@@ -55,19 +57,19 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         .collect();
     let mut ready_subs = Vec::new();
     for (id, name, _) in &participants {
-        ready_subs.push((*id, ctx.bus.subscriber::<LockstepAck>(&topics::ack(name))?));
+        ready_subs.push((*id, local.subscriber::<LockstepAck>(&topics::ack(name))?));
     }
     let learner = participants.iter().find(|(_, _, k)| *k == graph::ProcessKind::Learner);
     let learner_id = learner.map(|(id, _, _)| *id);
     let mut ports = Ports {
-        motor: ctx.bus.subscriber(topics::MOTOR_STATE)?,
+        motor: local.subscriber(topics::MOTOR_STATE)?,
         // The learner's acknowledgements come on the start-up subscriber of its topic (moved
         // out below): one subscriber per topic and process, none dropped while the run goes.
         acks: None,
-        trial: ctx.bus.subscriber(topics::TRIAL)?,
-        pose: ctx.bus.publisher(topics::POSE)?,
-        world: ctx.bus.publisher(topics::WORLD_STATE)?,
-        clock: ctx.bus.publisher(topics::CLOCK)?,
+        trial: local.subscriber(topics::TRIAL)?,
+        pose: local.publisher(topics::POSE)?,
+        world: local.publisher(topics::WORLD_STATE)?,
+        clock: local.publisher(topics::CLOCK)?,
     };
     // Start-up: every lockstep participant of the graph must be ready.
     let mut waiting: BTreeSet<u32> = participants.iter().map(|(id, _, _)| *id).collect();
@@ -228,7 +230,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     Ok(())
 }
 
-fn drain_motor(sub: &mut Subscriber<MotorState>, q: &mut VecDeque<MotorState>) -> Result<()> {
+fn drain_motor(sub: &mut Subscriber<MotorState, Local>, q: &mut VecDeque<MotorState>) -> Result<()> {
     while let Some(s) = sub.try_recv()? {
         q.push_back(s);
     }
@@ -251,7 +253,7 @@ fn note_ack(a: &LockstepAck, learner: Option<u32>, g: u64, have: &mut bool, sile
 }
 
 fn drain_acks(
-    sub: &mut Subscriber<LockstepAck>,
+    sub: &mut Subscriber<LockstepAck, Local>,
     learner: Option<u32>,
     g: u64,
     have: &mut bool,

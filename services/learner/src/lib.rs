@@ -73,6 +73,8 @@ pub fn read_checkpoint(dir: &Path) -> Result<Checkpoint> {
 
 /// Runs the learner until its trials are done (then writes the run folder) or a stop.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
+    // One thread: the single-thread iceoryx2 port flavour (no lock per call).
+    let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
     let name = spec.section.experiment.clone();
     let mut log = TrialLog::new();
@@ -97,19 +99,19 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         .iter()
         .any(|p| p.kind == graph::ProcessKind::MotorDriver && ctx.graph.machine_of(p) != here);
     let _alive = if remote { Some(ctx.bus.liveliness().context("declaring the learner's liveliness")?) } else { None };
-    let mut samples = ctx.bus.subscriber::<SensorSample>(topics::SENSORS)?;
-    let mut tiles = ctx.bus.subscriber::<TileReport>(topics::TILE)?;
-    let mut clock = ctx.bus.subscriber::<ClockTick>(topics::CLOCK)?;
-    let mut cmds = ctx.bus.publisher::<MotorCommand>(topics::MOTOR_CMD)?;
-    let mut events = ctx.bus.publisher::<TrialEvent>(topics::TRIAL)?;
-    let mut stats = ctx.bus.publisher::<LearnerStats>(topics::LEARNER_STATS)?;
-    let mut ack_pub = ctx.bus.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
+    let mut samples = local.subscriber::<SensorSample>(topics::SENSORS)?;
+    let mut tiles = local.subscriber::<TileReport>(topics::TILE)?;
+    let mut clock = local.subscriber::<ClockTick>(topics::CLOCK)?;
+    let mut cmds = local.publisher::<MotorCommand>(topics::MOTOR_CMD)?;
+    let mut events = local.publisher::<TrialEvent>(topics::TRIAL)?;
+    let mut stats = local.publisher::<LearnerStats>(topics::LEARNER_STATS)?;
+    let mut ack_pub = local.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
     let me = participant_id(ctx, ctx.name());
     let tile_monitor = process_of_kind(ctx, graph::ProcessKind::TileMonitor);
     let monitor = tile_monitor.map(|(_, id)| id);
     // The tile monitor's acknowledgements (it may run on another machine).
     let mut acks = match tile_monitor {
-        Some((name, _)) => Some(ctx.bus.subscriber::<LockstepAck>(&topics::ack(name))?),
+        Some((name, _)) => Some(local.subscriber::<LockstepAck>(&topics::ack(name))?),
         None => None,
     };
     if ctx.resume {

@@ -20,15 +20,17 @@ use tracing::{info, warn};
 
 /// Runs the driver until a stop is requested.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
+    // One thread: the single-thread iceoryx2 port flavour (no lock per call).
+    let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
     let cfg = spec.cfg.sim.motor.clone();
     let mut driver = MotorDriver::new(cfg.clone());
-    let mut cmds = ctx.bus.subscriber::<MotorCommand>(topics::MOTOR_CMD)?;
-    let mut clock = ctx.bus.subscriber::<ClockTick>(topics::CLOCK)?;
-    let mut states = ctx.bus.publisher::<MotorState>(topics::MOTOR_STATE)?;
-    let mut acks = ctx.bus.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
+    let mut cmds = local.subscriber::<MotorCommand>(topics::MOTOR_CMD)?;
+    let mut clock = local.subscriber::<ClockTick>(topics::CLOCK)?;
+    let mut states = local.publisher::<MotorState>(topics::MOTOR_STATE)?;
+    let mut acks = local.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
     // Processes of other machines appearing and vanishing, from this machine's bridge.
-    let mut peers = ctx.bus.subscriber::<PeerStatus>(topics::PEERS)?;
+    let mut peers = local.subscriber::<PeerStatus>(topics::PEERS)?;
     let learner_id = process_of_kind(ctx, graph::ProcessKind::Learner).map(|(_, id)| id);
     let me = participant_id(ctx, ctx.name());
     let mut pending: Option<ClockTick> = None;

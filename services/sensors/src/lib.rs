@@ -14,12 +14,14 @@ use tracing::info;
 
 /// Runs the sampler until a stop is requested.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
+    // One thread: the single-thread iceoryx2 port flavour (no lock per call).
+    let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
     let mut sim = SensorSim::new(spec.cfg.sim.sensors.clone(), spec.seed);
-    let mut world = ctx.bus.subscriber::<WorldState>(topics::WORLD_STATE)?;
-    let mut clock = ctx.bus.subscriber::<msgs::ClockTick>(topics::CLOCK)?;
-    let mut samples = ctx.bus.publisher::<SensorSample>(topics::SENSORS)?;
-    let mut acks = ctx.bus.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
+    let mut world = local.subscriber::<WorldState>(topics::WORLD_STATE)?;
+    let mut clock = local.subscriber::<msgs::ClockTick>(topics::CLOCK)?;
+    let mut samples = local.publisher::<SensorSample>(topics::SENSORS)?;
+    let mut acks = local.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
     let me = participant_id(ctx, ctx.name());
     let mut heard = false;
     while !heard && !stop.requested() {

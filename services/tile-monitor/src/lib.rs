@@ -16,14 +16,16 @@ use tracing::{debug, info};
 
 /// Runs the monitor until a stop is requested.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
+    // One thread: the single-thread iceoryx2 port flavour (no lock per call).
+    let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
     let mut monitor = TileMonitorSim::new(spec.cfg.sim.monitor.clone(), spec.seed);
-    let mut poses = ctx.bus.subscriber::<RobotPose>(topics::POSE)?;
-    let mut clock = ctx.bus.subscriber::<ClockTick>(topics::CLOCK)?;
-    let mut reports = ctx.bus.publisher::<TileReport>(topics::TILE)?;
+    let mut poses = local.subscriber::<RobotPose>(topics::POSE)?;
+    let mut clock = local.subscriber::<ClockTick>(topics::CLOCK)?;
+    let mut reports = local.publisher::<TileReport>(topics::TILE)?;
     // The end of the run (the monitor may be alone on its machine and must then exit itself).
-    let mut trial = ctx.bus.subscriber::<msgs::TrialEvent>(topics::TRIAL)?;
-    let mut acks = ctx.bus.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
+    let mut trial = local.subscriber::<msgs::TrialEvent>(topics::TRIAL)?;
+    let mut acks = local.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
     let me = participant_id(ctx, ctx.name());
     let ack = |tick: u64, stamp: u64| LockstepAck { header: Header::new(0, stamp), participant: me, _pad: 0, tick };
     // Ready until the arena speaks.
