@@ -567,10 +567,8 @@ mod tests {
         }
     }
 
-    #[test]
-    fn resume_reuses_a_finished_experiment_of_the_same_request_only() {
-        let dir = std::env::temp_dir().join(format!("lcsbot-report-resume-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
+    /// A catalogue of one [`Counting`] experiment and a report of one section running it.
+    fn counting_report() -> (Vec<Box<dyn Experiment>>, Vec<Section>) {
         let cat: Vec<Box<dyn Experiment>> = vec![Box::new(Counting(Default::default()))];
         let render: Render = |r| r.summary_md.clone();
         let sections = vec![Section {
@@ -579,6 +577,14 @@ mod tests {
             entries: vec![Entry { experiment: "counting".into(), note: String::new(), render }],
             comparisons: vec![],
         }];
+        (cat, sections)
+    }
+
+    #[test]
+    fn resume_reuses_a_finished_experiment_of_the_same_request_only() {
+        let dir = std::env::temp_dir().join(format!("lcsbot-report-resume-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let (cat, sections) = counting_report();
         let progress = |_: &str, _: usize, _: usize| {};
         let opts = |resume: bool, scale: f64| ReportOptions {
             runs: Some(2),
@@ -610,14 +616,7 @@ mod tests {
         let base = std::env::temp_dir().join(format!("lcsbot-report-cache-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&base);
         let cache = base.join("cache");
-        let cat: Vec<Box<dyn Experiment>> = vec![Box::new(Counting(Default::default()))];
-        let render: Render = |r| r.summary_md.clone();
-        let sections = vec![Section {
-            title: "T".into(),
-            intro: String::new(),
-            entries: vec![Entry { experiment: "counting".into(), note: String::new(), render }],
-            comparisons: vec![],
-        }];
+        let (cat, sections) = counting_report();
         let progress = |_: &str, _: usize, _: usize| {};
         let opts = |runs_dir: &str| ReportOptions {
             runs: Some(2),
