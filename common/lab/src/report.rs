@@ -462,12 +462,17 @@ fn header(done: &[Done], opts: &ReportOptions<'_>, total_s: f64) -> String {
     md.push_str(&format!("Command: `{}` ({:.0} s on {} threads).\n\n", opts.command, total_s, opts.threads));
     let reused: Vec<&str> = done.iter().filter(|d| d.reused).map(|d| d.name.as_str()).collect();
     if !reused.is_empty() {
+        let place = match &opts.cache {
+            Some(c) => format!("`{}` or the cache `{}`", opts.runs_dir.display(), c.display()),
+            None => format!("`{}`", opts.runs_dir.display()),
+        };
+        let summed: f64 = done.iter().map(|d| d.wall_s).sum();
         md.push_str(&format!(
-            "Resumed: {} of {} experiments were taken from earlier runs of the same request in `{}` ({}); their \
-             wall times are those of the runs that produced them.\n\n",
+            "Resumed: {} of {} experiments were taken from earlier runs of the same request (and results version \
+             {RESULTS_VERSION}) in {place} ({}); their wall times are those of the runs that produced them, \
+             {summed:.0} s summed over all experiments.\n\n",
             reused.len(),
             done.len(),
-            opts.runs_dir.display(),
             reused.join(", ")
         ));
     }
