@@ -78,6 +78,8 @@ enum LabCmd {
         #[arg(long, default_value_t = 1.0)]
         scale: f64,
         /// Length multiplier for one experiment, `NAME=F` (repeatable; replaces --scale for it).
+        /// NAME is a catalogue name or a report entry's label (`xcs-n-sweep@nu=5=0.1`), the
+        /// label winning.
         #[arg(long = "scale-for", value_name = "NAME=F")]
         scale_for: Vec<String>,
         /// Folder for the experiments' run folders.
@@ -206,7 +208,8 @@ fn report_cmd(
         anyhow::ensure!(!sections.is_empty(), "--only {o:?}: no report section has that in its title");
     }
     let parse = |s: &str| -> Result<(String, f64)> {
-        let (n, f) = s.split_once('=').with_context(|| format!("--scale-for {s:?}: expected NAME=F"))?;
+        // The last '=': a label may hold overrides (`xcs-n-sweep@nu=5=0.1`).
+        let (n, f) = s.rsplit_once('=').with_context(|| format!("--scale-for {s:?}: expected NAME=F"))?;
         let f: f64 = f.trim().parse().with_context(|| format!("--scale-for {s:?}: F is not a number"))?;
         anyhow::ensure!(f > 0.0 && f <= 100.0, "--scale-for {s:?}: F must be in (0, 100]");
         Ok((n.trim().to_string(), f))

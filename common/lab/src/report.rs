@@ -98,7 +98,9 @@ pub struct ReportOptions<'a> {
     pub runs: Option<usize>,
     /// Length multiplier for every experiment (1 = the default lengths).
     pub scale: f64,
-    /// Per-experiment multipliers that replace `scale` for the named experiments.
+    /// Per-experiment multipliers that replace `scale`: a name matches an entry's whole label
+    /// (`xcs-n-sweep@nu=5`, that entry alone) or its catalogue name (`xcs-n-sweep`, every
+    /// entry of that experiment without a label of its own here).
     pub scale_for: Vec<(String, f64)>,
     /// Folder for the run folders (one sub-folder per experiment).
     pub runs_dir: PathBuf,
@@ -117,8 +119,10 @@ pub struct ReportOptions<'a> {
 }
 
 impl ReportOptions<'_> {
-    fn scale_of(&self, name: &str) -> f64 {
-        self.scale_for.iter().find(|(n, _)| n == name).map(|&(_, s)| s).unwrap_or(self.scale)
+    fn scale_of(&self, e: &Entry) -> f64 {
+        let label = e.label();
+        let by = |want: &str| self.scale_for.iter().find(|(n, _)| n == want).map(|&(_, s)| s);
+        by(&label).or_else(|| by(e.name())).unwrap_or(self.scale)
     }
 }
 
@@ -387,7 +391,7 @@ pub fn build(
         body.push_str(&format!("## {}\n\n{}\n\n", s.title, s.intro));
         for e in &s.entries {
             let exp = find(catalogue, e.name())?;
-            let scale = opts.scale_of(e.name());
+            let scale = opts.scale_of(e);
             let mut overrides =
                 if scale == 1.0 { vec![] } else { vec![Override { key: "scale".into(), value: scale.to_string() }] };
             overrides.extend(e.overrides()?);
@@ -647,6 +651,28 @@ mod tests {
         let _ = std::fs::remove_dir_all(base.join("b"));
         assert!(build(&cat, &sections, &opts("c")).unwrap().contains("run 2"));
         let _ = std::fs::remove_dir_all(&base);
+    }
+
+    #[test]
+    fn a_scale_for_a_label_beats_one_for_the_experiment() {
+        let progress = |_: &str, _: usize, _: usize| {};
+        let opts = ReportOptions {
+            runs: None,
+            scale: 1.0,
+            scale_for: vec![("xcs-n-sweep".into(), 0.5), ("xcs-n-sweep@nu=5".into(), 0.1)],
+            runs_dir: PathBuf::from("unused"),
+            threads: 1,
+            progress: &progress,
+            command: String::new(),
+            resume: false,
+            cache: None,
+        };
+        let render: Render = |r| r.summary_md.clone();
+        let entry = |x: &str| Entry { experiment: x.into(), note: String::new(), render };
+        assert_eq!(opts.scale_of(&entry("xcs-n-sweep@nu=5")), 0.1);
+        assert_eq!(opts.scale_of(&entry("xcs-n-sweep")), 0.5);
+        assert_eq!(opts.scale_of(&entry("xcs-n-sweep@nu=2")), 0.5);
+        assert_eq!(opts.scale_of(&entry("xcs-woods1@nu=5")), 1.0);
     }
 
     #[test]
