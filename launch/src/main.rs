@@ -103,6 +103,10 @@ enum LabCmd {
         /// first (docs/reproduction-cache for the committed report).
         #[arg(long)]
         cache: Option<PathBuf>,
+        /// Hand-written notes kept across regenerations: `overview.md` after the overview,
+        /// `<section-title-slug>.md` at the end of each section (docs/reproduction-notes).
+        #[arg(long)]
+        notes: Option<PathBuf>,
     },
 }
 
@@ -182,8 +186,8 @@ fn lab_cmd(cmd: LabCmd) -> Result<()> {
             println!("wrote {}", report.out_dir.display());
             Ok(())
         }
-        LabCmd::Report { out, runs, scale, scale_for, runs_dir, threads, quiet, only, resume, cache } => {
-            report_cmd(&cat, out, runs, scale, &scale_for, runs_dir, threads, quiet, only, resume, cache)
+        LabCmd::Report { out, runs, scale, scale_for, runs_dir, threads, quiet, only, resume, cache, notes } => {
+            report_cmd(&cat, out, runs, scale, &scale_for, runs_dir, threads, quiet, only, resume, cache, notes)
         }
     }
 }
@@ -201,6 +205,7 @@ fn report_cmd(
     only: Option<String>,
     resume: bool,
     cache: Option<PathBuf>,
+    notes: Option<PathBuf>,
 ) -> Result<()> {
     let mut sections = catalogue::report_sections();
     if let Some(o) = &only {
@@ -237,6 +242,7 @@ fn report_cmd(
         command: format!("lcsbot {}", args.join(" ")),
         resume,
         cache,
+        notes,
     };
     let md = lab::report::build(cat, &sections, &opts);
     bar.finish_and_clear();

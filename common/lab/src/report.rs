@@ -116,6 +116,34 @@ pub struct ReportOptions<'a> {
     /// A folder that keeps a copy of every finished entry as `<label>.json`, read first when
     /// resuming (see the module docs).
     pub cache: Option<PathBuf>,
+    /// A folder of hand-written notes kept across regenerations: `overview.md` goes after
+    /// the overview, `<section>.md` (the section title in lower case, every run of other
+    /// characters than letters and digits a `-`) at the end of that section.
+    pub notes: Option<PathBuf>,
+}
+
+/// The file name stem of a section's notes: `"XCS in the grid worlds"` → `xcs-in-the-grid-worlds`.
+pub fn notes_slug(title: &str) -> String {
+    let mut out = String::new();
+    for c in title.chars() {
+        if c.is_ascii_alphanumeric() {
+            out.push(c.to_ascii_lowercase());
+        } else if !out.ends_with('-') && !out.is_empty() {
+            out.push('-');
+        }
+    }
+    out.trim_end_matches('-').to_string()
+}
+
+/// The notes file `name` of `opts.notes`, with a blank line after it, or nothing.
+fn notes(opts: &ReportOptions<'_>, name: &str) -> Result<String, LabError> {
+    let Some(dir) = &opts.notes else { return Ok(String::new()) };
+    let path = dir.join(name);
+    match std::fs::read_to_string(&path) {
+        Ok(t) => Ok(format!("{}\n\n", t.trim_end())),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(String::new()),
+        Err(e) => Err(LabError::Other(format!("report notes {}: {e}", path.display()))),
+    }
 }
 
 impl ReportOptions<'_> {
@@ -333,9 +361,15 @@ fn request(label: &str, overrides: &[Override], runs: Option<usize>) -> Value {
     serde_json::json!({ "experiment": label, "overrides": o, "runs": runs, "results_version": RESULTS_VERSION })
 }
 
-/// The cache file of the experiment labelled `label`.
-fn cache_file(cache: &std::path::Path, label: &str) -> PathBuf {
-    cache.join(format!("{label}.json"))
+/// The cache file of the experiment labelled `label` run at length multiplier `scale`:
+/// `<label>.json` at the default length, `<label>@scale=<F>.json` otherwise, so a shortened
+/// run and the full-length one of the same entry never overwrite each other.
+fn cache_file(cache: &std::path::Path, label: &str, scale: f64) -> PathBuf {
+    if scale == 1.0 {
+        cache.join(format!("{label}.json"))
+    } else {
+        cache.join(format!("{label}@scale={scale}.json"))
+    }
 }
 
 /// A cached result for exactly `req` from the entry file `file`, if it reads back whole.
@@ -355,14 +389,20 @@ fn cached(file: &std::path::Path, run_dir: &std::path::Path, req: &Value) -> Opt
 }
 
 /// Writes the entry into the run folder and, when there is one, into the cache.
-fn save_entry(report: &RunReport, req: &Value, wall_s: f64, cache: Option<&std::path::Path>) -> Result<(), LabError> {
+fn save_entry(
+    report: &RunReport,
+    req: &Value,
+    wall_s: f64,
+    cache: Option<&std::path::Path>,
+    scale: f64,
+) -> Result<(), LabError> {
     let v = serde_json::json!({
         "request": req, "summary_md": report.summary_md, "summary": report.summary, "wall_s": wall_s
     });
     let text = serde_json::to_string_pretty(&v).map_err(|e| LabError::Other(format!("report entry: {e}")))? + "\n";
     crate::out::write_atomic(&report.out_dir.join(ENTRY_FILE), text.as_bytes())?;
     if let (Some(cache), Some(label)) = (cache, req["experiment"].as_str()) {
-        crate::out::write_atomic(&cache_file(cache, label), text.as_bytes())?;
+        crate::out::write_atomic(&cache_file(cache, label, scale), text.as_bytes())?;
     }
     Ok(())
 }
@@ -406,7 +446,8 @@ pub fn build(
             };
             let req = request(&name, &ro.overrides, ro.runs);
             let hit = if opts.resume {
-                let from_cache = opts.cache.as_deref().and_then(|c| cached(&cache_file(c, &name), &ro.out_dir, &req));
+                let from_cache =
+                    opts.cache.as_deref().and_then(|c| cached(&cache_file(c, &name, scale), &ro.out_dir, &req));
                 from_cache.or_else(|| cached(&ro.out_dir.join(ENTRY_FILE), &ro.out_dir, &req))
             } else {
                 None
@@ -418,7 +459,7 @@ pub fn build(
                     let t = Instant::now();
                     let report = exp.run(&ro)?;
                     let wall_s = t.elapsed().as_secs_f64();
-                    save_entry(&report, &req, wall_s, opts.cache.as_deref())?;
+                    save_entry(&report, &req, wall_s, opts.cache.as_deref(), scale)?;
                     (report, wall_s)
                 }
             };
@@ -450,8 +491,9 @@ pub fn build(
             body.push_str(&grid::ttest_table(&tests));
             body.push('\n');
         }
+        body.push_str(&notes(opts, &format!("{}.md", notes_slug(&s.title)))?);
     }
-    Ok(header(&done, opts, t0.elapsed().as_secs_f64()) + &body)
+    Ok(header(&done, opts, t0.elapsed().as_secs_f64()) + &notes(opts, "overview.md")? + &body)
 }
 
 fn header(done: &[Done], opts: &ReportOptions<'_>, total_s: f64) -> String {
@@ -490,8 +532,10 @@ fn header(done: &[Done], opts: &ReportOptions<'_>, total_s: f64) -> String {
         }
         md.push_str(
             "the lengths actually run are in the table below (ZCS counts are on-line trials, plus 20% \
-             deterministic; XCS counts are exploit trials, with as many explore trials). To regenerate at full \
-             length: `lcsbot lab report --out docs/reproduction.md` (release build).\n\n",
+             deterministic; XCS counts are exploit trials, with as many explore trials). To go on to full \
+             length (release build; the cache keeps every experiment already finished at full length, the \
+             notes the hand-written sections): `lcsbot lab report --out docs/reproduction.md --runs-dir \
+             out/report-full --cache docs/reproduction-cache --notes docs/reproduction-notes --resume`.\n\n",
         );
         if !scaled.is_empty() {
             md.push_str("| experiment | scale | trials run | default trials |\n|---|---|---|---|\n");
@@ -506,7 +550,12 @@ fn header(done: &[Done], opts: &ReportOptions<'_>, total_s: f64) -> String {
     md.push_str("## Overview\n\n| experiment | treatments | at the optimum | best performance | wall s |\n|---|---|---|---|---|\n");
     for d in done {
         let cs = cells(&d.report.summary);
-        let best = cs.iter().filter_map(|c| c["final"]["performance"].as_f64()).fold(f64::NEG_INFINITY, f64::max);
+        let perfs: Vec<f64> = cs.iter().filter_map(|c| c["final"]["performance"].as_f64()).collect();
+        if perfs.is_empty() {
+            // Not a grid experiment (the arena's have their own tables): no optimum to count.
+            continue;
+        }
+        let best = perfs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         md.push_str(&format!(
             "| {} | {} | {} | {:.3} | {:.0} |\n",
             d.name,
@@ -605,6 +654,7 @@ mod tests {
             command: "test".into(),
             resume,
             cache: None,
+            notes: None,
         };
         let first = build(&cat, &sections, &opts(true, 1.0)).unwrap();
         assert!(first.contains("run 1") && !first.contains("Resumed:"), "{first}");
@@ -637,6 +687,7 @@ mod tests {
             command: "test".into(),
             resume: true,
             cache: Some(cache.clone()),
+            notes: None,
         };
         assert!(build(&cat, &sections, &opts("a")).unwrap().contains("run 1"));
         let file = cache.join("counting.json");
@@ -645,11 +696,50 @@ mod tests {
         // Another machine: empty runs folder, same cache: reused.
         let other = build(&cat, &sections, &opts("b")).unwrap();
         assert!(other.contains("run 1") && other.contains("Resumed: 1 of 1"), "{other}");
+        // A shortened run of the same entry keeps a file of its own beside the full one.
+        let mut half = opts("h");
+        half.scale = 0.5;
+        assert!(build(&cat, &sections, &half).unwrap().contains("run 2"));
+        assert!(cache.join("counting@scale=0.5.json").exists());
+        assert_eq!(std::fs::read_to_string(&file).unwrap(), text, "the full-length entry was overwritten");
         // An entry of another results version is run again.
         std::fs::write(&file, text.replace("\"results_version\": 1", "\"results_version\": 0")).unwrap();
         let _ = std::fs::remove_dir_all(base.join("a"));
         let _ = std::fs::remove_dir_all(base.join("b"));
-        assert!(build(&cat, &sections, &opts("c")).unwrap().contains("run 2"));
+        assert!(build(&cat, &sections, &opts("c")).unwrap().contains("run 3"));
+        let _ = std::fs::remove_dir_all(&base);
+    }
+
+    #[test]
+    fn hand_written_notes_survive_a_regeneration() {
+        assert_eq!(
+            notes_slug("XCS in the grid worlds with Butz & Wilson's nu = 5"),
+            "xcs-in-the-grid-worlds-with-butz-wilson-s-nu-5"
+        );
+        let base = std::env::temp_dir().join(format!("lcsbot-report-notes-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&base);
+        let dir = base.join("notes");
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("overview.md"), "### What these runs show\n\nBy hand.\n").unwrap();
+        std::fs::write(dir.join("t.md"), "Section T, by hand.").unwrap();
+        let (cat, sections) = counting_report();
+        let progress = |_: &str, _: usize, _: usize| {};
+        let opts = ReportOptions {
+            runs: Some(1),
+            scale: 1.0,
+            scale_for: vec![],
+            runs_dir: base.join("runs"),
+            threads: 1,
+            progress: &progress,
+            command: "test".into(),
+            resume: false,
+            cache: None,
+            notes: Some(dir.clone()),
+        };
+        let md = build(&cat, &sections, &opts).unwrap();
+        let (o, t, run) =
+            (md.find("By hand.").unwrap(), md.find("Section T, by hand.").unwrap(), md.find("run 1").unwrap());
+        assert!(o < run && run < t, "{md}");
         let _ = std::fs::remove_dir_all(&base);
     }
 
@@ -666,6 +756,7 @@ mod tests {
             command: String::new(),
             resume: false,
             cache: None,
+            notes: None,
         };
         let render: Render = |r| r.summary_md.clone();
         let entry = |x: &str| Entry { experiment: x.into(), note: String::new(), render };
