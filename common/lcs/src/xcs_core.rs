@@ -233,12 +233,17 @@ pub(crate) fn uniform_ok(rng: &mut Rng, ok: &[bool]) -> usize {
 /// Deletion vote: as x n, times mean_f / (F/n) for an experienced
 /// classifier whose micro fitness is below delta x mean_f.
 pub(crate) fn deletion_vote<C: Condition>(p: &XcsParams, cl: &XClassifier<C>, mean_f: f64) -> f64 {
-    let vote = cl.as_size * cl.n as f64;
-    let micro_f = cl.f / cl.n as f64;
-    if cl.exp > p.theta_del && micro_f < p.delta * mean_f {
-        vote * mean_f / micro_f
+    vote_of(cl.as_size * cl.n as f64, cl.f / cl.n as f64, cl.exp > p.theta_del, mean_f, p.delta * mean_f)
+}
+
+/// The deletion vote from its parts: `base` = as x n, the micro fitness, whether the
+/// classifier is experienced, the mean micro fitness and delta x that mean.
+#[inline]
+fn vote_of(base: f64, micro_f: f64, experienced: bool, mean_f: f64, limit: f64) -> f64 {
+    if experienced && micro_f < limit {
+        base * mean_f / micro_f
     } else {
-        vote
+        base
     }
 }
 
@@ -753,8 +758,8 @@ impl<C: Condition> XcsCore<C> {
         let limit = self.p.delta * mean_f;
         let mut votes = std::mem::take(&mut self.votes);
         let mut total = 0.0;
-        votes.extend(parts.iter().map(|&(vote, micro_f, experienced)| {
-            let v = if experienced && micro_f < limit { vote * mean_f / micro_f } else { vote };
+        votes.extend(parts.iter().map(|&(base, micro_f, experienced)| {
+            let v = vote_of(base, micro_f, experienced, mean_f, limit);
             total += v.max(0.0);
             v
         }));
