@@ -203,6 +203,12 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
     Ok(code)
 }
 
+/// zenoh's thread pools for the graph's processes (zenoh reads `ZENOH_RUNTIME` once, at its
+/// first use; a value set in the launcher's environment wins): one receive worker instead of
+/// zenoh's two, which otherwise both woke for each arriving message (counted per thread on
+/// the remote-learner graph), on a machine with two cores to share among six processes.
+const ZENOH_RUNTIME: &str = "(rx: (worker_threads: 1))";
+
 fn spawn(p: &mut Proc<'_>, graph: &Path, run_dir: &Path, pass: &[String], resume: bool) -> Result<()> {
     use std::os::unix::process::CommandExt;
     let name = p.spec.name.get_ref().clone();
@@ -212,6 +218,9 @@ fn spawn(p: &mut Proc<'_>, graph: &Path, run_dir: &Path, pass: &[String], resume
         cmd.arg("--resume");
     }
     cmd.args(&p.spec.args).args(pass);
+    if std::env::var_os("ZENOH_RUNTIME").is_none() {
+        cmd.env("ZENOH_RUNTIME", ZENOH_RUNTIME);
+    }
     cmd.stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped()).process_group(0);
     let mut child = cmd.spawn().with_context(|| format!("starting {} ({})", name, p.path.display()))?;
     for (stream, is_err) in [

@@ -7,6 +7,8 @@
 //! and found beside this test executable's `deps/` folder.
 #![deny(missing_docs)]
 
+pub mod netns;
+
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};

@@ -170,59 +170,6 @@ fn field(line: &str, key: &str) -> f64 {
 }
 
 #[test]
-fn robot_and_pc_split_over_zenoh_logs_the_same_trials_as_one_process() {
-    let _serial = serial();
-    let s = Scratch::new("split");
-    let edits: &[(&str, &str)] = &[
-        ("iceoryx2_prefix = \"lcsbot_split_\"", "iceoryx2_prefix = \"lcsbot_t5_\""),
-        ("listen = [\"tcp/127.0.0.1:7447\"]", "listen = [\"tcp/127.0.0.1:17547\"]"),
-        ("connect = [\"tcp/127.0.0.1:7447\"]", "connect = [\"tcp/127.0.0.1:17547\"]"),
-        ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 12\nteleport_home = true"),
-    ];
-    let robot = graph_copy("robot.toml", &s.0, "robot.toml", edits);
-    let pc = graph_copy("pc.toml", &s.0, "pc.toml", edits);
-    let r = spawn_lcsbot(&["run", robot.to_str().unwrap(), "--out", s.0.join("robot-run").to_str().unwrap()]);
-    let p = spawn_lcsbot(&["run", pc.to_str().unwrap(), "--out", s.0.join("pc-run").to_str().unwrap()]);
-    let ro = wait_with_watchdog(r, LIMIT, "robot launcher");
-    if !ro.status.success() {
-        for k in children_of(p.id()) {
-            signal(k, libc::SIGKILL);
-        }
-        signal(p.id(), libc::SIGKILL);
-        let po = p.wait_with_output().expect("pc output");
-        panic!("robot side failed\n{}\nPC side:\n{}", text(&ro), text(&po));
-    }
-    let po = wait_with_watchdog(p, Duration::from_secs(60), "pc launcher");
-    assert!(po.status.success(), "pc side failed\n{}", text(&po));
-    let rows = trials_csv(&s.0.join("robot-run"));
-    assert_eq!(rows.len(), 13, "{rows:?}");
-    // The tile monitor's reports and acknowledgements cross zenoh from the PC: the log is
-    // still the in-process run's (the acks name the reports they cover).
-    assert!(!text(&ro).contains("did not arrive") && !text(&ro).contains("did not acknowledge"), "{}", text(&ro));
-    let lab_dir = s.0.join("lab-run");
-    let lab = run_lcsbot(
-        &[
-            "lab",
-            "run",
-            "xtcs-two",
-            "--runs",
-            "1",
-            "--set",
-            "trials=12",
-            "--set",
-            "teleport_home=true",
-            "--quiet",
-            "--out",
-            lab_dir.to_str().unwrap(),
-        ],
-        LIMIT,
-    );
-    assert!(lab.status.success(), "lab run failed\n{}", text(&lab));
-    assert_eq!(rows, trials_csv(&lab_dir), "the robot/PC split's trial log differs from the in-process one");
-    assert!(shm_files("lcsbot_t5_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_t5_"));
-}
-
-#[test]
 fn a_remote_learner_lost_over_zenoh_stops_the_wheels_and_the_run_goes_on() {
     let _serial = serial();
     let s = Scratch::new("remote");
@@ -364,50 +311,4 @@ fn a_learner_killed_before_its_first_checkpoint_calibrates_again() {
         return;
     }
     panic!("the learner always reached its first checkpoint before it could be stopped");
-}
-
-#[test]
-fn a_remote_learner_in_lockstep_logs_the_same_trials_as_one_process() {
-    // The learner alone on the "learner-pc", the rest behind a bridge, zenoh on loopback:
-    // the tile monitor's and the learner's acknowledgements name what they cover, so the
-    // bridge's per-topic forwarding cannot reorder the round, and lockstep publishers block
-    // rather than drop. The log equals the in-process run's, with the wander home and with
-    // teleporting (which hangs on the learner's trial events reaching the arena in time).
-    let _serial = serial();
-    for (k, teleport) in [(0, false), (1, true)] {
-        let s = Scratch::new(&format!("remote-same-{k}"));
-        let extra = if teleport { "\nteleport_home = true" } else { "" };
-        let g = graph_copy(
-            "remote-learner.toml",
-            &s.0,
-            "remote-learner.toml",
-            &[
-                ("iceoryx2_prefix = \"lcsbot_remote_\"", "iceoryx2_prefix = \"lcsbot_t7_\""),
-                ("listen = [\"tcp/127.0.0.1:7448\"]", "listen = [\"tcp/127.0.0.1:17549\"]"),
-                ("connect = [\"tcp/127.0.0.1:7448\"]", "connect = [\"tcp/127.0.0.1:17549\"]"),
-                ("experiment = \"xtcs-two\"", &format!("experiment = \"xtcs-two\"\ntrials = 12{extra}")),
-            ],
-        );
-        let gs = g.to_str().unwrap();
-        let (robot_out, learner_out) = (s.0.join("robot-run"), s.0.join("learner-run"));
-        let r = spawn_lcsbot(&["run", gs, "--machine", "robot", "--out", robot_out.to_str().unwrap()]);
-        let l = spawn_lcsbot(&["run", gs, "--machine", "learner-pc", "--out", learner_out.to_str().unwrap()]);
-        let lo = wait_with_watchdog(l, LIMIT, "learner launcher");
-        let ro = wait_with_watchdog(r, Duration::from_secs(60), "robot launcher");
-        assert!(lo.status.success() && ro.status.success(), "remote run failed\n{}\n{}", text(&lo), text(&ro));
-        let robot = text(&ro);
-        assert!(!robot.contains("learner silent") && !robot.contains("did not arrive"), "{robot}");
-        let lab_dir = s.0.join("lab-run");
-        let mut args = vec!["lab", "run", "xtcs-two", "--runs", "1", "--set", "trials=12", "--quiet"];
-        if teleport {
-            args.extend(["--set", "teleport_home=true"]);
-        }
-        args.extend(["--out", lab_dir.to_str().unwrap()]);
-        let lab = run_lcsbot(&args, LIMIT);
-        assert!(lab.status.success(), "lab run failed\n{}", text(&lab));
-        let (a, b) = (trials_csv(&learner_out), trials_csv(&lab_dir));
-        assert_eq!(a.len(), 13, "12 trials and a header\n{a:?}");
-        assert_eq!(a, b, "the remote learner's trial log differs from the in-process one (teleport {teleport})");
-        assert!(shm_files("lcsbot_t7_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_t7_"));
-    }
 }

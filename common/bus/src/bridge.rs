@@ -10,7 +10,8 @@
 //!
 //! Messages keep their original header (sequence number and stamp), so receivers' gap and
 //! duplicate counts describe the original publisher. One thread per topic and direction
-//! sleeps on its subscriber (iceoryx2 event / condition variable) and forwards.
+//! sleeps on its subscriber (iceoryx2 event / condition variable) and forwards; built with
+//! [`Bridge::spinning`] it polls for a while after each message before it sleeps again.
 //!
 //! ```no_run
 //! use bus::bridge::{Bridge, BridgeTopic, Direction};
@@ -99,6 +100,8 @@ pub struct Bridge {
     stop: Arc<AtomicBool>,
     threads: Vec<JoinHandle<()>>,
     counters: Arc<Counters>,
+    /// How long a forwarding thread keeps polling after its last message before it sleeps.
+    spin: Duration,
 }
 
 impl std::fmt::Debug for Bridge {
@@ -115,10 +118,19 @@ impl Bridge {
     /// iceoryx2 prefix and the zenoh session (endpoints, key prefix); the per-topic back-end
     /// setting is ignored for bridged topics.
     pub fn new(bus: &Bus, topics: &[BridgeTopic]) -> Result<Self, BusError> {
+        Self::spinning(bus, topics, Duration::ZERO)
+    }
+
+    /// As [`Bridge::new`], with each forwarding thread polling (yielding the core between
+    /// polls) for `spin` after each message before it sleeps again: for a lockstep graph,
+    /// whose messages come in bursts every round, so the thread is awake when the next one
+    /// comes (a sleeping thread pays a wake-up per message; see `service::recv`).
+    pub fn spinning(bus: &Bus, topics: &[BridgeTopic], spin: Duration) -> Result<Self, BusError> {
         let mut b = Self {
             stop: Arc::new(AtomicBool::new(false)),
             threads: Vec::new(),
             counters: Arc::new(Counters::default()),
+            spin,
         };
         for t in topics {
             let known = msgs::topics::type_of(&t.topic);
@@ -167,14 +179,16 @@ impl Bridge {
                 zenoh: Some(ZPub::new(&bus.zenoh()?, topic, bus.config().when_full, true)?),
                 _flavour: std::marker::PhantomData,
             };
-            let (stop, c) = (self.stop.clone(), self.counters.clone());
-            self.threads.push(spawn(topic, "to-zenoh", move || forward(sub, zpub, &stop, &c.to_zenoh, &c.errors))?);
+            let (stop, c, spin) = (self.stop.clone(), self.counters.clone(), self.spin);
+            self.threads
+                .push(spawn(topic, "to-zenoh", move || forward(sub, zpub, &stop, spin, &c.to_zenoh, &c.errors))?);
         }
         if let Some(iox_pub) = iox_pub {
             let sub = bus.subscriber_impl::<M, crate::Shared>(bus, topic, Backend::Zenoh, true)?;
-            let (stop, c) = (self.stop.clone(), self.counters.clone());
-            self.threads
-                .push(spawn(topic, "from-zenoh", move || forward(sub, iox_pub, &stop, &c.from_zenoh, &c.errors))?);
+            let (stop, c, spin) = (self.stop.clone(), self.counters.clone(), self.spin);
+            self.threads.push(spawn(topic, "from-zenoh", move || {
+                forward(sub, iox_pub, &stop, spin, &c.from_zenoh, &c.errors)
+            })?);
         }
         Ok(())
     }
@@ -218,11 +232,24 @@ fn forward<M: Payload>(
     mut sub: Subscriber<M>,
     publ: Publisher<M>,
     stop: &AtomicBool,
+    spin: Duration,
     forwarded: &AtomicU64,
     errors: &AtomicU64,
 ) {
+    let mut idle_since = std::time::Instant::now();
     while !stop.load(Ordering::Relaxed) {
-        match sub.recv_timeout(STOP_POLL) {
+        let got = match sub.try_recv() {
+            Ok(None) if idle_since.elapsed() < spin => {
+                std::thread::yield_now();
+                continue;
+            }
+            Ok(None) => sub.recv_timeout(STOP_POLL),
+            r => r,
+        };
+        if matches!(got, Ok(Some(_))) {
+            idle_since = std::time::Instant::now();
+        }
+        match got {
             Ok(Some(m)) => match publ.send_as_is(&m) {
                 Ok(()) => {
                     forwarded.fetch_add(1, Ordering::Relaxed);

@@ -203,6 +203,10 @@ pub struct ZenohConfig {
     pub lease_ms: u64,
     /// Keep-alive messages per lease.
     pub keep_alive: u32,
+    /// zenoh's low-latency transport: a put writes to the link on the caller's thread
+    /// instead of handing the message to zenoh's transmit thread (no batching, no QoS
+    /// priorities). Both ends of a link must set it. Off by default (zenoh's default).
+    pub low_latency: bool,
     /// TLS for `tls/...` endpoints.
     pub tls: Option<TlsConfig>,
     /// User/password authentication.
@@ -220,6 +224,7 @@ impl Default for ZenohConfig {
             multicast_scouting: false,
             lease_ms: 1000,
             keep_alive: 4,
+            low_latency: false,
             tls: None,
             auth: None,
         }

@@ -42,6 +42,11 @@ pub(crate) fn zenoh_config(cfg: &BusConfig) -> Result<zenoh::Config, BusError> {
     set("scouting/gossip/enabled", json!(false))?;
     set("transport/link/tx/lease", json!(z.lease_ms))?;
     set("transport/link/tx/keep_alive", json!(z.keep_alive))?;
+    if z.low_latency {
+        // zenoh refuses the low-latency transport with QoS on.
+        set("transport/unicast/lowlatency", json!(true))?;
+        set("transport/unicast/qos/enabled", json!(false))?;
+    }
     if let Some(tls) = &z.tls {
         // Empty means "not set" (zenoh would try to open a file named "").
         if !tls.root_ca_certificate.is_empty() {

@@ -52,7 +52,7 @@ pub use sim::{ClockTick, LockstepAck, RobotPose, WorldState};
 pub use tile_to_learner::{Tile, TileReport};
 
 /// Version of the wire protocol; bump on any change of a payload's layout or meaning.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// First field of every message.
 #[repr(C)]
@@ -251,7 +251,7 @@ mod tests {
                 mean_generality: 0.375,
             }),
             case(PeerStatus { header: h(7), participant: 4, alive: 1, _pad: [0; 3] }),
-            case(ClockTick { header: h(8), tick: 123_456 }),
+            case(ClockTick { header: h(8), tick: 123_456, skips: 2 }),
             case(LockstepAck { header: h(9), participant: 2, _pad: 0, tick: 654_321, covers: 77 }),
             case(RobotPose { header: h(10), x_m: 1.35, y_m: 0.27, heading_rad: -1.5, _pad: 0 }),
             case(WorldState {
@@ -324,7 +324,7 @@ mod tests {
         // header 16 + six u32 24 + two f32 8.
         assert_eq!(core::mem::size_of::<LearnerStats>(), 48);
         assert_eq!(core::mem::size_of::<PeerStatus>(), 24);
-        assert_eq!(core::mem::size_of::<ClockTick>(), 24);
+        assert_eq!(core::mem::size_of::<ClockTick>(), 32);
         // header 16 + participant 4 + pad 4 + tick 8 + covers 8.
         assert_eq!(core::mem::size_of::<LockstepAck>(), 40);
         assert_eq!(core::mem::size_of::<RobotPose>(), 32);

@@ -13,6 +13,10 @@ pub struct ClockTick {
     pub header: Header,
     /// Tick number since the start of the run.
     pub tick: u64,
+    /// Lockstep rounds the arena has stepped so far without every answer it waits for (a
+    /// participant silent past `lockstep_timeout_ms`): 0 in a run that equals the in-process
+    /// one. The learner reports it as `lockstep_skips` in `summary.json`.
+    pub skips: u64,
 }
 
 impl ClockTick {

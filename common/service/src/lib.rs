@@ -155,6 +155,9 @@ impl Context {
         std::fs::create_dir_all(&run_dir).with_context(|| format!("creating {}", run_dir.display()))?;
         let cfg = bus_config(&graph, &process).with_context(|| format!("{}: [bus]", path.display()))?;
         let bus = Bus::new(cfg).with_context(|| format!("{}: [bus]", path.display()))?;
+        if graph.graph.clock == graph::ClockMode::Lockstep {
+            set_spin(LOCKSTEP_SPIN);
+        }
         Ok(Context { graph, process, run_dir, bus, resume: args.resume })
     }
 
@@ -246,17 +249,38 @@ pub fn exit(r: Result<()>) -> std::process::ExitCode {
 }
 
 /// How long [`recv`] polls back to back (yielding the core between polls) before it sleeps
-/// on the bus's wake-up (an iceoryx2 event, or a condition variable for zenoh / in-process).
+/// on the bus's wake-up (an iceoryx2 event, or a condition variable for zenoh / in-process),
+/// outside lockstep.
 pub const SPIN: std::time::Duration = std::time::Duration::from_micros(100);
 
+/// The same in a lockstep graph ([`Context::load`] sets it): long enough that no wait of a
+/// round sleeps, whichever machine the answer comes from.
+pub const LOCKSTEP_SPIN: std::time::Duration = std::time::Duration::from_millis(5);
+
+static SPIN_NS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(SPIN.as_nanos() as u64);
+
+/// How long [`recv`] spins in this process: [`SPIN`], or [`LOCKSTEP_SPIN`] once a lockstep
+/// graph's context is loaded.
+pub fn spin() -> std::time::Duration {
+    std::time::Duration::from_nanos(SPIN_NS.load(std::sync::atomic::Ordering::Relaxed))
+}
+
+/// Sets how long [`recv`] spins in this process.
+pub fn set_spin(d: std::time::Duration) {
+    SPIN_NS.store(u64::try_from(d.as_nanos()).unwrap_or(u64::MAX), std::sync::atomic::Ordering::Relaxed);
+}
+
 /// Receives the next message within `timeout`: polls, yielding the core between polls, for
-/// [`SPIN`], then sleeps until the publisher's wake-up or the timeout.
+/// [`spin()`], then sleeps until the publisher's wake-up or the timeout.
 ///
 /// Why spin first: in a lockstep graph the next message is nearly always a few microseconds
 /// away, and a sleeping receiver pays a wake-up through the kernel (a socket datagram for
 /// iceoryx2 events) on every hop. Measured on the 2-core machine with the 20-trial sim graph:
-/// blocking at once 3.0 s of simulation loop, spinning 100 µs first 0.55 s; longer spins gain
-/// nothing and cost CPU while idle (docs/architecture.md, "Time").
+/// blocking at once 3.0 s of simulation loop, spinning 100 µs first 0.55 s. On this virtual
+/// machine a core that has nothing to run halts, and waking it costs tens of microseconds, so
+/// in lockstep, where an answer over zenoh takes 50-150 µs, every wait spins up to 5 ms: the
+/// remote-learner graph's round fell from about 420 µs to 170 µs (docs/architecture.md,
+/// "Speed"). Outside lockstep the waits are long and spinning would only burn the core.
 pub fn recv<M: bus::Payload, F: bus::Flavour>(
     sub: &mut bus::Subscriber<M, F>,
     timeout: std::time::Duration,
@@ -270,7 +294,7 @@ pub fn recv<M: bus::Payload, F: bus::Flavour>(
         if el >= timeout {
             return Ok(None);
         }
-        if el < SPIN {
+        if el < spin() {
             std::thread::yield_now();
         } else {
             return Ok(sub.recv_timeout(timeout - el)?);

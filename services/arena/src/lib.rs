@@ -109,7 +109,9 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut learner_silent = false;
     let wall0 = Instant::now();
     let mut finished = false;
-    ports.clock.send(&ClockTick { header: Header::new(0, 0), tick: 0 })?;
+    // Rounds stepped without every answer (a run with any is no longer comparable).
+    let mut skips: u64 = 0;
+    ports.clock.send(&ClockTick { header: Header::new(0, 0), tick: 0, skips })?;
     let mut g: u64 = 0;
     // The learner's trial events as they arrive, with the sequence numbers seen, and what its
     // latest acknowledgement covers.
@@ -128,6 +130,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         let state_deadline = start + 2 * spec.timeout;
         if spec.lockstep {
             let mut have_ack = g == 0 || learner_id.is_none();
+            let mut skipped = false;
             loop {
                 // Take whatever has arrived, then decide: done, out of time, or sleep on the
                 // input still missing (the other one is drained again on waking). The learner's
@@ -164,10 +167,12 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                     }
                     have_ack = true;
                     learner_covers = 0;
+                    skipped = true;
                     continue;
                 }
                 if now >= state_deadline {
                     warn!(group = g, "no wheel targets from the motor driver within the lockstep timeout; wheels held");
+                    skipped = true;
                     break;
                 }
                 // Bounded so a stop request is seen within STOP_CHECK.
@@ -194,6 +199,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                     }
                 }
             }
+            skips += u64::from(skipped);
         } else {
             // Realtime / speed: pace by the wall clock, take what has arrived.
             let due = Duration::from_secs_f64(t_g as f64 * 1e-9 / spec.speed);
@@ -251,11 +257,11 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         state.header.stamp_ns = t_next;
         ports.world.send(&state)?;
         g += 1;
-        ports.clock.send(&ClockTick { header: Header::new(0, t_next), tick: g })?;
+        ports.clock.send(&ClockTick { header: Header::new(0, t_next), tick: g, skips })?;
     }
     let sim_s = spec.group_start_ns(g) as f64 * 1e-9;
     let wall_s = wall0.elapsed().as_secs_f64();
-    info!(sim_s, wall_s, ratio = sim_s / wall_s.max(1e-9), "arena stopped");
+    info!(sim_s, wall_s, ratio = sim_s / wall_s.max(1e-9), lockstep_skips = skips, "arena stopped");
     Ok(())
 }
 

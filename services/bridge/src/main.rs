@@ -240,7 +240,9 @@ fn run(args: Args) -> Result<()> {
         let _ = tx.send(());
     })
     .context("installing the SIGINT/SIGTERM handler")?;
-    let bridge = Bridge::new(&bus, &topics).context("starting the bridge")?;
+    // From a graph the spin is the graph's (long in lockstep: see `service::recv`).
+    let spin = if args.graph.is_some() { service::spin() } else { Duration::ZERO };
+    let bridge = Bridge::spinning(&bus, &topics, spin).context("starting the bridge")?;
     let z = &bus.config().zenoh;
     tracing::info!(prefix = %z.key_prefix, topics = topics.len(), listen = ?z.listen, connect = ?z.connect, "bridge running");
     let mut watch = if remote.is_empty() { None } else { Some(PeerWatch::new(&bus, remote)?) };

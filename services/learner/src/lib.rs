@@ -127,10 +127,14 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     // Without a calibration to resume, the learner calibrates first and asks for the robot
     // to be next to the lamp.
     let ready = if learner.calibration().is_some() { READY } else { READY_TO_CALIBRATE };
+    // The arena's first tick, or the first sample if it comes first (a graph that does not
+    // bridge the clock to this machine): that sample is kept, it is the first to answer.
     let mut heard = false;
-    while !heard && !stop.requested() {
+    let mut first_sample: Option<SensorSample> = None;
+    while !heard && first_sample.is_none() && !stop.requested() {
         ack_pub.send(&LockstepAck { header: Header::new(0, 0), participant: me, _pad: 0, tick: ready, covers: 0 })?;
-        heard = service::recv(&mut clock, Duration::from_millis(50))?.is_some() || samples.try_recv()?.is_some();
+        heard = service::recv(&mut clock, Duration::from_millis(50))?.is_some();
+        first_sample = samples.try_recv()?;
     }
     // Keep the handshake subscriber alive and drained: dropping a subscriber while its
     // publisher runs was measured to slow the publisher's other deliveries by milliseconds.
@@ -148,9 +152,20 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut checkpoints = true;
     let mut finished_event: Option<TrialEvent> = None;
     let mut span = info_span!("trial", n = learner.trial_index()).entered();
+    // Rounds that went on without an answer: the arena's count (on its clock ticks) and the
+    // waits for the tile monitor that timed out here.
+    let (mut arena_skips, mut own_skips) = (0u64, 0u64);
     while !stop.requested() {
-        while clock.try_recv()?.is_some() {}
-        let Some(s) = service::recv(&mut samples, Duration::from_millis(200))? else { continue };
+        while let Some(c) = clock.try_recv()? {
+            arena_skips = arena_skips.max(c.skips);
+        }
+        let s = match first_sample.take() {
+            Some(s) => s,
+            None => match service::recv(&mut samples, Duration::from_millis(200))? {
+                Some(s) => s,
+                None => continue,
+            },
+        };
         let t = s.header.stamp_ns;
         last_t = t;
         let tick = t / group_ns.max(1);
@@ -178,6 +193,9 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                     learner.on_tile_report(&r);
                 }
                 take_tiles(&mut tiles, &mut learner, &mut tiles_seen)?;
+            }
+            if monitor_acked < tick || tiles_seen < monitor_covers {
+                own_skips += 1;
             }
             if monitor_acked < tick {
                 warn!(tick, "tile monitor did not acknowledge in time; going on with the reports at hand");
@@ -290,6 +308,19 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         },
     };
     lab::arena_exp::write_run_folder(&ctx.run_dir, &name, &spec.cfg, std::slice::from_ref(&result), wall_s)?;
+    while let Some(c) = clock.try_recv()? {
+        arena_skips = arena_skips.max(c.skips);
+    }
+    if spec.lockstep {
+        note_lockstep_skips(&ctx.run_dir, arena_skips + own_skips)?;
+        if arena_skips + own_skips > 0 {
+            warn!(
+                arena = arena_skips,
+                learner = own_skips,
+                "lockstep rounds went on without an answer: this run is not comparable with the in-process one"
+            );
+        }
+    }
     // Say that the run is over a few more times before leaving: a process on another machine
     // hears it through two bridges, and the launcher stops the bridges as soon as we exit.
     if let Some(fin) = finished_event {
@@ -299,6 +330,22 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         }
     }
     info!(trials = result.trials.len(), wall_s, dir = %ctx.run_dir.display(), "run finished; run folder written");
+    Ok(())
+}
+
+/// Adds `lockstep_skips` to the run folder's `summary.json`: the rounds of a lockstep run that
+/// went on without every answer (the arena stepping on without the learner or the motor
+/// driver, the learner without the tile monitor). 0 means the run's trials are the ones the
+/// in-process run gives; anything else means they are not.
+fn note_lockstep_skips(dir: &Path, skips: u64) -> Result<()> {
+    let path = dir.join("summary.json");
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    let mut v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: decoding", path.display()))?;
+    let Some(map) = v.as_object_mut() else { bail!("{}: not a JSON object", path.display()) };
+    map.insert("lockstep_skips".into(), skips.into());
+    let out = serde_json::to_string_pretty(&v).context("encoding summary.json")?;
+    lab::out::write_durable(&path, format!("{out}\n").as_bytes())?;
     Ok(())
 }
 
