@@ -45,7 +45,13 @@ fn write_impl(path: &Path, bytes: &[u8], durable: bool) -> Result<(), WriteError
         f.sync_all().map_err(werr)?;
     }
     drop(f);
-    std::fs::rename(&tmp, path).map_err(werr)
+    std::fs::rename(&tmp, path).map_err(werr)?;
+    if durable {
+        // The rename itself is durable once the folder holding it is synced.
+        let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        std::fs::File::open(dir).and_then(|d| d.sync_all()).map_err(werr)?;
+    }
+    Ok(())
 }
 
 /// Builds a CSV text: a header row and rows of already-formatted cells.
