@@ -29,6 +29,7 @@ use std::time::{Duration, Instant};
 use tracing::{info, info_span, warn};
 
 const CHECKPOINT: &str = "checkpoint.lcsbot";
+const MAGIC_NAME: &str = "LCSBOT-LEARNER-CHECKPOINT ";
 const MAGIC: &str = "LCSBOT-LEARNER-CHECKPOINT 1";
 
 /// What a checkpoint holds.
@@ -61,6 +62,14 @@ pub fn read_checkpoint(dir: &Path) -> Result<Checkpoint> {
     let mut parts = text.splitn(3, '\n');
     let (magic, sum, body) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""), parts.next().unwrap_or(""));
     if magic != MAGIC {
+        if let Some(v) = magic.strip_prefix(MAGIC_NAME) {
+            bail!(
+                "{}: a learner checkpoint of format version {}, this build reads {}",
+                path.display(),
+                v.trim(),
+                MAGIC.strip_prefix(MAGIC_NAME).unwrap_or("").trim()
+            );
+        }
         bail!("{}: not a learner checkpoint (first line {magic:?})", path.display());
     }
     let want = sum.strip_prefix("fnv1a64 ").and_then(|h| u64::from_str_radix(h, 16).ok());
@@ -365,4 +374,61 @@ fn take_tiles<F: bus::Flavour>(
         learner.on_tile_report(&r);
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Checkpoint {
+        Checkpoint { next_trial: 3, calibration: None, records: Vec::new(), agent: "state".into(), stamp_ns: 42 }
+    }
+
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let d = std::env::temp_dir().join(format!("lcsbot-ckpt-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).expect("scratch");
+        d
+    }
+
+    #[test]
+    fn a_checkpoint_reads_back_as_written() {
+        let d = scratch("ok");
+        write_checkpoint(&d, &sample()).expect("write");
+        let c = read_checkpoint(&d).expect("read");
+        assert_eq!((c.next_trial, c.agent.as_str(), c.stamp_ns), (3, "state", 42));
+        assert!(!d.join("checkpoint.lcsbot.tmp").exists(), "temporary file left behind");
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn corrupt_truncated_and_foreign_checkpoints_are_refused_naming_the_file() {
+        let d = scratch("bad");
+        write_checkpoint(&d, &sample()).expect("write");
+        let path = d.join(CHECKPOINT);
+        let good = std::fs::read(&path).expect("read back");
+        let body_at = good.iter().enumerate().filter(|(_, b)| **b == b'\n').nth(1).map(|(i, _)| i + 1).unwrap();
+        let mut flipped = good.clone();
+        flipped[body_at + 5] ^= 0x01;
+        let cases: Vec<(&str, Vec<u8>, &str)> = vec![
+            ("one bit flipped in the body", flipped, "checksum mismatch"),
+            ("cut in the body", good[..good.len() - 7].to_vec(), "checksum mismatch"),
+            ("cut after the magic line", good[..body_at - 10].to_vec(), "checksum mismatch"),
+            ("empty", Vec::new(), "not a learner checkpoint"),
+            ("another file", b"hello\n".to_vec(), "not a learner checkpoint"),
+            (
+                "a newer format",
+                String::from_utf8(good.clone()).unwrap().replacen("CHECKPOINT 1", "CHECKPOINT 2", 1).into_bytes(),
+                "format version 2, this build reads 1",
+            ),
+        ];
+        for (what, bytes, want) in cases {
+            std::fs::write(&path, &bytes).expect("write case");
+            let e = format!("{:#}", read_checkpoint(&d).expect_err(what));
+            assert!(e.contains(want), "{what}: {e}");
+            assert!(e.contains(&path.display().to_string()), "{what}: the error does not name the file: {e}");
+            assert_eq!(std::fs::read(&path).expect("still there"), bytes, "{what}: the file was changed");
+        }
+        let _ = std::fs::remove_dir_all(&d);
+    }
 }
