@@ -1,0 +1,127 @@
+//! The learner killed (SIGKILL) at twenty pseudo-random points of one lockstep run: the
+//! launcher restarts it, it resumes from its checkpoint, the run completes, the checkpoint is
+//! whole after every kill (its checksum verified), each kill costs at most the trial in
+//! flight, and the final checkpoint holds exactly the run's trials.
+use std::io::BufRead;
+use std::time::{Duration, Instant};
+use systest::*;
+
+const KILLS: usize = 20;
+const TRIALS: usize = 200;
+
+/// Checks a checkpoint the way the learner reads it: magic line, FNV-1a checksum line, JSON.
+fn checkpoint_whole(path: &std::path::Path) -> Result<serde_json::Value, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let text = String::from_utf8(bytes).map_err(|_| "not text".to_string())?;
+    let mut parts = text.splitn(3, '\n');
+    let (magic, sum, body) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""), parts.next().unwrap_or(""));
+    if magic != "LCSBOT-LEARNER-CHECKPOINT 1" {
+        return Err(format!("first line {magic:?}"));
+    }
+    let want = sum.strip_prefix("fnv1a64 ").and_then(|h| u64::from_str_radix(h, 16).ok());
+    if want != Some(lcs::persist::fnv1a64(body.as_bytes())) {
+        return Err("checksum mismatch: a torn checkpoint".into());
+    }
+    serde_json::from_str(body).map_err(|e| format!("body: {e}"))
+}
+
+/// A number in `lo..hi` from a fixed-seed generator (64-bit LCG, high bits).
+fn next(state: &mut u64, lo: u64, hi: u64) -> u64 {
+    *state = state.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1_442_695_040_888_963_407);
+    lo + (*state >> 33) % (hi - lo)
+}
+
+#[test]
+fn the_learner_killed_twenty_times_loses_at_most_the_trial_in_flight_each_time() {
+    let s = Scratch::new("kills");
+    let g = graph_copy(
+        "sim.toml",
+        &s.0,
+        "sim.toml",
+        &[
+            ("iceoryx2_prefix = \"lcsbot_sim_\"", "iceoryx2_prefix = \"lcsbot_k1_\""),
+            ("lockstep_timeout_ms = 1000", "lockstep_timeout_ms = 200"),
+            (
+                "experiment = \"xtcs-two\"",
+                &format!("experiment = \"xtcs-two\"\ntrials = {TRIALS}\nteleport_home = true"),
+            ),
+            ("max_restarts = 3", &format!("max_restarts = {}", KILLS + 1)),
+        ],
+    );
+    let out_dir = s.0.join("run");
+    let ck = out_dir.join("checkpoint.lcsbot");
+    let mut child = spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    // The log as it comes: the highest trial the learner has reported done, and its resumes.
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    let stderr = child.stderr.take().expect("stderr");
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
+            let _ = tx.send(line.clone());
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let mut done = 0usize; // trials reported done (1-based count) so far
+    let mut take = |line: &str, done: &mut usize| -> Option<usize> {
+        if let Some(rest) = line.split("trial ").nth(1).filter(|_| line.contains(" energy ")) {
+            if let Some(n) = rest.split('/').next().and_then(|n| n.parse::<usize>().ok()) {
+                *done = (*done).max(n);
+            }
+        }
+        line.split("next_trial=").nth(1).and_then(|r| r.split_whitespace().next()).and_then(|n| n.parse().ok())
+    };
+    let mut rng = 0x5eed_u64;
+    let mut kills = 0;
+    let mut repeated = 0usize;
+    let t0 = Instant::now();
+    while kills < KILLS {
+        // Let the learner run for a while (after its first trial, or after its resume).
+        let delay = Duration::from_millis(next(&mut rng, 50, 700));
+        let until = Instant::now() + delay;
+        while Instant::now() < until {
+            if let Ok(l) = rx.recv_timeout(Duration::from_millis(10)) {
+                take(&l, &mut done);
+            }
+        }
+        assert!(t0.elapsed() < Duration::from_secs(400), "the run took too long ({kills} kills so far)");
+        if done >= TRIALS - 5 {
+            break; // too near the end for another kill to land mid-run
+        }
+        let Some(learner) = child_named(child.id(), "lcsbot-learner") else { continue };
+        let before = done;
+        signal(learner, libc::SIGKILL);
+        kills += 1;
+        // The checkpoint on disk is whole whatever the moment of the kill.
+        if ck.is_file() {
+            checkpoint_whole(&ck).unwrap_or_else(|e| panic!("after kill {kills}: {e}"));
+        }
+        // Wait for the restarted learner to say where it resumes: at most the trial in flight
+        // (or, between a trial's end and its checkpoint at home, that trial) is run again.
+        let deadline = Instant::now() + Duration::from_secs(60);
+        let resumed = loop {
+            let l =
+                rx.recv_timeout(deadline.saturating_duration_since(Instant::now())).expect("no resume after a kill");
+            if let Some(n) = take(&l, &mut done) {
+                break n;
+            }
+        };
+        assert!(resumed + 1 >= before, "kill {kills}: resumed at trial {resumed} after {before} were done");
+        repeated += before - resumed.min(before);
+    }
+    eprintln!("{kills} kills; {repeated} finished trials run again in all; {:.1} s", t0.elapsed().as_secs_f64());
+    let out = wait_with_watchdog(child, Duration::from_secs(400), "graph with a learner killed twenty times");
+    let all = reader.join().expect("stderr reader");
+    assert!(out.status.success(), "{all}");
+    assert!(kills >= 15, "only {kills} kills landed mid-run\n{all}");
+    let rows = csv_rows(&out_dir.join("trials.csv"));
+    assert_eq!(rows.len(), TRIALS + 1, "every trial once, and a header\n{all}");
+    let trials: Vec<usize> = rows[1..].iter().map(|r| r[2].parse().expect("trial index")).collect();
+    assert_eq!(trials, (0..TRIALS).collect::<Vec<_>>(), "trial indices");
+    let fin = checkpoint_whole(&ck).unwrap_or_else(|e| panic!("final checkpoint: {e}"));
+    assert_eq!(fin["next_trial"].as_u64(), Some(TRIALS as u64), "final checkpoint's next trial");
+    assert_eq!(fin["records"].as_array().map(Vec::len), Some(TRIALS), "final checkpoint's records");
+    assert!(!fin["agent"].as_str().unwrap_or("").is_empty(), "final checkpoint holds no population");
+    assert!(shm_files("lcsbot_k1_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_k1_"));
+}
