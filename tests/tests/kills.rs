@@ -125,3 +125,59 @@ fn the_learner_killed_twenty_times_loses_at_most_the_trial_in_flight_each_time()
     assert!(!fin["agent"].as_str().unwrap_or("").is_empty(), "final checkpoint holds no population");
     assert!(shm_files("lcsbot_k1_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_k1_"));
 }
+
+#[test]
+fn the_motor_driver_and_the_sensors_killed_mid_run_are_restarted_and_the_run_goes_on() {
+    let s = Scratch::new("kill-drivers");
+    let g = graph_copy(
+        "sim.toml",
+        &s.0,
+        "sim.toml",
+        &[
+            ("iceoryx2_prefix = \"lcsbot_sim_\"", "iceoryx2_prefix = \"lcsbot_k2_\""),
+            ("lockstep_timeout_ms = 1000", "lockstep_timeout_ms = 200"),
+            ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 30\nteleport_home = true"),
+        ],
+    );
+    let out_dir = s.0.join("run");
+    let mut child = spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    let (tx, rx) = std::sync::mpsc::channel::<String>();
+    let stderr = child.stderr.take().expect("stderr");
+    let reader = std::thread::spawn(move || {
+        let mut all = String::new();
+        for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
+            let _ = tx.send(line.clone());
+            all.push_str(&line);
+            all.push('\n');
+        }
+        all
+    });
+    let wait_for = |what: &str| {
+        let deadline = Instant::now() + Duration::from_secs(120);
+        loop {
+            let l = rx
+                .recv_timeout(deadline.saturating_duration_since(Instant::now()))
+                .unwrap_or_else(|_| panic!("no log line with {what:?} within 120 s"));
+            if l.contains(what) {
+                return;
+            }
+        }
+    };
+    for (at, name) in [("trial 3/30", "lcsbot-motor-driver"), ("trial 8/30", "lcsbot-sensors")] {
+        wait_for(at);
+        let pid = child_named(child.id(), name).unwrap_or_else(|| panic!("no {name} process"));
+        signal(pid, libc::SIGKILL);
+        let short = name.trim_start_matches("lcsbot-");
+        wait_for(&format!("lcsbot: {short} failed (killed by signal 9); restart 1 of"));
+    }
+    let out = wait_with_watchdog(child, Duration::from_secs(300), "graph with its motor driver and sensors killed");
+    let all = reader.join().expect("stderr reader");
+    assert!(out.status.success(), "{all}");
+    // While the driver was gone the arena stopped the wheels rather than hold the last targets.
+    assert!(all.contains("no wheel targets from the motor driver within the lockstep timeout; wheels stopped"), "{all}");
+    assert_eq!(csv_rows(&out_dir.join("trials.csv")).len(), 31, "30 trials and a header\n{all}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).expect("summary")).expect("json");
+    assert!(summary["lockstep_skips"].as_u64().is_some_and(|n| n >= 1), "a run with kills is not comparable\n{all}");
+    assert!(shm_files("lcsbot_k2_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_k2_"));
+}
