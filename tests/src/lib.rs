@@ -2,14 +2,41 @@
 //! private copy of a shipped graph (own iceoryx2 prefix, own zenoh ports, shorter run), run
 //! the launcher with a watchdog, and clean up.
 //!
+//! Ports come from [`free_port`] (the OS's choice, never the same twice in one process), so
+//! two test runs on one machine cannot collide; the bus crate's tests take theirs here too.
+//!
 //! A top-level tests crate cannot use `CARGO_BIN_EXE_*` of other packages: the binaries are
 //! built first (`cargo build --release --workspace --bins`, the README's test command does)
 //! and found beside this test executable's `deps/` folder.
 #![deny(missing_docs)]
 
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
+
+/// A loopback TCP port that was free a moment ago: bound on `127.0.0.1:0`, read back and
+/// released for the caller to listen on. One process never hands out the same port twice
+/// (the OS could give a released port back to the next bind), so the tests of one binary
+/// never collide; another process would have to take the port in the moment between release
+/// and listen, which the OS's allocation (it cycles through its ephemeral range) makes rare.
+pub fn free_port() -> u16 {
+    static GIVEN: Mutex<BTreeSet<u16>> = Mutex::new(BTreeSet::new());
+    for _ in 0..1000 {
+        let l = std::net::TcpListener::bind(("127.0.0.1", 0)).expect("bind a loopback port");
+        let port = l.local_addr().expect("the bound address").port();
+        if GIVEN.lock().unwrap_or_else(|e| e.into_inner()).insert(port) {
+            return port;
+        }
+    }
+    panic!("the OS kept offering ports this process has already handed out");
+}
+
+/// A zenoh TCP endpoint on loopback at a [`free_port`], e.g. `tcp/127.0.0.1:40123`.
+pub fn free_endpoint() -> String {
+    format!("tcp/127.0.0.1:{}", free_port())
+}
 
 /// The folder holding the workspace's binaries (the test executable's grandparent).
 pub fn bin_dir() -> PathBuf {

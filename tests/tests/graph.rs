@@ -173,10 +173,12 @@ fn field(line: &str, key: &str) -> f64 {
 fn robot_and_pc_split_over_zenoh_logs_the_same_trials_as_one_process() {
     let _serial = serial();
     let s = Scratch::new("split");
+    let ep = free_endpoint();
+    let (listen, connect) = (format!("listen = [\"{ep}\"]"), format!("connect = [\"{ep}\"]"));
     let edits: &[(&str, &str)] = &[
         ("iceoryx2_prefix = \"lcsbot_split_\"", "iceoryx2_prefix = \"lcsbot_t5_\""),
-        ("listen = [\"tcp/127.0.0.1:7447\"]", "listen = [\"tcp/127.0.0.1:17547\"]"),
-        ("connect = [\"tcp/127.0.0.1:7447\"]", "connect = [\"tcp/127.0.0.1:17547\"]"),
+        ("listen = [\"tcp/127.0.0.1:7447\"]", &listen),
+        ("connect = [\"tcp/127.0.0.1:7447\"]", &connect),
         ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 12\nteleport_home = true"),
     ];
     let robot = graph_copy("robot.toml", &s.0, "robot.toml", edits);
@@ -226,14 +228,16 @@ fn robot_and_pc_split_over_zenoh_logs_the_same_trials_as_one_process() {
 fn a_remote_learner_lost_over_zenoh_stops_the_wheels_and_the_run_goes_on() {
     let _serial = serial();
     let s = Scratch::new("remote");
+    let ep = free_endpoint();
+    let (listen, connect) = (format!("listen = [\"{ep}\"]"), format!("connect = [\"{ep}\"]"));
     let g = graph_copy(
         "remote-learner.toml",
         &s.0,
         "remote-learner.toml",
         &[
             ("iceoryx2_prefix = \"lcsbot_remote_\"", "iceoryx2_prefix = \"lcsbot_t6_\""),
-            ("listen = [\"tcp/127.0.0.1:7448\"]", "listen = [\"tcp/127.0.0.1:17548\"]"),
-            ("connect = [\"tcp/127.0.0.1:7448\"]", "connect = [\"tcp/127.0.0.1:17548\"]"),
+            ("listen = [\"tcp/127.0.0.1:7448\"]", &listen),
+            ("connect = [\"tcp/127.0.0.1:7448\"]", &connect),
             ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 20\nteleport_home = true"),
         ],
     );
@@ -377,14 +381,16 @@ fn a_remote_learner_in_lockstep_logs_the_same_trials_as_one_process() {
     for (k, teleport) in [(0, false), (1, true)] {
         let s = Scratch::new(&format!("remote-same-{k}"));
         let extra = if teleport { "\nteleport_home = true" } else { "" };
+        let ep = free_endpoint();
+        let (listen, connect) = (format!("listen = [\"{ep}\"]"), format!("connect = [\"{ep}\"]"));
         let g = graph_copy(
             "remote-learner.toml",
             &s.0,
             "remote-learner.toml",
             &[
                 ("iceoryx2_prefix = \"lcsbot_remote_\"", "iceoryx2_prefix = \"lcsbot_t7_\""),
-                ("listen = [\"tcp/127.0.0.1:7448\"]", "listen = [\"tcp/127.0.0.1:17549\"]"),
-                ("connect = [\"tcp/127.0.0.1:7448\"]", "connect = [\"tcp/127.0.0.1:17549\"]"),
+                ("listen = [\"tcp/127.0.0.1:7448\"]", &listen),
+                ("connect = [\"tcp/127.0.0.1:7448\"]", &connect),
                 ("experiment = \"xtcs-two\"", &format!("experiment = \"xtcs-two\"\ntrials = 12{extra}")),
             ],
         );

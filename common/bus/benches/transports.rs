@@ -291,7 +291,8 @@ fn main() {
     let n: usize = std::env::var("BENCH_N").ok().and_then(|v| v.parse().ok()).unwrap_or(20_000);
     let nz = (n / 4).max(1000);
     let mut rows = Vec::new();
-    let port = 29000 + (std::process::id() % 500) as u16 * 8;
+    // Free loopback ports from the OS, one per zenoh link below.
+    let port: [u16; 4] = std::array::from_fn(|_| systest::free_port());
 
     // iceoryx2, busy-poll.
     {
@@ -334,30 +335,30 @@ fn main() {
     // zenoh, peer to peer over loopback TCP.
     {
         let mut c = cfg("e", Backend::Zenoh);
-        c.zenoh.listen = vec![format!("tcp/127.0.0.1:{}", port)];
+        c.zenoh.listen = vec![format!("tcp/127.0.0.1:{}", port[0])];
         let _peer = Peer::spawn("raw-zenoh-echo", "raw", nz + WARMUP, &c, &[]);
-        let ep = format!("tcp/127.0.0.1:{}", port);
+        let ep = format!("tcp/127.0.0.1:{}", port[0]);
         rows.push(raw_zenoh("raw zenoh, loopback TCP (64 B)", &c.zenoh.key_prefix, "raw", &ep, nz));
     }
     {
         let mut c = cfg("f", Backend::Zenoh);
-        c.zenoh.listen = vec![format!("tcp/127.0.0.1:{}", port + 1)];
+        c.zenoh.listen = vec![format!("tcp/127.0.0.1:{}", port[1])];
         let _peer = Peer::spawn("echo", "bench", nz + WARMUP, &c, &[]);
         let mut me = c.clone();
         me.zenoh.listen.clear();
-        me.zenoh.connect = vec![format!("tcp/127.0.0.1:{}", port + 1)];
+        me.zenoh.connect = vec![format!("tcp/127.0.0.1:{}", port[1])];
         me.node_name = "pinger".into();
         rows.push(ours("bus zenoh, loopback TCP (SensorSample)", &Bus::new(me).unwrap(), "bench", nz, false));
     }
     // Through the bridge: iceoryx2 here ⇄ bridge ⇄ zenoh peer.
     {
         let mut bc = cfg("g", Backend::Iceoryx2);
-        bc.zenoh.listen = vec![format!("tcp/127.0.0.1:{}", port + 2)];
+        bc.zenoh.listen = vec![format!("tcp/127.0.0.1:{}", port[2])];
         let _bridge = Peer::spawn("bridge", "bench/ping,bench/pong", 0, &bc, &[]);
         let mut zc = bc.clone();
         zc.default_backend = Backend::Zenoh;
         zc.zenoh.listen.clear();
-        zc.zenoh.connect = vec![format!("tcp/127.0.0.1:{}", port + 2)];
+        zc.zenoh.connect = vec![format!("tcp/127.0.0.1:{}", port[2])];
         zc.node_name = "remote".into();
         let _peer = Peer::spawn("echo", "bench", nz + WARMUP, &zc, &[]);
         let mut me = bc.clone();
@@ -390,10 +391,10 @@ fn main() {
     let c = cfg("h", Backend::Iceoryx2);
     println!("{}", throughput("bus iceoryx2 throughput", c.clone(), c, tn));
     let mut sc = cfg("i", Backend::Zenoh);
-    sc.zenoh.listen = vec![format!("tcp/127.0.0.1:{}", port + 3)];
+    sc.zenoh.listen = vec![format!("tcp/127.0.0.1:{}", port[3])];
     let mut pc = sc.clone();
     pc.zenoh.listen.clear();
-    pc.zenoh.connect = vec![format!("tcp/127.0.0.1:{}", port + 3)];
+    pc.zenoh.connect = vec![format!("tcp/127.0.0.1:{}", port[3])];
     println!("{}", throughput("bus zenoh throughput (loopback TCP)", pc, sc, tn));
     for prefix in PREFIXES.lock().map(|p| p.clone()).unwrap_or_default() {
         common::purge_prefix(&prefix);

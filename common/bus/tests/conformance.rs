@@ -13,11 +13,11 @@ mod common;
 const PATIENCE: Duration = Duration::from_secs(10);
 
 /// A config of its own for every test: own iceoryx2 prefix, zenoh key prefix and loopback
-/// port (ports 27000 + pid-derived offset + counter, so parallel test binaries differ).
+/// port (a free one from the OS).
 fn isolated(backend: Backend, name: &str) -> BusConfig {
     static NEXT: AtomicU16 = AtomicU16::new(0);
     let n = NEXT.fetch_add(1, Ordering::Relaxed);
-    let port = 27000 + (std::process::id() % 200) as u16 * 10 + n;
+    let port = systest::free_port();
     let mut c = BusConfig::with_backend(backend);
     let tag = format!("conf{}_{}_{n}", std::process::id(), name);
     c.node_name = tag.clone();

@@ -26,20 +26,15 @@ fn sample(i: u64) -> SensorSample {
     }
 }
 
-/// Isolation for test number `n`: prefixes from the test name and pid, ports from a
-/// per-test range (28000 + 40 * (pid % 50) + 5 * n, five ports each).
+/// Isolation for one test: prefixes from the test name and pid, a free loopback endpoint.
 struct Iso {
     tag: String,
-    port0: u16,
+    endpoint: String,
 }
 
 impl Iso {
-    fn new(name: &str, n: u16) -> Self {
-        let pid = std::process::id();
-        Self { tag: format!("pt{pid}{name}"), port0: 28000 + 40 * (pid % 50) as u16 + 5 * n }
-    }
-    fn port(&self, k: u16) -> u16 {
-        self.port0 + k
+    fn new(name: &str) -> Self {
+        Self { tag: format!("pt{}{name}", std::process::id()), endpoint: systest::free_endpoint() }
     }
     fn prefix(&self) -> String {
         format!("{}_", self.tag)
@@ -153,7 +148,7 @@ fn assert_clean_stream(r: &std::collections::BTreeMap<String, i64>, n: i64) {
 
 #[test]
 fn ten_thousand_samples_over_iceoryx2() {
-    let iso = Iso::new("iox10k", 0);
+    let iso = Iso::new("iox10k");
     let cfg = iso.config("a", Backend::Iceoryx2);
     let mut sub = Probe::spawn("sub", "sensors", 10_000, &cfg);
     let mut publ = Probe::spawn("pub", "sensors", 10_000, &cfg);
@@ -165,7 +160,7 @@ fn ten_thousand_samples_over_iceoryx2() {
 /// ping it answers, in order, none lost.
 #[test]
 fn local_ports_echo_between_processes() {
-    let iso = Iso::new("ioxlocal", 5);
+    let iso = Iso::new("ioxlocal");
     let cfg = iso.config("a", Backend::Iceoryx2);
     let n = 2000;
     let mut echo = Probe::spawn_with_env("echo", "bench", n, &cfg, &[("BUS_LOCAL", "1")]);
@@ -186,8 +181,8 @@ fn local_ports_echo_between_processes() {
 
 #[test]
 fn ten_thousand_samples_over_zenoh_loopback() {
-    let iso = Iso::new("z10k", 1);
-    let ep = format!("tcp/127.0.0.1:{}", iso.port(0));
+    let iso = Iso::new("z10k");
+    let ep = iso.endpoint.clone();
     let mut sc = iso.config("sub", Backend::Zenoh);
     sc.zenoh.listen = vec![ep.clone()];
     let mut pc = iso.config("pub", Backend::Zenoh);
@@ -200,8 +195,8 @@ fn ten_thousand_samples_over_zenoh_loopback() {
 
 #[test]
 fn bridge_carries_samples_both_ways_without_echo() {
-    let iso = Iso::new("bridge", 2);
-    let ep = format!("tcp/127.0.0.1:{}", iso.port(0));
+    let iso = Iso::new("bridge");
+    let ep = iso.endpoint.clone();
     let mut bc = iso.config("bridge", Backend::Iceoryx2);
     bc.zenoh.listen = vec![ep.clone()];
     let mut bridge = Probe::spawn("bridge", "sensors", 0, &bc);
@@ -233,8 +228,8 @@ fn bridge_carries_samples_both_ways_without_echo() {
 
 #[test]
 fn garbage_on_a_zenoh_topic_is_counted_and_later_samples_arrive() {
-    let iso = Iso::new("garbage", 3);
-    let ep = format!("tcp/127.0.0.1:{}", iso.port(0));
+    let iso = Iso::new("garbage");
+    let ep = iso.endpoint.clone();
     let mut sc = iso.config("sub", Backend::Zenoh);
     sc.zenoh.listen = vec![ep.clone()];
     let mut sub = Probe::spawn("sub", "sensors", 100, &sc);
@@ -284,7 +279,7 @@ fn garbage_on_a_zenoh_topic_is_counted_and_later_samples_arrive() {
 
 #[test]
 fn a_publisher_killed_with_sigkill_is_replaced_cleanly() {
-    let iso = Iso::new("sigkill", 4);
+    let iso = Iso::new("sigkill");
     let mut cfg = iso.config("holder", Backend::Iceoryx2);
     // One publisher slot: the dead publisher must be cleaned before a new one fits.
     cfg.iceoryx2.max_publishers = 1;
@@ -322,8 +317,8 @@ fn a_publisher_killed_with_sigkill_is_replaced_cleanly() {
 
 #[test]
 fn a_killed_peers_liveliness_vanishes() {
-    let iso = Iso::new("alive", 5);
-    let ep = format!("tcp/127.0.0.1:{}", iso.port(0));
+    let iso = Iso::new("alive");
+    let ep = iso.endpoint.clone();
     let mut me = iso.config("watcher", Backend::Zenoh);
     me.zenoh.listen = vec![ep.clone()];
     me.zenoh.lease_ms = 1000;

@@ -3,7 +3,7 @@
 //! Every test runs two or more [`Bus`]es in this process, each with its own zenoh session
 //! (sessions of one process share nothing, so a sample only crosses a real link). A
 //! *listener* bus publishes `sensors`; *connector* buses subscribe. Each test has its own key
-//! prefix and its own fixed loopback port (17600-17650, one block of ten per test).
+//! prefix and its own loopback port, a free one from the OS.
 //!
 //! What zenoh 1.10 does with a peer it must not accept, and so what the negative tests assert:
 //! the connector's `zenoh::open` still succeeds (a peer's `connect` endpoints are retried in
@@ -172,8 +172,9 @@ fn delivers_nothing(listener: &Bus, refused: &mut [&mut Subscriber<SensorSample>
 #[test]
 fn usrpwd_accepted_credentials_deliver() {
     let dir = TempDir::new("usrpwd_ok");
-    let listener = auth_listener("usrpwd_ok", 17600, &dir);
-    let robot = auth_connector("usrpwd_ok", "robot", 17600, Some(("robot", "secret")));
+    let port = systest::free_port();
+    let listener = auth_listener("usrpwd_ok", port, &dir);
+    let robot = auth_connector("usrpwd_ok", "robot", port, Some(("robot", "secret")));
     let mut rx = robot.subscriber::<SensorSample>("sensors").unwrap();
     delivers(&listener, &mut rx);
 }
@@ -182,12 +183,13 @@ fn usrpwd_accepted_credentials_deliver() {
 fn usrpwd_wrong_unknown_or_missing_credentials_deliver_nothing() {
     let test = "usrpwd_bad";
     let dir = TempDir::new(test);
-    let listener = auth_listener(test, 17610, &dir);
-    let wrong_password = auth_connector(test, "wrongpwd", 17610, Some(("robot", "guess")));
-    let unknown_user = auth_connector(test, "stranger", 17610, Some(("stranger", "secret")));
+    let port = systest::free_port();
+    let listener = auth_listener(test, port, &dir);
+    let wrong_password = auth_connector(test, "wrongpwd", port, Some(("robot", "guess")));
+    let unknown_user = auth_connector(test, "stranger", port, Some(("stranger", "secret")));
     // The listener's own credentials are what it presents, not what it accepts.
-    let listener_creds = auth_connector(test, "mimic", 17610, Some(("lab", "lab-pass")));
-    let anonymous = auth_connector(test, "anon", 17610, None);
+    let listener_creds = auth_connector(test, "mimic", port, Some(("lab", "lab-pass")));
+    let anonymous = auth_connector(test, "anon", port, None);
     let mut refused: Vec<Subscriber<SensorSample>> = [&wrong_password, &unknown_user, &listener_creds, &anonymous]
         .iter()
         .map(|b| b.subscriber::<SensorSample>("sensors").unwrap())
@@ -197,7 +199,7 @@ fn usrpwd_wrong_unknown_or_missing_credentials_deliver_nothing() {
 
     // Control: the same listener accepts the right credentials, and still refuses the others
     // (their connectors have been retrying all along).
-    let robot = auth_connector(test, "robot", 17610, Some(("robot", "secret")));
+    let robot = auth_connector(test, "robot", port, Some(("robot", "secret")));
     let mut rx = robot.subscriber::<SensorSample>("sensors").unwrap();
     delivers(&listener, &mut rx);
     for (k, bad) in refused.iter_mut().enumerate() {
@@ -208,14 +210,15 @@ fn usrpwd_wrong_unknown_or_missing_credentials_deliver_nothing() {
 #[test]
 fn tls_with_the_test_ca_delivers_with_and_without_name_verification() {
     let test = "tls_ok";
-    let listener = tls_listener(test, "127.0.0.1", 17620);
-    let plain = tls_connector(test, "plain", "127.0.0.1", 17620, "ca.pem", false);
+    let port = systest::free_port();
+    let listener = tls_listener(test, "127.0.0.1", port);
+    let plain = tls_connector(test, "plain", "127.0.0.1", port, "ca.pem", false);
     let mut rx = plain.subscriber::<SensorSample>("sensors").unwrap();
     delivers(&listener, &mut rx);
     // One connector at a time, so the publisher's match is this one's.
     drop((rx, plain));
     // 127.0.0.1 is in the certificate's subjectAltName, so checking the name passes too.
-    let named = tls_connector(test, "named", "127.0.0.1", 17620, "ca.pem", true);
+    let named = tls_connector(test, "named", "127.0.0.1", port, "ca.pem", true);
     let mut rx = named.subscriber::<SensorSample>("sensors").unwrap();
     delivers(&listener, &mut rx);
 }
@@ -223,13 +226,14 @@ fn tls_with_the_test_ca_delivers_with_and_without_name_verification() {
 #[test]
 fn tls_with_an_untrusted_ca_delivers_nothing() {
     let test = "tls_untrusted";
-    let listener = tls_listener(test, "127.0.0.1", 17630);
+    let port = systest::free_port();
+    let listener = tls_listener(test, "127.0.0.1", port);
     // other-ca.pem is a valid CA, but not the one that signed the server certificate.
-    let untrusted = tls_connector(test, "untrusted", "127.0.0.1", 17630, "other-ca.pem", false);
+    let untrusted = tls_connector(test, "untrusted", "127.0.0.1", port, "other-ca.pem", false);
     let mut rx_bad = untrusted.subscriber::<SensorSample>("sensors").unwrap();
     delivers_nothing(&listener, &mut [&mut rx_bad]);
 
-    let trusted = tls_connector(test, "trusted", "127.0.0.1", 17630, "ca.pem", false);
+    let trusted = tls_connector(test, "trusted", "127.0.0.1", port, "ca.pem", false);
     let mut rx = trusted.subscriber::<SensorSample>("sensors").unwrap();
     delivers(&listener, &mut rx);
     assert_eq!(rx_bad.try_recv().unwrap(), None);
@@ -239,14 +243,16 @@ fn tls_with_an_untrusted_ca_delivers_nothing() {
 fn tls_name_verification_refuses_an_address_not_in_the_certificate() {
     let test = "tls_name";
     // 127.0.0.2 is loopback too, but the certificate names only localhost and 127.0.0.1.
-    let listener = tls_listener(test, "127.0.0.2", 17640);
-    let named = tls_connector(test, "named", "127.0.0.2", 17640, "ca.pem", true);
+    // A port free on 127.0.0.1 (what free_port checks); the name check is the test here.
+    let port = systest::free_port();
+    let listener = tls_listener(test, "127.0.0.2", port);
+    let named = tls_connector(test, "named", "127.0.0.2", port, "ca.pem", true);
     let mut rx_bad = named.subscriber::<SensorSample>("sensors").unwrap();
     delivers_nothing(&listener, &mut [&mut rx_bad]);
 
     // Control: without the name check the same CA and address are accepted (the default,
     // meant for rigs addressed by IPs that their certificates do not list).
-    let plain = tls_connector(test, "plain", "127.0.0.2", 17640, "ca.pem", false);
+    let plain = tls_connector(test, "plain", "127.0.0.2", port, "ca.pem", false);
     let mut rx = plain.subscriber::<SensorSample>("sensors").unwrap();
     delivers(&listener, &mut rx);
     assert_eq!(rx_bad.try_recv().unwrap(), None);
