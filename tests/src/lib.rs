@@ -1,6 +1,6 @@
 //! Helpers for the whole-system tests in `tests/tests/`: find the built binaries, make a
 //! private copy of a shipped graph (own iceoryx2 prefix, own zenoh ports, shorter run), run
-//! the launcher with a watchdog, and clean up.
+//! the launcher with a watchdog, wait for what it prints, and clean up.
 //!
 //! Ports come from [`free_port`] (the OS's choice, never the same twice in one process), so
 //! two test runs on one machine cannot collide; the bus crate's tests take theirs here too.
@@ -13,7 +13,7 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::Mutex;
+use std::sync::{mpsc, Mutex};
 use std::time::{Duration, Instant};
 
 /// A loopback TCP port that was free a moment ago: bound on `127.0.0.1:0`, read back and
@@ -105,43 +105,126 @@ pub fn spawn_lcsbot(args: &[&str]) -> Child {
         .expect("start lcsbot")
 }
 
-/// Waits for a child with a watchdog; kills it (and fails) past `limit`. Its output is read
-/// while it runs (a child blocked on a full pipe would never exit).
-pub fn wait_with_watchdog(mut child: Child, limit: Duration, what: &str) -> Output {
-    fn drain(r: Option<impl std::io::Read + Send + 'static>) -> std::thread::JoinHandle<Vec<u8>> {
-        std::thread::spawn(move || {
-            let mut buf = Vec::new();
-            if let Some(mut r) = r {
-                let _ = r.read_to_end(&mut buf);
-            }
-            buf
-        })
-    }
-    let (out, err) = (drain(child.stdout.take()), drain(child.stderr.take()));
-    let t0 = Instant::now();
-    let (status, timed_out) = loop {
-        match child.try_wait().expect("wait") {
-            Some(st) => break (st, false),
-            None if t0.elapsed() > limit => {
-                // The launcher's children run in their own process groups: kill them too.
-                for k in children_of(child.id()) {
-                    signal(k, libc::SIGKILL);
+/// A running child whose output is read line by line as it comes (a child blocked on a full
+/// pipe would never exit), so a test can wait for what it prints — an observable state of
+/// the graph — instead of sleeping.
+pub struct Watched {
+    child: Child,
+    lines: mpsc::Receiver<(bool, String)>,
+    stdout: Vec<u8>,
+    stderr: Vec<u8>,
+}
+
+impl Watched {
+    /// Starts reading the child's piped stdout and stderr.
+    pub fn new(mut child: Child) -> Watched {
+        let (tx, rx) = mpsc::channel();
+        for (stream, is_err) in [
+            (child.stdout.take().map(|s| Box::new(s) as Box<dyn std::io::Read + Send>), false),
+            (child.stderr.take().map(|s| Box::new(s) as Box<dyn std::io::Read + Send>), true),
+        ] {
+            let Some(s) = stream else { continue };
+            let tx = tx.clone();
+            std::thread::spawn(move || {
+                use std::io::BufRead;
+                for line in std::io::BufReader::new(s).lines().map_while(Result::ok) {
+                    if tx.send((is_err, line)).is_err() {
+                        break;
+                    }
                 }
-                let _ = child.kill();
-                break (child.wait().expect("wait"), true);
-            }
-            None => std::thread::sleep(Duration::from_millis(50)),
+            });
         }
-    };
-    let output = Output { status, stdout: out.join().unwrap_or_default(), stderr: err.join().unwrap_or_default() };
-    if timed_out {
-        panic!(
-            "{what} did not finish within {limit:?}\nstdout:\n{}\nstderr:\n{}",
-            String::from_utf8_lossy(&output.stdout),
-            String::from_utf8_lossy(&output.stderr)
-        );
+        Watched { child, lines: rx, stdout: Vec::new(), stderr: Vec::new() }
     }
-    output
+
+    /// The child's pid.
+    pub fn id(&self) -> u32 {
+        self.child.id()
+    }
+
+    fn keep(&mut self, (is_err, line): (bool, String)) -> String {
+        let buf = if is_err { &mut self.stderr } else { &mut self.stdout };
+        buf.extend_from_slice(line.as_bytes());
+        buf.push(b'\n');
+        line
+    }
+
+    /// What the child has printed so far (the lines read by now).
+    pub fn text_so_far(&mut self) -> String {
+        while let Ok(l) = self.lines.try_recv() {
+            self.keep(l);
+        }
+        format!(
+            "--- stdout\n{}\n--- stderr\n{}",
+            String::from_utf8_lossy(&self.stdout),
+            String::from_utf8_lossy(&self.stderr)
+        )
+    }
+
+    /// Waits for a line (either stream) containing `pat` and returns it; fails, after killing
+    /// the child and its children, when `limit` passes or the child's output ends first.
+    pub fn wait_for_line(&mut self, pat: &str, limit: Duration) -> String {
+        let deadline = Instant::now() + limit;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(l) => {
+                    let line = self.keep(l);
+                    if line.contains(pat) {
+                        return line;
+                    }
+                }
+                Err(e) => {
+                    self.kill_all();
+                    let why = if e == mpsc::RecvTimeoutError::Timeout {
+                        format!("within {limit:?}")
+                    } else {
+                        "before its output ended".into()
+                    };
+                    panic!("no line with {pat:?} {why}\n{}", self.text_so_far());
+                }
+            }
+        }
+    }
+
+    /// SIGKILL to the child's children (the launcher's run in their own process groups) and
+    /// to the child.
+    fn kill_all(&mut self) {
+        for k in children_of(self.child.id()) {
+            signal(k, libc::SIGKILL);
+        }
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+
+    /// Waits for the child to exit; kills it (and fails) past `limit`.
+    pub fn finish(mut self, limit: Duration, what: &str) -> Output {
+        let t0 = Instant::now();
+        let status = loop {
+            match self.child.try_wait().expect("wait") {
+                Some(st) => break st,
+                None if t0.elapsed() > limit => {
+                    self.kill_all();
+                    panic!("{what} did not finish within {limit:?}\n{}", self.text_so_far());
+                }
+                None => {
+                    if let Ok(l) = self.lines.recv_timeout(Duration::from_millis(50)) {
+                        self.keep(l);
+                    }
+                }
+            }
+        };
+        // The rest of the output: the readers end at end of file.
+        while let Ok(l) = self.lines.recv_timeout(Duration::from_secs(10)) {
+            self.keep(l);
+        }
+        Output { status, stdout: self.stdout, stderr: self.stderr }
+    }
+}
+
+/// Waits for a child with a watchdog; kills it (and fails) past `limit`.
+pub fn wait_with_watchdog(child: Child, limit: Duration, what: &str) -> Output {
+    Watched::new(child).finish(limit, what)
 }
 
 /// Runs `lcsbot` to completion under a watchdog.

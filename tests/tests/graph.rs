@@ -81,18 +81,14 @@ fn sigint_to_the_launcher_leaves_no_child_and_no_shared_memory() {
         "sim.toml",
         &[("iceoryx2_prefix = \"lcsbot_sim_\"", "iceoryx2_prefix = \"lcsbot_t3_\"")],
     );
-    let child = spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", s.0.join("r").to_str().unwrap()]);
+    let mut child = Watched::new(spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", s.0.join("r").to_str().unwrap()]));
     let pid = child.id();
-    // Wait until the five services are up and the simulation runs.
-    let t0 = std::time::Instant::now();
-    while children_of(pid).len() < 5 && t0.elapsed() < Duration::from_secs(60) {
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    // The arena says so once the five services are up and the simulation runs.
+    child.wait_for_line("graph ready", Duration::from_secs(60));
     let kids = children_of(pid);
     assert_eq!(kids.len(), 5, "children: {:?}", kids.iter().map(|&k| comm(k)).collect::<Vec<_>>());
-    std::thread::sleep(Duration::from_secs(2));
     signal(pid, libc::SIGINT);
-    let out = wait_with_watchdog(child, Duration::from_secs(60), "launcher after SIGINT");
+    let out = child.finish(Duration::from_secs(60), "launcher after SIGINT");
     assert_eq!(out.status.code(), Some(130), "{}", text(&out));
     for k in kids {
         assert!(!std::path::Path::new(&format!("/proc/{k}")).exists() || comm(k).is_empty(), "child {k} still alive");
@@ -116,14 +112,14 @@ fn a_hung_learner_stops_the_wheels_and_a_killed_one_resumes() {
             ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 300\nteleport_home = true"),
         ],
     );
-    let child = spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", s.0.join("r").to_str().unwrap()]);
+    let mut child = Watched::new(spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", s.0.join("r").to_str().unwrap()]));
     let pid = child.id();
     let t0 = std::time::Instant::now();
     let learner = loop {
         if let Some(k) = child_named(pid, "lcsbot-learner") {
             break k;
         }
-        assert!(t0.elapsed() < Duration::from_secs(60), "no learner process");
+        assert!(t0.elapsed() < Duration::from_secs(60), "no learner process\n{}", child.text_so_far());
         std::thread::sleep(Duration::from_millis(50));
     };
     // Let it calibrate (the checkpoint after calibration is written), then hang it: the
@@ -131,16 +127,17 @@ fn a_hung_learner_stops_the_wheels_and_a_killed_one_resumes() {
     // wheels within 0.5 s of simulated time after the last command.
     let ck = s.0.join("r/checkpoint.lcsbot");
     while !ck.is_file() {
-        assert!(t0.elapsed() < Duration::from_secs(300), "no checkpoint after calibration");
+        assert!(t0.elapsed() < Duration::from_secs(300), "no checkpoint after calibration\n{}", child.text_so_far());
         std::thread::sleep(Duration::from_millis(50));
     }
     signal(learner, libc::SIGSTOP);
-    std::thread::sleep(Duration::from_secs(3));
+    child.wait_for_line("watchdog: commands stale", Duration::from_secs(120));
     signal(learner, libc::SIGCONT);
-    std::thread::sleep(Duration::from_secs(1));
-    // Now kill it: the launcher restarts it with --resume from the checkpoint.
+    // Back at work (the arena hears its acknowledgements again), then killed: the launcher
+    // restarts it with --resume from the checkpoint.
+    child.wait_for_line("learner answering again", Duration::from_secs(120));
     signal(learner, libc::SIGKILL);
-    let out = wait_with_watchdog(child, LIMIT, "graph after the learner was killed");
+    let out = child.finish(LIMIT, "graph after the learner was killed");
     let all = text(&out);
     let line = all
         .lines()
@@ -297,22 +294,28 @@ fn speed_mode_paces_simulated_time_by_the_wall_clock() {
             ("experiment = \"xtcs-two\"", "experiment = \"xtcs-two\"\ntrials = 2\nteleport_home = true"),
         ],
     );
+    let t0 = std::time::Instant::now();
     let out = run_lcsbot(&["run", g.to_str().unwrap(), "--out", s.0.join("r").to_str().unwrap()], LIMIT);
+    let whole_run_s = t0.elapsed().as_secs_f64();
     let all = text(&out);
     assert!(out.status.success(), "{all}");
     assert_eq!(trials_csv(&s.0.join("r")).len(), 3, "2 trials and a header\n{all}");
-    // Paced, not free-running: simulated time ran at most 100x the wall clock (and kept up
-    // well enough on a loaded machine).
+    // Paced, not free-running: at 100x, simulated time cannot have run ahead of 100 times the
+    // wall clock, neither by the arena's own count nor by this test's watch (the arena stops
+    // on a group it had already paced to; 1 ms is for rounding). In lockstep the same two
+    // trials take a fraction of that wall time, so this fails if pacing breaks. No upper
+    // bound: a loaded machine may fall behind at will.
     let line = all.lines().find(|l| l.contains("arena stopped")).unwrap_or_else(|| panic!("no arena summary\n{all}"));
-    let ratio: f64 = field(line, "ratio");
-    assert!(ratio <= 100.0 * 1.02, "ran ahead of the wall clock: {ratio:.1}x\n{line}");
-    assert!(ratio >= 20.0, "fell far behind: {ratio:.1}x\n{line}");
+    let (sim_s, wall_s) = (field(line, "sim_s"), field(line, "wall_s"));
+    assert!(sim_s > 10.0, "two trials are more than 10 s of simulated time\n{line}");
+    let earliest = sim_s / 100.0 - 0.001;
+    assert!(wall_s >= earliest, "ran ahead of the wall clock: {sim_s:.1} s simulated in {wall_s:.3} s\n{line}");
+    assert!(whole_run_s >= earliest, "the run took {whole_run_s:.3} s for {sim_s:.1} s simulated at 100x\n{line}");
     assert!(shm_files("lcsbot_t7_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_t7_"));
 }
 
 #[test]
 fn a_learner_killed_before_its_first_checkpoint_calibrates_again() {
-    use std::io::BufRead;
     let _serial = serial();
     let s = Scratch::new("precal");
     let g = graph_copy(
@@ -333,27 +336,14 @@ fn a_learner_killed_before_its_first_checkpoint_calibrates_again() {
     // calibrated; a run where it got as far as its checkpoint is let go and tried again.
     for attempt in 0..20 {
         let out_dir = s.0.join(format!("r{attempt}"));
-        let mut child = spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
-        let (tx, rx) = std::sync::mpsc::channel();
-        let stderr = child.stderr.take().expect("stderr");
-        let reader = std::thread::spawn(move || {
-            let mut all = String::new();
-            for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
-                if line.contains("graph ready") {
-                    let _ = tx.send(());
-                }
-                all.push_str(&line);
-                all.push('\n');
-            }
-            all
-        });
-        rx.recv_timeout(Duration::from_secs(60)).expect("the graph did not come up");
+        let mut child = Watched::new(spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]));
+        child.wait_for_line("graph ready", Duration::from_secs(60));
         let learner = child_named(child.id(), "lcsbot-learner").expect("learner process");
         signal(learner, libc::SIGSTOP);
         let caught = !out_dir.join("checkpoint.lcsbot").is_file();
         signal(learner, if caught { libc::SIGKILL } else { libc::SIGCONT });
-        let out = wait_with_watchdog(child, LIMIT, "graph after an early kill");
-        let all = reader.join().expect("stderr reader");
+        let out = child.finish(LIMIT, "graph after an early kill");
+        let all = text(&out);
         assert!(out.status.success(), "{all}");
         if !caught {
             continue;

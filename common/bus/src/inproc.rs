@@ -24,12 +24,19 @@ struct MailboxState<T> {
     items: VecDeque<T>,
     /// The receiving side is gone: pushes are dropped, blocked pushers return.
     closed: bool,
+    /// Pushers waiting for room ([`WhenFull::Block`]); observable, so a test can tell a
+    /// blocked pusher from one that has not pushed yet.
+    blocked: usize,
 }
 
 impl<T> Mailbox<T> {
     pub(crate) fn new(depth: usize, when_full: WhenFull) -> Self {
         Self {
-            state: Mutex::new(MailboxState { items: VecDeque::with_capacity(depth.min(4096)), closed: false }),
+            state: Mutex::new(MailboxState {
+                items: VecDeque::with_capacity(depth.min(4096)),
+                closed: false,
+                blocked: 0,
+            }),
             not_empty: Condvar::new(),
             not_full: Condvar::new(),
             depth,
@@ -52,7 +59,9 @@ impl<T> Mailbox<T> {
                     st.items.pop_front();
                 }
                 WhenFull::Block => {
+                    st.blocked += 1;
                     st = self.not_full.wait(st).unwrap_or_else(|e| e.into_inner());
+                    st.blocked -= 1;
                 }
             }
         }
@@ -103,6 +112,11 @@ impl<T> Mailbox<T> {
     #[cfg(test)]
     pub(crate) fn len(&self) -> usize {
         self.lock().items.len()
+    }
+
+    #[cfg(test)]
+    pub(crate) fn blocked_pushers(&self) -> usize {
+        self.lock().blocked
     }
 }
 
@@ -249,10 +263,21 @@ mod tests {
         let mb = Arc::new(Mailbox::new(1, WhenFull::Block));
         mb.push(1u8);
         let m2 = mb.clone();
-        let h = thread::spawn(move || m2.push(2));
-        thread::sleep(Duration::from_millis(20));
+        let (done_tx, done) = std::sync::mpsc::channel();
+        let h = thread::spawn(move || {
+            m2.push(2);
+            let _ = done_tx.send(());
+        });
+        // Close only once the pusher is really waiting for room (else this proves nothing).
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while mb.blocked_pushers() == 0 {
+            assert!(Instant::now() < deadline, "the pusher never blocked on the full queue");
+            thread::sleep(Duration::from_millis(1));
+        }
+        assert!(done.try_recv().is_err(), "a push into a full blocking queue returned");
         mb.close();
+        done.recv_timeout(Duration::from_secs(10)).expect("close did not release the blocked pusher");
         h.join().unwrap();
-        assert_eq!(mb.try_pop(), None);
+        assert_eq!((mb.try_pop(), mb.blocked_pushers()), (None, 0));
     }
 }

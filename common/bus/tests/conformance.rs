@@ -92,13 +92,35 @@ fn a_sub_microsecond_wait_returns(cfg: &BusConfig) {
     drop(tx);
 }
 
+/// The kernel's id of the calling thread.
+fn this_thread() -> libc::pid_t {
+    // SAFETY: gettid(2) has no arguments and cannot fail.
+    unsafe { libc::gettid() }
+}
+
+/// Waits until thread `tid` of this process sleeps in the kernel (state S in /proc), so
+/// that what is sent next has to wake it rather than be found by its first poll.
+fn until_asleep(tid: libc::pid_t) {
+    let path = format!("/proc/self/task/{tid}/stat");
+    let deadline = Instant::now() + PATIENCE;
+    loop {
+        let stat = std::fs::read_to_string(&path).expect("the receiving thread's stat");
+        if stat.rsplit_once(')').and_then(|(_, r)| r.split_whitespace().next()) == Some("S") {
+            return;
+        }
+        assert!(Instant::now() < deadline, "the receiving thread never went to sleep");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
 fn wakes_a_sleeping_subscriber(cfg: &BusConfig) {
     let bus = Bus::new(cfg.clone()).unwrap();
     let mut rx = bus.subscriber::<SensorSample>("sensors").unwrap();
     let mut tx = bus.publisher::<SensorSample>("sensors").unwrap();
     connect(&tx);
+    let me = this_thread();
     let h = std::thread::spawn(move || {
-        std::thread::sleep(Duration::from_millis(100));
+        until_asleep(me);
         tx.send(&sample(0)).unwrap();
         tx
     });
@@ -150,30 +172,36 @@ fn overflow_drops_oldest_and_counts_the_gap(cfg: &BusConfig) {
     let mut rx = bus.subscriber::<SensorSample>("sensors").unwrap();
     let mut tx = bus.publisher::<SensorSample>("sensors").unwrap();
     connect(&tx);
+    let mut marker_rx = bus.subscriber::<MotorCommand>("motor/cmd").unwrap();
+    let mut marker_tx = bus.publisher::<MotorCommand>("motor/cmd").unwrap();
+    assert!(marker_tx.wait_for_subscribers(PATIENCE), "marker subscriber never matched");
     // Let the subscriber connect (iceoryx2 subscribers connect on their first receive).
     assert_eq!(rx.try_recv().unwrap(), None);
+    assert_eq!(marker_rx.try_recv().unwrap(), None);
+    // Everything sent before the marker has been delivered once the marker is in: each
+    // back-end delivers one thread's sends in order (in-process and iceoryx2 within `send`,
+    // zenoh to its own session's subscribers within the put). Then the queue is read
+    // without waiting, so nothing delivered later could refill it.
+    let mut settle_and_drain = |rx: &mut bus::Subscriber<SensorSample>| {
+        marker_tx.send_with(|m| m.action = msgs::Action::Left as u8).unwrap();
+        assert!(marker_rx.recv_timeout(PATIENCE).unwrap().is_some(), "the marker never arrived");
+        let mut got = Vec::new();
+        while let Some(m) = rx.try_recv().unwrap() {
+            got.push(m.header.seq);
+        }
+        got
+    };
     for i in 0..10 {
         tx.send(&sample(i)).unwrap();
     }
-    // zenoh delivers asynchronously: wait until the last one is in before draining.
-    std::thread::sleep(Duration::from_millis(300));
-    let mut got = Vec::new();
-    while let Some(m) = rx.recv_timeout(Duration::from_millis(300)).unwrap() {
-        got.push(m.header.seq);
-    }
-    assert_eq!(got, vec![6, 7, 8, 9], "the newest four survive");
+    assert_eq!(settle_and_drain(&mut rx), vec![6, 7, 8, 9], "the newest four survive");
     let st = rx.stats();
     assert_eq!((st.received, st.gaps), (4, 0), "gaps count only after the first seen");
     // Ten more while nobody reads: the four newest survive and the six before them are a gap.
     for i in 10..20 {
         tx.send(&sample(i)).unwrap();
     }
-    std::thread::sleep(Duration::from_millis(300));
-    let mut got = Vec::new();
-    while let Some(m) = rx.recv_timeout(Duration::from_millis(300)).unwrap() {
-        got.push(m.header.seq);
-    }
-    assert_eq!(got, vec![16, 17, 18, 19]);
+    assert_eq!(settle_and_drain(&mut rx), vec![16, 17, 18, 19]);
     let st = rx.stats();
     assert_eq!((st.received, st.gaps, st.duplicates), (8, 6, 0));
 }
@@ -200,8 +228,9 @@ fn local_and_shared_ports_talk_both_ways(cfg: &BusConfig) {
     }
     assert_eq!(local_rx.stats().received, 10);
     // A local subscriber asleep is woken by a shared publisher on another thread.
+    let me = this_thread();
     let h = std::thread::spawn(move || {
-        std::thread::sleep(Duration::from_millis(100));
+        until_asleep(me);
         shared_tx.send(&sample(10)).unwrap();
         shared_tx
     });

@@ -63,11 +63,16 @@ mod tests {
         assert_eq!(c.now_ns(), 12);
     }
 
+    /// Nanoseconds since the clock was made: a 20 ms sleep shows as at least 20 ms and at
+    /// most what an `Instant` taken before the clock saw; a clone keeps the origin.
     #[test]
-    fn monotonic_clock_rises() {
+    fn monotonic_clock_counts_nanoseconds_from_its_making() {
+        let before = Instant::now();
         let c = MonotonicClock::default();
-        let a = c.now_ns();
-        let b = c.now_ns();
-        assert!(b >= a);
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        let n = c.now_ns();
+        let outer = before.elapsed().as_nanos() as u64;
+        assert!((20_000_000..=outer).contains(&n), "now_ns {n} after a 20 ms sleep (outer watch {outer} ns)");
+        assert!(c.clone().now_ns() >= n, "a clone must keep the origin");
     }
 }
