@@ -3,11 +3,24 @@
 //!
 //! Each child runs in its own process group (so a terminal's Ctrl-C reaches the launcher only,
 //! and the launcher decides the order of the stop), gets `--graph <run>/graph.toml --name
-//! <process> --run-dir <run>` plus its `args`, and has its output lines prefixed with its name.
+//! <process> --run-dir <run>` (and `--resume` when restarted) plus its `args`, and has its
+//! output lines prefixed with its name, right-aligned to 12 columns: `     learner | ...`
+//! (stdout to stdout, stderr to stderr; every line a child wrote is printed before the
+//! launcher exits).
 //! The run ends when the learner exits successfully (it has finished its trials) or when
 //! every process of this machine but its bridges has exited successfully (the bridges are
 //! then stopped); a failure beyond the restart
 //! policy stops everything and makes the launcher exit non-zero.
+//!
+//! Which binary: a process's `bin` (default `lcsbot-<kind>`), looked up in `--bin-dir`
+//! (default: the launcher's own folder). Every binary of this machine must exist before
+//! anything starts. Any executable that takes the arguments above can stand in for a
+//! service (the launcher's tests run graphs of small shell scripts this way).
+//!
+//! Exit codes: 0 when the run finished, 1 when a process failed beyond its restart policy
+//! (or after the arena had finished), 130 on SIGINT/SIGTERM (each child gets SIGTERM, last
+//! started first, and SIGKILL after `--grace-s`), 2 for an error before anything started
+//! (bad graph, unknown `--machine`, missing binary).
 
 use anyhow::{bail, Context, Result};
 use graph::{Graph, ProcessKind, ProcessSpec, RestartPolicy};
@@ -40,6 +53,8 @@ struct Proc<'g> {
     child: Option<Child>,
     restarts: u32,
     done: bool,
+    /// The threads copying each start's output, prefixed (they end at the child's exit).
+    output: Vec<std::thread::JoinHandle<()>>,
 }
 
 fn describe(st: &ExitStatus) -> String {
@@ -91,7 +106,7 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
                 bin_dir.display()
             );
         }
-        procs.push(Proc { spec, path, child: None, restarts: 0, done: false });
+        procs.push(Proc { spec, path, child: None, restarts: 0, done: false, output: Vec::new() });
     }
     if procs.is_empty() {
         bail!("{}: no process belongs to machine '{machine}'", opts.graph.display());
@@ -184,6 +199,17 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
         }
         std::thread::sleep(Duration::from_millis(20));
     };
+    // The children's last lines (every child has exited; a pipe still open after 2 s belongs
+    // to a process of theirs, whose output is then left behind).
+    let deadline = Instant::now() + Duration::from_secs(2);
+    for h in procs.iter_mut().flat_map(|p| p.output.drain(..)) {
+        while !h.is_finished() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        if h.is_finished() {
+            let _ = h.join();
+        }
+    }
     if let Some(prefix) = &g.graph.iceoryx2_prefix {
         // Each machine of a multi-machine graph has its own prefix (see service::bus_config):
         // clean only this machine's.
@@ -220,7 +246,8 @@ fn spawn(p: &mut Proc<'_>, graph: &Path, run_dir: &Path, pass: &[String], resume
     ] {
         if let Some(s) = stream {
             let name = name.clone();
-            std::thread::spawn(move || {
+            p.output.retain(|h| !h.is_finished());
+            p.output.push(std::thread::spawn(move || {
                 for line in BufReader::new(s).lines().map_while(Result::ok) {
                     if is_err {
                         eprintln!("{name:>12} | {line}");
@@ -228,20 +255,19 @@ fn spawn(p: &mut Proc<'_>, graph: &Path, run_dir: &Path, pass: &[String], resume
                         println!("{name:>12} | {line}");
                     }
                 }
-            });
+            }));
         }
     }
     p.child = Some(child);
     Ok(())
 }
 
-/// SIGTERM to every running child (the learner last, so its final checkpoint sees the others
-/// stop first is not needed: order is reverse start order), then SIGKILL after the grace period.
 /// Processes that only act on the arena's clock (nothing left to do once it has finished).
 fn follows_the_clock(kind: ProcessKind) -> bool {
     matches!(kind, ProcessKind::Sensors | ProcessKind::TileMonitor | ProcessKind::MotorDriver)
 }
 
+/// SIGTERM to every running child, last started first, then SIGKILL after the grace period.
 fn stop_all(procs: &mut [Proc<'_>], grace: Duration) {
     stop_where(procs, grace, |_| true)
 }
