@@ -20,12 +20,6 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-/// A loopback port nobody listens on now (the OS's choice).
-fn loopback_port() -> u16 {
-    let l = std::net::TcpListener::bind("127.0.0.1:0").expect("bind a loopback port");
-    l.local_addr().expect("local address").port()
-}
-
 /// How the graph's two machines reach each other.
 enum Link<'a> {
     /// Both on this machine's loopback.
@@ -39,7 +33,7 @@ impl Link<'_> {
     /// machine's endpoint `listen_at`, the other connecting to it.
     fn edits(&self, shipped_port: u16) -> Vec<(String, String)> {
         let (host, port, extra) = match self {
-            Link::Loopback => ("127.0.0.1".to_string(), loopback_port(), ""),
+            Link::Loopback => ("127.0.0.1".to_string(), free_port(), ""),
             // A fresh namespace has no listener: the shipped port is free there.
             Link::Namespaces(ns) => (ns.robot_ip.clone(), shipped_port, "\nallow_non_loopback = true"),
         };
