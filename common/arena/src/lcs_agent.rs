@@ -5,7 +5,7 @@
 //! [`lcs::Mode::Explore`] (roulette, learning, GA); exploit trials in [`lcs::Mode::Exploit`]
 //! (deterministic, no learning, as Wilson 1995's exploit trials).
 use crate::agent::{AgentError, AgentStats, CycleAgent, Offer};
-use lcs::{Decision, Event, Interval, Mode, TemporalLearner};
+use lcs::{Decision, Event, Interval, Mode, Persist, TemporalLearner};
 
 /// A temporal classifier system driven through the drop-decision cycle.
 #[derive(Debug, Clone)]
@@ -37,37 +37,6 @@ where
     }
 }
 
-/// A classifier system whose whole state saves to and loads from bytes (the lcs state
-/// format: versioned, checksummed), for the learner service's checkpoints.
-pub trait Persist: Sized {
-    /// The state in the lcs state format.
-    fn save_bytes(&self) -> Result<Vec<u8>, AgentError>;
-    /// A system from bytes written by [`Persist::save_bytes`].
-    fn load_bytes(bytes: &[u8]) -> Result<Self, AgentError>;
-}
-
-impl Persist for lcs::Tcs {
-    fn save_bytes(&self) -> Result<Vec<u8>, AgentError> {
-        let mut v = Vec::new();
-        self.save(&mut v).map_err(|e| AgentError(e.to_string()))?;
-        Ok(v)
-    }
-    fn load_bytes(mut bytes: &[u8]) -> Result<Self, AgentError> {
-        lcs::Tcs::load(&mut bytes).map_err(|e| AgentError(e.to_string()))
-    }
-}
-
-impl Persist for lcs::Xtcs {
-    fn save_bytes(&self) -> Result<Vec<u8>, AgentError> {
-        let mut v = Vec::new();
-        self.save(&mut v).map_err(|e| AgentError(e.to_string()))?;
-        Ok(v)
-    }
-    fn load_bytes(mut bytes: &[u8]) -> Result<Self, AgentError> {
-        lcs::Xtcs::load(&mut bytes).map_err(|e| AgentError(e.to_string()))
-    }
-}
-
 fn err(e: lcs::LcsError) -> AgentError {
     AgentError(e.to_string())
 }
@@ -76,10 +45,11 @@ impl<L> CycleAgent for LcsAgent<L>
 where
     L: TemporalLearner<Cond = Interval> + Send + Persist,
 {
+    /// The wrapper's tallies on a first line, then the system's own state (the lcs state
+    /// format: versioned, checksummed).
     fn save_state(&self) -> Result<Vec<u8>, AgentError> {
-        // The wrapper's tallies on a first line, then the system's own state.
         let mut v = format!("lcs-agent covers {} ga_runs {}\n", self.covers, self.ga_runs).into_bytes();
-        v.extend(self.sys.save_bytes()?);
+        self.sys.save(&mut v).map_err(|e| AgentError(e.to_string()))?;
         Ok(v)
     }
     fn restore_state(&mut self, bytes: &[u8]) -> Result<(), AgentError> {
@@ -92,7 +62,7 @@ where
         }
         let covers = f[2].parse().map_err(|_| bad())?;
         let ga_runs = f[4].parse().map_err(|_| bad())?;
-        self.sys = L::load_bytes(&bytes[nl + 1..])?;
+        self.sys = L::load(&mut &bytes[nl + 1..]).map_err(|e| AgentError(e.to_string()))?;
         self.covers = covers;
         self.ga_runs = ga_runs;
         Ok(())

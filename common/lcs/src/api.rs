@@ -224,6 +224,14 @@ pub enum LcsError {
 pub trait Learner {
     /// The condition kind.
     type Cond: Condition;
+    /// The configuration type.
+    type Config;
+    /// The classifier type.
+    type Classifier;
+    /// The configuration.
+    fn config(&self) -> &Self::Config;
+    /// The population.
+    fn population(&self) -> &[Self::Classifier];
     /// Population statistics.
     fn stats(&self) -> PopStats;
     /// Mean specificity of the classifiers matching `x` (None if none match).
@@ -236,6 +244,12 @@ pub trait Learner {
     fn last_step(&self) -> &StepRecord;
     /// The record of the last finished trial.
     fn last_trial(&self) -> Option<&TrialRecord>;
+    /// Indices into the population of the last \[M\].
+    fn match_set(&self) -> &[u32];
+    /// Indices of the current (temporal: running or last) \[A\].
+    fn action_set(&self) -> &[u32];
+    /// Indices of \[A\]-1, the set carried into the next reinforcement.
+    fn prev_action_set(&self) -> &[u32];
 }
 
 /// Outcome of [`StepLearner::reward`].
@@ -311,4 +325,8 @@ pub trait TemporalLearner: Learner {
     fn event(&mut self, ev: Event, t: f64) -> Result<EndReason, LcsError>;
     /// Whether an action is running.
     fn action_running(&self) -> bool;
+    /// Indices of the last non-empty drop set of the running action.
+    fn last_drop_set(&self) -> &[u32];
+    /// t_i: duration of the action whose set is \[A\]-1.
+    fn prev_duration(&self) -> f64;
 }

@@ -22,8 +22,9 @@ pub enum CrossoverKind {
     TwoPoint,
 }
 
-/// The parameters of the condition operators, copied from a system's config.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// The parameters of the condition operators, copied from a system's config (and saved
+/// with the system's state).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct OperatorParams {
     /// P#: probability of `#` per position when covering or creating a random
     /// ternary condition.

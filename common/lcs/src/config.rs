@@ -129,6 +129,8 @@ pub enum DropChoice {
 
 /// A parameter type: parse from text and check against a range.
 trait Param: Sized + std::fmt::Display {
+    /// The values the type takes whatever the range (enumerations, flags), if it says.
+    const ALLOWED: Option<&'static str> = None;
     fn parse_param(field: &'static str, s: &str) -> Result<Self, ConfigError>;
     fn check(&self, field: &'static str, range: Range) -> Result<(), ConfigError>;
 }
@@ -149,8 +151,16 @@ enum Range {
     AtLeastOne,
 }
 
+/// The allowed values of a parameter of type `T` in `range`, rendered.
+const fn allowed<T: Param>(range: Range) -> &'static str {
+    match T::ALLOWED {
+        Some(s) => s,
+        None => range.text(),
+    }
+}
+
 impl Range {
-    fn text(self) -> &'static str {
+    const fn text(self) -> &'static str {
         match self {
             Range::Any => "any finite value",
             Range::Unit => "[0, 1]",
@@ -200,6 +210,7 @@ impl Param for usize {
 }
 
 impl Param for bool {
+    const ALLOWED: Option<&'static str> = Some("true or false");
     fn parse_param(field: &'static str, s: &str) -> Result<Self, ConfigError> {
         match s.trim().to_ascii_lowercase().as_str() {
             "true" | "on" | "yes" | "1" => Ok(true),
@@ -213,6 +224,7 @@ impl Param for bool {
 }
 
 impl Param for String {
+    const ALLOWED: Option<&'static str> = Some("a parameter set's name");
     fn parse_param(_: &'static str, s: &str) -> Result<Self, ConfigError> {
         Ok(s.trim().trim_matches('"').to_string())
     }
@@ -224,6 +236,7 @@ impl Param for String {
 macro_rules! enum_param {
     ($t:ty, $($name:literal => $v:expr),+) => {
         impl Param for $t {
+            const ALLOWED: Option<&'static str> = Some(concat!("one of:", $(" ", $name),+));
             fn parse_param(field: &'static str, s: &str) -> Result<Self, ConfigError> {
                 match s.trim().trim_matches('"').to_ascii_lowercase().as_str() {
                     $($name => Ok($v),)+
@@ -261,18 +274,46 @@ fn lowercase_keys(t: toml::Table) -> Result<toml::Table, ConfigError> {
     Ok(out)
 }
 
+/// What a config key is: its name (the field's), what it means and the values it takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ParamInfo {
+    /// The key, which is also the field's name.
+    pub key: &'static str,
+    /// What it means (one line).
+    pub doc: &'static str,
+    /// Its allowed range, rendered (`[0, 1]`, `> 0`, ...); enumerations list their values.
+    pub allowed: &'static str,
+}
+
+/// Declares every parameter once: its key (= field), type, range and meaning. It defines
+/// [`PARAMS`] and the lookups `param_type!`, `param_range!` and `param_doc!` that
+/// `config_struct!` builds each system's struct, `set`, `get` and `validate` from.
+macro_rules! params {
+    ($( #[doc = $doc:literal] $field:ident : $ty:ty, $range:expr; )+) => {
+        /// Every parameter of every system, in one table: the keys `set`, `get`, TOML files and
+        /// `--set` take, the ranges `validate` checks, and the list in `docs/lcs.md`.
+        pub const PARAMS: &[ParamInfo] = &[
+            $( ParamInfo { key: stringify!($field), doc: $doc, allowed: allowed::<$ty>($range) }, )+
+        ];
+        macro_rules! param_type { $( ($field) => { $ty }; )+ }
+        macro_rules! param_range { $( ($field) => { $range }; )+ }
+        macro_rules! param_doc { $( ($field) => { $doc }; )+ }
+    };
+}
+
+/// A system's config struct over parameters declared in [`params!`], each with this
+/// system's default, in the order of its file and saved-state keys.
 macro_rules! config_struct {
     (
         $(#[doc = $sdoc:literal])+
-        $name:ident {
-            $( $(#[doc = $doc:literal])+ $field:ident : $ty:ty = $default:expr, $range:expr; )+
-        }
+        $name:ident { $( $field:ident = $default:expr, )+ }
+        param_sets = $sets:expr $(, check = $check:path)? $(,)?
     ) => {
         $(#[doc = $sdoc])+
         #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
         #[serde(default, deny_unknown_fields)]
         pub struct $name {
-            $( $(#[doc = $doc])+ pub $field: $ty, )+
+            $( #[doc = param_doc!($field)] pub $field: param_type!($field), )+
         }
 
         impl Default for $name {
@@ -285,22 +326,33 @@ macro_rules! config_struct {
             /// Every parameter key, in declaration order.
             pub const KEYS: &'static [&'static str] = &[$(stringify!($field)),+];
 
+            /// Named parameter sets (`params = NAME`).
+            pub const PARAM_SETS: &'static [ParamSet] = $sets;
+
+            /// Sets every parameter of the named set (on top of the current values; keys set
+            /// afterwards override it) and records its name in `params`. A system without
+            /// sets has none to name: always an error saying so.
+            pub fn apply_param_set(&mut self, name: &str) -> Result<(), ConfigError> {
+                self.set("params", name)
+            }
+
             /// Sets one parameter from text; `key` is matched case-insensitively.
             /// Does not validate ranges (call [`Self::validate`]).
             pub fn set(&mut self, key: &str, value: &str) -> Result<(), ConfigError> {
                 let k = key.trim().to_ascii_lowercase();
+                let mut value = value;
                 if k == "params" {
-                    return self.apply_param_set(value.trim().trim_matches('"'));
+                    // The set's items first; then its own spelling of its name is recorded.
+                    value = apply_set(Self::PARAM_SETS, value.trim().trim_matches('"'), |k, v| self.set(k, v))?;
                 }
                 $(
                     if k == stringify!($field) {
-                        self.$field = <$ty as Param>::parse_param(stringify!($field), value)?;
+                        self.$field = <param_type!($field) as Param>::parse_param(stringify!($field), value)?;
                         return Ok(());
                     }
                 )+
                 Err(ConfigError::UnknownKey { key: key.to_string(), known: Self::KEYS.join(", ") })
             }
-
             /// Applies `key=value` overrides (as given to `--set`) then validates.
             pub fn apply_overrides<S: AsRef<str>>(&mut self, items: &[S]) -> Result<(), ConfigError> {
                 for item in items {
@@ -320,8 +372,9 @@ macro_rules! config_struct {
 
             /// Checks every field against its allowed range.
             pub fn validate(&self) -> Result<(), ConfigError> {
-                $( Param::check(&self.$field, stringify!($field), $range)?; )+
-                self.extra_checks()
+                $( Param::check(&self.$field, stringify!($field), param_range!($field))?; )+
+                $( $check(self)?; )?
+                Ok(())
             }
 
             /// Parses TOML (keys case-insensitive, unknown keys rejected,
@@ -360,227 +413,139 @@ macro_rules! config_struct {
     };
 }
 
+params! {
+    /// N: population size (ZCS, TCS: classifiers, kept constant; XCS, X-TCS: maximum summed numerosity).
+    n: usize, Range::AtLeastOne;
+    /// P#: probability of `#` per position when covering or creating a random ternary condition.
+    p_hash: f64, Range::Unit;
+    /// S0: strength of the initial classifiers (ZCS, TCS).
+    s0: f64, Range::Positive;
+    /// beta: learning rate.
+    beta: f64, Range::OpenUnit;
+    /// gamma: discount (ZCS: of the bucket passed to \[A\]-1; XCS: of max PA).
+    gamma: f64, Range::Unit;
+    /// tau: tax on \[M\] \ \[A\].
+    tau: f64, Range::Unit;
+    /// chi: crossover probability.
+    chi: f64, Range::Unit;
+    /// mu: mutation probability per allele (condition and action).
+    mu: f64, Range::Unit;
+    /// rho: GA probability per step (TCS: per action end).
+    rho: f64, Range::Unit;
+    /// phi: cover when the strength of \[M\] < phi x the mean strength of \[P\].
+    phi: f64, Range::NonNeg;
+    /// C_max: cover spread of interval conditions.
+    c_max: f64, Range::OpenUnit;
+    /// m: the step of interval mutation.
+    mutation_step: f64, Range::Unit;
+    /// Explore policy of explore trials (X-TCS never explores at random).
+    explore: Explore, Range::Any;
+    /// sigma: reward discount rate per unit of trial time, exp(-sigma t').
+    sigma: f64, Range::NonNeg;
+    /// eta: pass-back discount rate per unit of action time, exp(-eta t_i).
+    eta: f64, Range::NonNeg;
+    /// TCS: who decides a continue/drop split (the thesis: the strongest member of \[A\]).
+    drop_choice: DropChoice, Range::Any;
+    /// Action time-out, s (0 = off): the action ends, its \[A\] is not carried into \[A\]-1, and a new \[M\] and \[A\] form.
+    action_timeout_s: f64, Range::NonNeg;
+    /// theta_GA: GA threshold on the age of the set's mean time stamp.
+    theta_ga: usize, Range::Any;
+    /// eps0: error below which a classifier is accurate (0.01 x the reward range).
+    eps0: f64, Range::Positive;
+    /// alpha: accuracy fall-off.
+    alpha: f64, Range::OpenUnit;
+    /// nu: accuracy exponent (5, the XCS code's; 0.1 in `thesis-table`).
+    nu: f64, Range::Positive;
+    /// theta_del: experience needed for the low-fitness deletion term.
+    theta_del: usize, Range::Any;
+    /// delta: fraction of the mean fitness below which the deletion vote is boosted.
+    delta: f64, Range::Unit;
+    /// p_I: initial prediction.
+    p_i: f64, Range::Any;
+    /// eps_I: initial error.
+    eps_i: f64, Range::NonNeg;
+    /// F_I: initial fitness (0.01, the XCS code's; 10 in `thesis-table`).
+    f_i: f64, Range::Positive;
+    /// theta_sub: experience needed to subsume.
+    theta_sub: usize, Range::Any;
+    /// theta_mna: distinct actions required in \[M\]; 0 = the number of actions.
+    theta_mna: usize, Range::Any;
+    /// GA subsumption.
+    ga_subsumption: bool, Range::Any;
+    /// Action-set subsumption (X-TCS: off, as it would empty the variability the drop decision relies on).
+    as_subsumption: bool, Range::Any;
+    /// Fitness factor of GA children (1 switches the reduction off).
+    offspring_fitness_factor: f64, Range::OpenUnit;
+    /// Error factor of GA children (1 switches the reduction off).
+    offspring_error_factor: f64, Range::NonNeg;
+    /// Where a child's prediction and error come from: `parents` or `reward` (XCS-C's mode 3).
+    offspring_init: OffspringInit, Range::Any;
+    /// A child's fitness starts from its parent's micro fitness F/n (XCS-C), not the macroclassifier's F.
+    offspring_micro_fitness: bool, Range::Any;
+    /// Tournament selection: the second parent must differ from the first (XCS-C).
+    distinct_parents: bool, Range::Any;
+    /// Exploit trials update \[A\]-1 and the last \[A\] (no GA); `false` is Wilson 1995's exploit without updates.
+    exploit_learns: bool, Range::Any;
+    /// GA mutation of ternary conditions: `free` (XCS-C's default) or `niche`.
+    mutation: Mutation, Range::Any;
+    /// The named parameter set applied first (see `PARAM_SETS`; empty: none).
+    params: String, Range::Any;
+    /// Gradient prediction update (XCSG).
+    gradient: bool, Range::Any;
+    /// GA parent selection.
+    selection: Selection, Range::Any;
+    /// Tournament size as a fraction of the set's numerosity.
+    tournament_size: f64, Range::OpenUnit;
+    /// XCS: the last \[A\] of a trial cut off at the step limit: `drop` (no update, no GA) or `terminal`.
+    cutoff: CutOff, Range::Any;
+}
+
 config_struct! {
     /// ZCS parameters (defaults: Wilson 1994).
     ZcsConfig {
-        /// N: population size (number of classifiers; ZCS keeps it constant).
-        n: usize = 400, Range::AtLeastOne;
-        /// P#: probability of `#` per position in covering and the initial population.
-        p_hash: f64 = 0.33, Range::Unit;
-        /// S0: strength of the initial classifiers.
-        s0: f64 = 20.0, Range::Positive;
-        /// beta: learning rate of the bucket brigade.
-        beta: f64 = 0.2, Range::OpenUnit;
-        /// gamma: discount of the bucket passed to \[A\]-1.
-        gamma: f64 = 0.71, Range::Unit;
-        /// tau: tax on \[M\] \ \[A\].
-        tau: f64 = 0.1, Range::Unit;
-        /// chi: crossover probability.
-        chi: f64 = 0.5, Range::Unit;
-        /// mu: mutation probability per allele (condition and action).
-        mu: f64 = 0.002, Range::Unit;
-        /// rho: GA probability per step.
-        rho: f64 = 0.25, Range::Unit;
-        /// phi: cover when strength of \[M\] < phi x mean strength of \[P\].
-        phi: f64 = 0.5, Range::NonNeg;
-        /// C_max: cover spread for interval conditions.
-        c_max: f64 = 0.2, Range::OpenUnit;
-        /// m: interval mutation step.
-        mutation_step: f64 = 0.005, Range::Unit;
-        /// Explore policy (ZCS chooses by roulette on summed strength).
-        explore: Explore = Explore::Roulette, Range::Any;
+        n = 400, p_hash = 0.33, s0 = 20.0, beta = 0.2, gamma = 0.71, tau = 0.1, chi = 0.5, mu = 0.002, rho = 0.25,
+        phi = 0.5, c_max = 0.2, mutation_step = 0.005, explore = Explore::Roulette,
     }
+    param_sets = &[],
 }
 
 config_struct! {
     /// TCS parameters (defaults: the thesis's single-objective robot).
     TcsConfig {
-        /// N: population size.
-        n: usize = 600, Range::AtLeastOne;
-        /// P#: probability of `#` (ternary conditions only).
-        p_hash: f64 = 0.33, Range::Unit;
-        /// S0: initial strength.
-        s0: f64 = 10.0, Range::Positive;
-        /// beta: learning rate.
-        beta: f64 = 0.2, Range::OpenUnit;
-        /// tau: tax on \[M\] \ \[A\].
-        tau: f64 = 0.1, Range::Unit;
-        /// chi: crossover probability.
-        chi: f64 = 0.5, Range::Unit;
-        /// mu: mutation probability per allele.
-        mu: f64 = 0.05, Range::Unit;
-        /// rho: GA probability per action end.
-        rho: f64 = 0.25, Range::Unit;
-        /// phi: cover threshold factor.
-        phi: f64 = 0.5, Range::NonNeg;
-        /// sigma: reward discount rate per unit of trial time, exp(-sigma t').
-        sigma: f64 = 0.1, Range::NonNeg;
-        /// eta: pass-back discount rate per unit of action time, exp(-eta t_i).
-        eta: f64 = 0.7, Range::NonNeg;
-        /// C_max: cover spread.
-        c_max: f64 = 0.2, Range::OpenUnit;
-        /// m: interval mutation step.
-        mutation_step: f64 = 0.005, Range::Unit;
-        /// Explore policy.
-        explore: Explore = Explore::Roulette, Range::Any;
-        /// Who decides a continue/drop split (not in lcs.md's list: the
-        /// thesis uses the strongest member; roulette is the option).
-        drop_choice: DropChoice = DropChoice::Strongest, Range::Any;
-        /// Action time-out, s (0 = off): an action that has run this long ends, its \[A\] is
-        /// not carried into \[A\]-1, and a new \[M\] and \[A\] form from the current input.
-        action_timeout_s: f64 = 0.0, Range::NonNeg;
+        n = 600, p_hash = 0.33, s0 = 10.0, beta = 0.2, tau = 0.1, chi = 0.5, mu = 0.05, rho = 0.25, phi = 0.5,
+        sigma = 0.1, eta = 0.7, c_max = 0.2, mutation_step = 0.005, explore = Explore::Roulette,
+        drop_choice = DropChoice::Strongest, action_timeout_s = 0.0,
     }
+    param_sets = &[],
 }
 
 config_struct! {
-    /// XCS parameters (defaults: the thesis's common XCS settings).
+    /// XCS parameters (defaults: the thesis's common XCS settings; eps0 = 10 is 0.01 x a reward
+    /// range of 1000, see [`XcsConfig::for_reward_range`]).
     XcsConfig {
-        /// N: maximum summed numerosity.
-        n: usize = 1600, Range::AtLeastOne;
-        /// beta: learning rate.
-        beta: f64 = 0.2, Range::OpenUnit;
-        /// gamma: discount.
-        gamma: f64 = 0.71, Range::Unit;
-        /// theta_GA: GA threshold on the mean time stamp age.
-        theta_ga: usize = 25, Range::Any;
-        /// eps0: error below which a classifier is accurate. Default 10 =
-        /// 0.01 x a reward range of 1000; see [`XcsConfig::for_reward_range`].
-        eps0: f64 = 10.0, Range::Positive;
-        /// alpha: accuracy fall-off.
-        alpha: f64 = 0.1, Range::OpenUnit;
-        /// nu: accuracy exponent. Default 5, the value of the XCS code the study ran (the
-        /// study's printed 0.1 is the `thesis-table` set).
-        nu: f64 = 5.0, Range::Positive;
-        /// chi: crossover probability.
-        chi: f64 = 0.8, Range::Unit;
-        /// mu: mutation probability per allele.
-        mu: f64 = 0.01, Range::Unit;
-        /// theta_del: experience needed for the low-fitness deletion term.
-        theta_del: usize = 20, Range::Any;
-        /// delta: fraction of mean fitness below which deletion is boosted.
-        delta: f64 = 0.1, Range::Unit;
-        /// P#: probability of `#` when covering.
-        p_hash: f64 = 0.33, Range::Unit;
-        /// p_I: initial prediction.
-        p_i: f64 = 10.0, Range::Any;
-        /// eps_I: initial error.
-        eps_i: f64 = 0.0, Range::NonNeg;
-        /// F_I: initial fitness. Default 0.01, the XCS code's (the printed 10 is `thesis-table`).
-        f_i: f64 = 0.01, Range::Positive;
-        /// theta_sub: experience needed to subsume.
-        theta_sub: usize = 20, Range::Any;
-        /// theta_mna: distinct actions required in \[M\]; 0 = number of actions.
-        theta_mna: usize = 0, Range::Any;
-        /// GA subsumption.
-        ga_subsumption: bool = true, Range::Any;
-        /// Action-set subsumption.
-        as_subsumption: bool = false, Range::Any;
-        /// Fitness factor of GA children (1 switches the reduction off).
-        offspring_fitness_factor: f64 = 0.1, Range::OpenUnit;
-        /// Error factor of GA children (1 switches the reduction off).
-        offspring_error_factor: f64 = 0.25, Range::NonNeg;
-        /// Where a child's prediction and error come from: `parents` or `reward` (XCS-C's mode 3).
-        offspring_init: OffspringInit = OffspringInit::Parents, Range::Any;
-        /// A child's fitness starts from its parent's micro fitness F/n (XCS-C) instead of
-        /// the macroclassifier's F (lcs.md, Butz & Wilson 2001's pseudo-code).
-        offspring_micro_fitness: bool = false, Range::Any;
-        /// Tournament selection: the second parent must differ from the first (XCS-C).
-        distinct_parents: bool = false, Range::Any;
-        /// Exploit trials update \[A\]-1 and the last \[A\] (no GA), as the study's XCS code
-        /// does in multistep problems; `false` is Wilson 1995's exploit without updates.
-        exploit_learns: bool = true, Range::Any;
-        /// GA mutation of ternary conditions: `free` (XCS-C's default) or `niche`.
-        mutation: Mutation = Mutation::Free, Range::Any;
-        /// The named parameter set applied first (`thesis-table`, `xcs-c-1.1`; empty: none).
-        params: String = String::new(), Range::Any;
-        /// C_max: cover spread for interval conditions.
-        c_max: f64 = 0.2, Range::OpenUnit;
-        /// m: interval mutation step.
-        mutation_step: f64 = 0.005, Range::Unit;
-        /// Gradient prediction update (XCSG).
-        gradient: bool = false, Range::Any;
-        /// GA parent selection.
-        selection: Selection = Selection::Roulette, Range::Any;
-        /// Tournament size as a fraction of the set's numerosity.
-        tournament_size: f64 = 0.4, Range::OpenUnit;
-        /// Explore policy of explore trials (Butz & Wilson: random).
-        explore: Explore = Explore::Random, Range::Any;
-        /// The last \[A\] of a trial cut off at the step limit: `drop` (the XCS code's, default:
-        /// no update, no GA) or `terminal` (updated toward the step's reward).
-        cutoff: CutOff = CutOff::Drop, Range::Any;
+        n = 1600, beta = 0.2, gamma = 0.71, theta_ga = 25, eps0 = 10.0, alpha = 0.1, nu = 5.0, chi = 0.8, mu = 0.01,
+        theta_del = 20, delta = 0.1, p_hash = 0.33, p_i = 10.0, eps_i = 0.0, f_i = 0.01, theta_sub = 20,
+        theta_mna = 0, ga_subsumption = true, as_subsumption = false, offspring_fitness_factor = 0.1,
+        offspring_error_factor = 0.25, offspring_init = OffspringInit::Parents, offspring_micro_fitness = false,
+        distinct_parents = false, exploit_learns = true, mutation = Mutation::Free, params = String::new(),
+        c_max = 0.2, mutation_step = 0.005, gradient = false, selection = Selection::Roulette,
+        tournament_size = 0.4, explore = Explore::Random, cutoff = CutOff::Drop,
     }
+    param_sets = &[("thesis-table", THESIS_TABLE), ("xcs-c-1.1", XCS_C_1_1)],
 }
 
 config_struct! {
     /// X-TCS parameters (defaults: the thesis's two-objective robot task).
     XtcsConfig {
-        /// N: maximum summed numerosity.
-        n: usize = 2000, Range::AtLeastOne;
-        /// beta: learning rate.
-        beta: f64 = 0.2, Range::OpenUnit;
-        /// theta_GA: GA threshold.
-        theta_ga: usize = 25, Range::Any;
-        /// eps0: accuracy threshold (0.01 x reward range 1000).
-        eps0: f64 = 10.0, Range::Positive;
-        /// alpha: accuracy fall-off.
-        alpha: f64 = 0.1, Range::OpenUnit;
-        /// nu: accuracy exponent (5, the XCS code's; 0.1 in `thesis-table`).
-        nu: f64 = 5.0, Range::Positive;
-        /// chi: crossover probability.
-        chi: f64 = 0.8, Range::Unit;
-        /// mu: mutation probability per allele.
-        mu: f64 = 0.01, Range::Unit;
-        /// theta_del: deletion experience threshold.
-        theta_del: usize = 20, Range::Any;
-        /// delta: low-fitness deletion fraction.
-        delta: f64 = 0.1, Range::Unit;
-        /// P#: probability of `#` (ternary conditions only).
-        p_hash: f64 = 0.33, Range::Unit;
-        /// p_I: initial prediction.
-        p_i: f64 = 10.0, Range::Any;
-        /// eps_I: initial error.
-        eps_i: f64 = 0.0, Range::NonNeg;
-        /// F_I: initial fitness (0.01, the XCS code's; 10 in `thesis-table`).
-        f_i: f64 = 0.01, Range::Positive;
-        /// theta_sub: subsumption experience.
-        theta_sub: usize = 20, Range::Any;
-        /// theta_mna: 0 = number of actions.
-        theta_mna: usize = 0, Range::Any;
-        /// GA subsumption (on).
-        ga_subsumption: bool = true, Range::Any;
-        /// Action-set subsumption (off: it would empty the variability the
-        /// drop decision relies on).
-        as_subsumption: bool = false, Range::Any;
-        /// Fitness factor of GA children.
-        offspring_fitness_factor: f64 = 0.1, Range::OpenUnit;
-        /// Error factor of GA children (1 switches the reduction off).
-        offspring_error_factor: f64 = 0.25, Range::NonNeg;
-        /// Exploit trials learn (reinforcement on, GA off), as in XCS.
-        exploit_learns: bool = true, Range::Any;
-        /// GA mutation of ternary conditions (interval conditions have one mutation).
-        mutation: Mutation = Mutation::Free, Range::Any;
-        /// Action time-out, s (0 = off): an action that has run this long ends, its \[A\] is
-        /// not carried into \[A\]-1, and a new \[M\] and \[A\] form from the current input.
-        action_timeout_s: f64 = 0.0, Range::NonNeg;
-        /// The named parameter set applied first (`thesis-table`; empty: none).
-        params: String = String::new(), Range::Any;
-        /// sigma: reward discount rate, exp(-sigma t').
-        sigma: f64 = 0.05, Range::NonNeg;
-        /// eta: pass-back discount rate, exp(-eta t_i).
-        eta: f64 = 0.1, Range::NonNeg;
-        /// C_max: cover spread.
-        c_max: f64 = 0.2, Range::OpenUnit;
-        /// m: interval mutation step.
-        mutation_step: f64 = 0.005, Range::Unit;
-        /// Gradient prediction update.
-        gradient: bool = false, Range::Any;
-        /// GA parent selection.
-        selection: Selection = Selection::Roulette, Range::Any;
-        /// Tournament size fraction.
-        tournament_size: f64 = 0.4, Range::OpenUnit;
-        /// Explore policy: roulette (X-TCS never explores at random).
-        explore: Explore = Explore::Roulette, Range::Any;
+        n = 2000, beta = 0.2, theta_ga = 25, eps0 = 10.0, alpha = 0.1, nu = 5.0, chi = 0.8, mu = 0.01,
+        theta_del = 20, delta = 0.1, p_hash = 0.33, p_i = 10.0, eps_i = 0.0, f_i = 0.01, theta_sub = 20,
+        theta_mna = 0, ga_subsumption = true, as_subsumption = false, offspring_fitness_factor = 0.1,
+        offspring_error_factor = 0.25, exploit_learns = true, mutation = Mutation::Free, action_timeout_s = 0.0,
+        params = String::new(), sigma = 0.05, eta = 0.1, c_max = 0.2, mutation_step = 0.005, gradient = false,
+        selection = Selection::Roulette, tournament_size = 0.4, explore = Explore::Roulette,
     }
+    param_sets = &[("thesis-table", THESIS_TABLE)],
+    check = XtcsConfig::check_explore,
 }
 
 /// The study's printed XCS parameter table where it differs from the defaults: nu = 0.1 and
@@ -663,54 +628,15 @@ fn apply_set(
     Ok(canonical)
 }
 
-impl ZcsConfig {
-    /// Named parameter sets: none for ZCS.
-    pub const PARAM_SETS: &'static [ParamSet] = &[];
-    fn extra_checks(&self) -> Result<(), ConfigError> {
-        Ok(())
-    }
-    /// ZCS has no named parameter sets: always an error naming that.
-    pub fn apply_param_set(&mut self, name: &str) -> Result<(), ConfigError> {
-        find_set(Self::PARAM_SETS, name).map(|_| ())
-    }
-}
-impl TcsConfig {
-    /// Named parameter sets: none for TCS.
-    pub const PARAM_SETS: &'static [ParamSet] = &[];
-    fn extra_checks(&self) -> Result<(), ConfigError> {
-        Ok(())
-    }
-    /// TCS has no named parameter sets: always an error naming that.
-    pub fn apply_param_set(&mut self, name: &str) -> Result<(), ConfigError> {
-        find_set(Self::PARAM_SETS, name).map(|_| ())
-    }
-}
 impl XcsConfig {
-    /// Named parameter sets (`params = NAME`): `thesis-table` and `xcs-c-1.1`.
-    pub const PARAM_SETS: &'static [ParamSet] = &[("thesis-table", THESIS_TABLE), ("xcs-c-1.1", XCS_C_1_1)];
-    fn extra_checks(&self) -> Result<(), ConfigError> {
-        Ok(())
-    }
-    /// Sets every parameter of the named set (on top of the current values; keys set
-    /// afterwards override it) and records its name in `params`.
-    pub fn apply_param_set(&mut self, name: &str) -> Result<(), ConfigError> {
-        self.params = apply_set(Self::PARAM_SETS, name, |k, v| self.set(k, v))?.to_string();
-        Ok(())
-    }
     /// Defaults with `eps0 = 0.01 x range` (lcs.md: eps0 = 0.01 x reward range).
     pub fn for_reward_range(range: f64) -> Self {
         XcsConfig { eps0: 0.01 * range, ..Self::default() }
     }
 }
 impl XtcsConfig {
-    /// Named parameter sets (`params = NAME`): `thesis-table`.
-    pub const PARAM_SETS: &'static [ParamSet] = &[("thesis-table", THESIS_TABLE)];
-    /// Sets every parameter of the named set and records its name in `params`.
-    pub fn apply_param_set(&mut self, name: &str) -> Result<(), ConfigError> {
-        self.params = apply_set(Self::PARAM_SETS, name, |k, v| self.set(k, v))?.to_string();
-        Ok(())
-    }
-    fn extra_checks(&self) -> Result<(), ConfigError> {
+    /// X-TCS never explores at random.
+    fn check_explore(&self) -> Result<(), ConfigError> {
         if self.explore == Explore::Random {
             return Err(ConfigError::OutOfRange {
                 field: "explore",
@@ -729,6 +655,31 @@ impl XtcsConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The key list of `docs/lcs.md`, rendered from [`PARAMS`] and the systems' keys.
+    fn key_table() -> String {
+        let mut s =
+            String::from("| key | ZCS | XCS | TCS | X-TCS | allowed | meaning |\n|---|---|---|---|---|---|---|\n");
+        for p in PARAMS {
+            let has = |keys: &[&str]| if keys.contains(&p.key) { "x" } else { "" };
+            let systems = [ZcsConfig::KEYS, XcsConfig::KEYS, TcsConfig::KEYS, XtcsConfig::KEYS].map(has);
+            s += &format!("| `{}` | {} | {} | {} |\n", p.key, systems.join(" | "), p.allowed, p.doc.trim());
+        }
+        s
+    }
+
+    #[test]
+    fn docs_list_every_key_as_declared() {
+        for p in PARAMS {
+            let used = [ZcsConfig::KEYS, XcsConfig::KEYS, TcsConfig::KEYS, XtcsConfig::KEYS]
+                .iter()
+                .any(|k| k.contains(&p.key));
+            assert!(used, "parameter `{}` is declared but no system has it", p.key);
+        }
+        let docs = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/lcs.md"));
+        let table = key_table();
+        assert!(docs.contains(&table), "docs/lcs.md's key list differs from config::PARAMS; it should read:\n{table}");
+    }
 
     #[test]
     fn defaults_are_lcs_md() {

@@ -50,13 +50,20 @@
 #![deny(missing_docs)]
 
 pub mod api;
+mod book;
+mod checks;
 pub mod condition;
 pub mod config;
+mod discrete;
 #[cfg(test)]
 mod mechanism_tests;
 pub mod persist;
+mod select;
 mod sets;
+mod system;
 mod tcs;
+mod temporal;
+mod timeline;
 mod xcs;
 mod xcs_core;
 mod xtcs;
@@ -72,7 +79,7 @@ pub use config::{
     ConfigError, CutOff, DropChoice, Explore, Mutation, OffspringInit, Selection, TcsConfig, XcsConfig, XtcsConfig,
     ZcsConfig,
 };
-pub use persist::StateError;
+pub use persist::{Persist, StateError};
 pub use tcs::Tcs;
 pub use xcs::Xcs;
 pub use xcs_core::XClassifier;

@@ -6,6 +6,7 @@ use crate::api::{Decision, EndReason, Event, Learner, Mode, StepLearner, Tempora
 use crate::condition::{BitInput, Condition, Interval, OperatorParams, Rng, Ternary};
 use crate::config::{Explore, TcsConfig, XcsConfig, XtcsConfig, ZcsConfig};
 use crate::sets::Set;
+use crate::system::Core as _;
 use crate::xcs_core::{XClassifier, XcsCore, XcsParams};
 use crate::zcs_core::ZClassifier;
 use crate::{Tcs, Xcs, Xtcs, Zcs};
@@ -278,7 +279,7 @@ fn prediction_array_is_fitness_weighted() {
     close(c.pa[0], (300.0 + 200.0) / 4.0);
     close(c.pa[1], 50.0);
     close(c.max_pa(), 125.0);
-    assert_eq!(c.choose(Explore::Deterministic), 0);
+    assert_eq!(c.choose_action(Mode::Exploit), 0);
 }
 
 // ---- ZCS ----

@@ -82,6 +82,17 @@ pub enum StateError {
     Invalid(String),
 }
 
+/// A learner whose whole state saves and loads exactly: every system of this crate.
+///
+/// A loaded learner equals the saved one (`PartialEq`) and continuing it reproduces the
+/// uninterrupted run.
+pub trait Persist: Sized {
+    /// Saves the whole state (population, sets, counters, RNG, config, records).
+    fn save<W: Write>(&self, w: &mut W) -> Result<(), StateError>;
+    /// Loads a state written by [`Persist::save`], checking its config and its consistency.
+    fn load<R: Read>(r: &mut R) -> Result<Self, StateError>;
+}
+
 /// FNV-1a, 64 bit.
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;

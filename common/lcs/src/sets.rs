@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 
 /// Names of the sets a system keeps.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Set {
+pub enum Set {
     /// \[M\]
     M,
     /// \[A\]
@@ -26,7 +26,7 @@ pub(crate) enum Set {
 
 /// All the index sets of one system.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub(crate) struct Sets {
+pub struct Sets {
     pub m: Vec<u32>,
     pub a: Vec<u32>,
     pub prev: Vec<u32>,
@@ -65,6 +65,26 @@ impl Sets {
         dst.clear();
         dst.extend_from_slice(self.get(from));
         *self.get_mut(to) = dst;
+    }
+    /// \[A\] = the members `i` of \[M\] with `in_a(i)`.
+    pub fn form_action_set(&mut self, in_a: impl Fn(u32) -> bool) {
+        let Sets { m, a, .. } = self;
+        a.clear();
+        a.extend(m.iter().copied().filter(|&i| in_a(i)));
+    }
+    /// Splits \[A\]: the members `i` with `keeps(i)` into S1 (continue), the others into S2
+    /// (drop).
+    pub fn split_action_set(&mut self, keeps: impl Fn(u32) -> bool) {
+        let Sets { a, s1, s2, .. } = self;
+        s1.clear();
+        s2.clear();
+        for &i in a.iter() {
+            if keeps(i) {
+                s1.push(i);
+            } else {
+                s2.push(i);
+            }
+        }
     }
     /// Whether every index is below `len` (checked on load).
     pub fn valid(&self, len: usize) -> bool {

@@ -5,13 +5,16 @@
 
 use std::fmt::Write as _;
 
-use rand::Rng as _;
+use rand::{Rng as _, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::api::{PopStats, StepRecord};
+use crate::api::{Mode, PopStats, StepRecord};
+use crate::checks::{check_args, check_theta_mna};
 use crate::condition::{Condition, CrossoverKind, OperatorParams, Rng};
-use crate::config::{Explore, Mutation, OffspringInit, Selection, XcsConfig, XtcsConfig};
+use crate::config::{ConfigError, Explore, Mutation, OffspringInit, Selection, XcsConfig, XtcsConfig};
+use crate::select::{choose, policy, roulette, roulette_with_total};
 use crate::sets::{remove_at, Set, Sets};
+use crate::system::{core_parts, Core};
 
 /// An XCS macroclassifier.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -39,7 +42,7 @@ pub struct XClassifier<C: Condition> {
 
 /// The XCS parameters a core uses, taken from [`XcsConfig`] or [`XtcsConfig`].
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub(crate) struct XcsParams {
+pub struct XcsParams {
     pub n: usize,
     pub beta: f64,
     pub gamma: f64,
@@ -67,23 +70,8 @@ pub(crate) struct XcsParams {
     pub selection: Selection,
     pub tournament_size: f64,
     pub explore: Explore,
-    pub ops: OperatorParamsSer,
+    pub ops: OperatorParams,
     pub crossover: CrossoverKind,
-}
-
-/// Serialisable copy of [`OperatorParams`].
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub(crate) struct OperatorParamsSer {
-    pub p_hash: f64,
-    pub c_max: f64,
-    pub mu: f64,
-    pub mutation_step: f64,
-}
-
-impl OperatorParamsSer {
-    pub fn get(&self) -> OperatorParams {
-        OperatorParams { p_hash: self.p_hash, c_max: self.c_max, mu: self.mu, mutation_step: self.mutation_step }
-    }
 }
 
 impl XcsParams {
@@ -116,7 +104,7 @@ impl XcsParams {
             selection: c.selection,
             tournament_size: c.tournament_size,
             explore: c.explore,
-            ops: OperatorParamsSer { p_hash: c.p_hash, c_max: c.c_max, mu: c.mu, mutation_step: c.mutation_step },
+            ops: OperatorParams { p_hash: c.p_hash, c_max: c.c_max, mu: c.mu, mutation_step: c.mutation_step },
             crossover: CrossoverKind::TwoPoint,
         }
     }
@@ -149,100 +137,11 @@ impl XcsParams {
             selection: c.selection,
             tournament_size: c.tournament_size,
             explore: c.explore,
-            ops: OperatorParamsSer { p_hash: c.p_hash, c_max: c.c_max, mu: c.mu, mutation_step: c.mutation_step },
+            ops: OperatorParams { p_hash: c.p_hash, c_max: c.c_max, mu: c.mu, mutation_step: c.mutation_step },
             // lcs.md: real-valued crossover is one point over all alleles.
             crossover: CrossoverKind::OnePoint,
         }
     }
-}
-
-/// Index of a roulette draw over `weights` (uniform if they sum to <= 0).
-pub(crate) fn roulette(rng: &mut Rng, weights: impl Iterator<Item = f64> + Clone) -> usize {
-    let total: f64 = weights.clone().map(|w| w.max(0.0)).sum();
-    roulette_over(rng, weights, total)
-}
-
-/// [`roulette`] over a slice whose total (the sum of `w.max(0.0)` in order) is known.
-pub(crate) fn roulette_with_total(rng: &mut Rng, weights: &[f64], total: f64) -> usize {
-    roulette_over(rng, weights.iter().copied(), total)
-}
-
-fn roulette_over(rng: &mut Rng, weights: impl Iterator<Item = f64>, total: f64) -> usize {
-    if total <= 0.0 || !total.is_finite() {
-        let count = weights.count();
-        return rng.random_range(0..count.max(1));
-    }
-    let mut choice = rng.random::<f64>() * total;
-    let mut last_pos = 0;
-    for (k, w) in weights.enumerate() {
-        let w = w.max(0.0);
-        if w > 0.0 {
-            last_pos = k;
-            if choice < w {
-                return k;
-            }
-            choice -= w;
-        }
-    }
-    last_pos // rounding: the last positive weight
-}
-
-/// Index of the largest of `values` among those with `ok`, ties at random.
-pub(crate) fn argmax_ties(rng: &mut Rng, values: &[f64], ok: &[bool]) -> usize {
-    let mut best = f64::NEG_INFINITY;
-    let mut count = 0usize;
-    for (k, &v) in values.iter().enumerate() {
-        if !ok[k] {
-            continue;
-        }
-        if v > best {
-            best = v;
-            count = 1;
-        } else if v == best {
-            count += 1;
-        }
-    }
-    let mut pick = if count > 1 { rng.random_range(0..count) } else { 0 };
-    for (k, &v) in values.iter().enumerate() {
-        if ok[k] && v == best {
-            if pick == 0 {
-                return k;
-            }
-            pick -= 1;
-        }
-    }
-    0
-}
-
-/// Index of the largest value, ties at random (no allocation).
-pub(crate) fn argmax_iter(rng: &mut Rng, values: impl Iterator<Item = f64> + Clone) -> usize {
-    let best = values.clone().fold(f64::NEG_INFINITY, f64::max);
-    let count = values.clone().filter(|&v| v == best).count();
-    let mut pick = if count > 1 { rng.random_range(0..count) } else { 0 };
-    for (k, v) in values.enumerate() {
-        if v == best {
-            if pick == 0 {
-                return k;
-            }
-            pick -= 1;
-        }
-    }
-    0
-}
-
-/// Uniform among the `ok` entries.
-pub(crate) fn uniform_ok(rng: &mut Rng, ok: &[bool]) -> usize {
-    let count = ok.iter().filter(|&&b| b).count();
-    let mut pick = rng.random_range(0..count.max(1));
-    for (k, &b) in ok.iter().enumerate() {
-        if b {
-            if pick == 0 {
-                return k;
-            }
-            pick -= 1;
-        }
-    }
-    0
 }
 
 /// Deletion vote: as x n, times mean_f / (F/n) for an experienced
@@ -267,7 +166,7 @@ fn vote_of(base: f64, micro_f: f64, experienced: bool, mean_f: f64, limit: f64) 
 /// instead of the classifiers. It is a cache: not saved, rebuilt whenever it is out of step
 /// (after a load, or a test hook that edits the population), and never part of equality.
 #[derive(Clone, Debug)]
-pub(crate) struct KeyCache<K> {
+pub struct KeyCache<K> {
     keys: Vec<(K, u32)>,
     /// Set when the population may have been edited in place.
     stale: bool,
@@ -290,7 +189,7 @@ impl<K> PartialEq for KeyCache<K> {
 /// The accuracy-based core.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound = "C: Condition")]
-pub(crate) struct XcsCore<C: Condition> {
+pub struct XcsCore<C: Condition> {
     pub p: XcsParams,
     pub n_actions: usize,
     pub input_len: usize,
@@ -334,6 +233,14 @@ impl<C: Condition> XcsCore<C> {
             vote_parts: Vec::new(),
             keys: KeyCache::default(),
         }
+    }
+
+    /// [`Self::new`] for a system with `n_actions` actions over inputs of `input_len`
+    /// positions, after checking them and theta_mna, with an RNG seeded by `seed`.
+    pub fn seeded(p: XcsParams, n_actions: usize, input_len: usize, seed: u64) -> Result<Self, ConfigError> {
+        check_args(n_actions, input_len)?;
+        check_theta_mna(p.theta_mna, n_actions, p.n)?;
+        Ok(Self::new(p, n_actions, input_len, Rng::seed_from_u64(seed)))
     }
 
     /// Whether the key cache is in step with the population.
@@ -432,7 +339,7 @@ impl<C: Condition> XcsCore<C> {
             // One new classifier per missing action, the missing actions
             // taken in random order until theta_mna are present (Butz &
             // Wilson 2001 pick a random missing action per cover).
-            let ops = self.p.ops.get();
+            let ops = self.p.ops;
             let mut have = distinct;
             while have < self.p.theta_mna {
                 let missing = self.n_actions - have;
@@ -495,27 +402,22 @@ impl<C: Condition> XcsCore<C> {
         }
     }
 
-    /// Chooses an action among those present in \[M\].
-    pub fn choose(&mut self, policy: Explore) -> usize {
-        match policy {
-            Explore::Random => uniform_ok(&mut self.rng, &self.present),
-            Explore::Deterministic => argmax_ties(&mut self.rng, &self.pa, &self.present),
-            Explore::Roulette => {
-                let (pa, present) = (&self.pa, &self.present);
-                let total: f64 = pa.iter().zip(present).filter(|(_, &ok)| ok).map(|(&v, _)| v.max(0.0)).sum();
-                if total <= 0.0 {
-                    return uniform_ok(&mut self.rng, present);
-                }
-                roulette(&mut self.rng, pa.iter().zip(present).map(|(&v, &ok)| if ok { v } else { 0.0 }))
-            }
-        }
+    /// Chooses an action among those present in \[M\] by the policy of `mode` and forms
+    /// \[A\].
+    pub fn choose_action(&mut self, mode: Mode) -> usize {
+        let a = choose(&mut self.rng, policy(mode, self.p.explore), &self.pa, &self.present);
+        let pop = &self.pop;
+        self.sets.form_action_set(|i| pop[i as usize].action as usize == a);
+        a
     }
 
-    /// \[A\] = members of \[M\] advocating `a`.
-    pub fn action_set(&mut self, a: usize) {
-        let Sets { m, a: aset, .. } = &mut self.sets;
-        aset.clear();
-        aset.extend(m.iter().copied().filter(|&i| self.pop[i as usize].action as usize == a));
+    /// Adds a classifier as given, then deletes to keep N (test and seeding hook; sets are
+    /// cleared, as indices would otherwise be stale).
+    pub fn insert_as_given(&mut self, cl: XClassifier<C>) {
+        self.micro += cl.n as u64;
+        self.push(cl);
+        self.sets = Sets::default();
+        self.enforce_size();
     }
 
     /// Fitness-weighted mean prediction of a set (0 if its fitness is 0).
@@ -710,7 +612,7 @@ impl<C: Condition> XcsCore<C> {
                 c.f = pf;
             }
         }
-        let ops = self.p.ops.get();
+        let ops = self.p.ops;
         let niche = (self.p.mutation == Mutation::Niche).then_some(x);
         for c in [&mut c1, &mut c2] {
             c.f *= self.p.offspring_fitness_factor;
@@ -808,9 +710,19 @@ impl<C: Condition> XcsCore<C> {
     pub fn set_micro(&self, s: Set) -> u64 {
         self.sets.get(s).iter().map(|&i| self.pop[i as usize].n as u64).sum()
     }
+}
 
-    /// Consistency of a loaded state.
-    pub fn is_valid(&self) -> bool {
+impl<C: Condition> Core for XcsCore<C> {
+    type Cond = C;
+    type Classifier = XClassifier<C>;
+    core_parts!();
+
+    fn split(&mut self, x: &C::Input) {
+        let pop = &self.pop;
+        self.sets.split_action_set(|i| pop[i as usize].cond.matches(x));
+    }
+
+    fn is_valid(&self) -> bool {
         let na = self.n_actions;
         self.pa.len() == na
             && self.p.n >= self.p.theta_mna
@@ -824,7 +736,7 @@ impl<C: Condition> XcsCore<C> {
                 .all(|c| (c.action as usize) < na && c.n > 0 && c.cond.len() == self.input_len && c.cond.is_valid())
     }
 
-    pub fn stats(&self) -> PopStats {
+    fn stats(&self) -> PopStats {
         let micro = self.micro.max(1) as f64;
         let mut st = PopStats { macro_size: self.pop.len(), micro_size: self.micro, ..Default::default() };
         for c in &self.pop {
@@ -838,7 +750,7 @@ impl<C: Condition> XcsCore<C> {
         st
     }
 
-    pub fn match_specificity(&self, x: &C::Input) -> Option<f64> {
+    fn match_specificity(&self, x: &C::Input) -> Option<f64> {
         let (mut s, mut n) = (0.0, 0.0);
         for c in self.pop.iter().filter(|c| c.cond.matches(x)) {
             s += c.cond.specificity() * c.n as f64;
@@ -847,7 +759,7 @@ impl<C: Condition> XcsCore<C> {
         (n > 0.0).then(|| s / n)
     }
 
-    pub fn dump(&self) -> String {
+    fn dump(&self) -> String {
         let mut s = String::new();
         let _ = writeln!(
             s,

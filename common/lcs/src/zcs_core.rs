@@ -4,14 +4,16 @@
 
 use std::fmt::Write as _;
 
-use rand::Rng as _;
+use rand::{Rng as _, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::api::{PopStats, StepRecord};
-use crate::condition::{Condition, CrossoverKind, Rng};
-use crate::config::{DropChoice, Explore, TcsConfig, ZcsConfig};
+use crate::api::{Mode, PopStats, StepRecord};
+use crate::checks::check_args;
+use crate::condition::{Condition, CrossoverKind, OperatorParams, Rng};
+use crate::config::{ConfigError, DropChoice, Explore, TcsConfig, ZcsConfig};
+use crate::select::{choose, policy, roulette};
 use crate::sets::{remove_at, Set, Sets};
-use crate::xcs_core::{argmax_ties, roulette, uniform_ok, OperatorParamsSer};
+use crate::system::{core_parts, Core};
 
 /// A ZCS classifier (no numerosity: ZCS and TCS keep every copy apart).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -27,7 +29,7 @@ pub struct ZClassifier<C: Condition> {
 
 /// Parameters of the strength core.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub(crate) struct ZcsParams {
+pub struct ZcsParams {
     pub n: usize,
     pub s0: f64,
     pub beta: f64,
@@ -40,7 +42,7 @@ pub(crate) struct ZcsParams {
     pub sigma: f64,
     pub eta: f64,
     pub drop_choice: DropChoice,
-    pub ops: OperatorParamsSer,
+    pub ops: OperatorParams,
     pub crossover: CrossoverKind,
 }
 
@@ -59,7 +61,7 @@ impl ZcsParams {
             sigma: 0.0,
             eta: 0.0,
             drop_choice: DropChoice::Strongest,
-            ops: OperatorParamsSer { p_hash: c.p_hash, c_max: c.c_max, mu: c.mu, mutation_step: c.mutation_step },
+            ops: OperatorParams { p_hash: c.p_hash, c_max: c.c_max, mu: c.mu, mutation_step: c.mutation_step },
             crossover: CrossoverKind::OnePoint,
         }
     }
@@ -77,7 +79,7 @@ impl ZcsParams {
             sigma: c.sigma,
             eta: c.eta,
             drop_choice: c.drop_choice,
-            ops: OperatorParamsSer { p_hash: c.p_hash, c_max: c.c_max, mu: c.mu, mutation_step: c.mutation_step },
+            ops: OperatorParams { p_hash: c.p_hash, c_max: c.c_max, mu: c.mu, mutation_step: c.mutation_step },
             crossover: CrossoverKind::OnePoint,
         }
     }
@@ -90,7 +92,7 @@ const MIN_STRENGTH: f64 = 1e-12;
 /// The strength-based core.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(bound = "C: Condition")]
-pub(crate) struct ZcsCore<C: Condition> {
+pub struct ZcsCore<C: Condition> {
     pub p: ZcsParams,
     pub n_actions: usize,
     pub input_len: usize,
@@ -107,7 +109,7 @@ impl<C: Condition> ZcsCore<C> {
     /// A core with `N` random classifiers of strength S0 (Wilson 1994; the
     /// TCS initial population of random pairs).
     pub fn new(p: ZcsParams, n_actions: usize, input_len: usize, mut rng: Rng) -> Self {
-        let ops = p.ops.get();
+        let ops = p.ops;
         let pop = (0..p.n)
             .map(|_| ZClassifier {
                 cond: C::random(input_len, &ops, &mut rng),
@@ -127,6 +129,13 @@ impl<C: Condition> ZcsCore<C> {
             present: vec![false; n_actions],
             rec: StepRecord::default(),
         }
+    }
+
+    /// [`Self::new`] for a system with `n_actions` actions over inputs of `input_len`
+    /// positions, after checking them, with an RNG seeded by `seed`.
+    pub fn seeded(p: ZcsParams, n_actions: usize, input_len: usize, seed: u64) -> Result<Self, ConfigError> {
+        check_args(n_actions, input_len)?;
+        Ok(Self::new(p, n_actions, input_len, Rng::seed_from_u64(seed)))
     }
 
     /// Removes one classifier by roulette on inverse strength.
@@ -162,7 +171,7 @@ impl<C: Condition> ZcsCore<C> {
         }
         let mean_p = if self.pop.is_empty() { self.p.s0 } else { sum_p / self.pop.len() as f64 };
         if self.sets.m.is_empty() || sum_m < self.p.phi * mean_p {
-            let cond = C::cover(x, &self.p.ops.get(), &mut self.rng);
+            let cond = C::cover(x, &self.p.ops, &mut self.rng);
             let action = self.rng.random_range(0..self.n_actions as u32);
             let i = self.add(ZClassifier { cond, action, s: mean_p });
             self.sets.m.push(i as u32);
@@ -177,28 +186,18 @@ impl<C: Condition> ZcsCore<C> {
         }
     }
 
-    /// Chooses an action among those in \[M\].
-    pub fn choose(&mut self, policy: Explore) -> usize {
-        match policy {
-            Explore::Random => uniform_ok(&mut self.rng, &self.present),
-            Explore::Deterministic => argmax_ties(&mut self.rng, &self.sums, &self.present),
-            Explore::Roulette => {
-                let total: f64 =
-                    self.sums.iter().zip(&self.present).filter(|(_, &ok)| ok).map(|(&v, _)| v.max(0.0)).sum();
-                if total <= 0.0 {
-                    return uniform_ok(&mut self.rng, &self.present);
-                }
-                let (sums, present) = (&self.sums, &self.present);
-                roulette(&mut self.rng, sums.iter().zip(present).map(|(&v, &ok)| if ok { v } else { 0.0 }))
-            }
-        }
+    /// Chooses an action among those in \[M\] by the policy of `mode` and forms \[A\].
+    pub fn choose_action(&mut self, mode: Mode) -> usize {
+        let a = choose(&mut self.rng, policy(mode, self.p.explore), &self.sums, &self.present);
+        let pop = &self.pop;
+        self.sets.form_action_set(|i| pop[i as usize].action as usize == a);
+        a
     }
 
-    /// \[A\] = members of \[M\] with action `a`.
-    pub fn action_set(&mut self, a: usize) {
-        let Sets { m, a: aset, .. } = &mut self.sets;
-        aset.clear();
-        aset.extend(m.iter().copied().filter(|&i| self.pop[i as usize].action as usize == a));
+    /// Replaces the population (test and seeding hook; sets are cleared).
+    pub fn replace_population(&mut self, pop: Vec<ZClassifier<C>>) {
+        self.pop = pop;
+        self.sets = Sets::default();
     }
 
     /// Multiplies the strengths of \[M\] \ \[A\] by (1 - tau).
@@ -257,7 +256,7 @@ impl<C: Condition> ZcsCore<C> {
             c1.s = mean;
             c2.s = mean;
         }
-        let ops = self.p.ops.get();
+        let ops = self.p.ops;
         for c in [&mut c1, &mut c2] {
             c.cond.mutate(None, &ops, &mut self.rng);
             if self.n_actions > 1 && self.rng.random::<f64>() < ops.mu {
@@ -270,9 +269,19 @@ impl<C: Condition> ZcsCore<C> {
             self.rec.ga_children += 1;
         }
     }
+}
 
-    /// Consistency of a loaded state.
-    pub fn is_valid(&self) -> bool {
+impl<C: Condition> Core for ZcsCore<C> {
+    type Cond = C;
+    type Classifier = ZClassifier<C>;
+    core_parts!();
+
+    fn split(&mut self, x: &C::Input) {
+        let pop = &self.pop;
+        self.sets.split_action_set(|i| pop[i as usize].cond.matches(x));
+    }
+
+    fn is_valid(&self) -> bool {
         let na = self.n_actions;
         self.sums.len() == na
             && self.present.len() == na
@@ -280,7 +289,7 @@ impl<C: Condition> ZcsCore<C> {
             && self.pop.iter().all(|c| (c.action as usize) < na && c.cond.len() == self.input_len && c.cond.is_valid())
     }
 
-    pub fn stats(&self) -> PopStats {
+    fn stats(&self) -> PopStats {
         let n = self.pop.len().max(1) as f64;
         let mut st = PopStats { macro_size: self.pop.len(), micro_size: self.pop.len() as u64, ..Default::default() };
         for c in &self.pop {
@@ -290,7 +299,7 @@ impl<C: Condition> ZcsCore<C> {
         st
     }
 
-    pub fn match_specificity(&self, x: &C::Input) -> Option<f64> {
+    fn match_specificity(&self, x: &C::Input) -> Option<f64> {
         let (mut s, mut n) = (0.0, 0.0);
         for c in self.pop.iter().filter(|c| c.cond.matches(x)) {
             s += c.cond.specificity();
@@ -299,7 +308,7 @@ impl<C: Condition> ZcsCore<C> {
         (n > 0.0).then(|| s / n)
     }
 
-    pub fn dump(&self) -> String {
+    fn dump(&self) -> String {
         let mut s = String::new();
         let _ = writeln!(s, "# {} classifiers; condition : action  S", self.pop.len());
         for c in &self.pop {

@@ -2,8 +2,8 @@
 //! continuation, the numerosity bound, learning, and input errors.
 
 use lcs::{
-    BitInput, Decision, EndReason, Event, Interval, LcsError, Learner, Mode, StateError, StepLearner, Tcs, TcsConfig,
-    TemporalLearner, Ternary, Xcs, XcsConfig, Xtcs, XtcsConfig, Zcs, ZcsConfig,
+    BitInput, Decision, EndReason, Event, Interval, LcsError, Learner, Mode, Persist, StateError, StepLearner, Tcs,
+    TcsConfig, TemporalLearner, Ternary, Xcs, XcsConfig, Xtcs, XtcsConfig, Zcs, ZcsConfig,
 };
 
 /// A corridor of 8 cells; the perception is the cell index in 3 bits, a

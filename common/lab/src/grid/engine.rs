@@ -16,7 +16,7 @@
 //!   config's explore policy, then [`Mode::Exploit`]); the reported trials are the exploit ones.
 
 use gridworld::{Environment, Perception, Pos, Problem};
-use lcs::{BitInput, Mode, StepLearner, Xcs, Zcs};
+use lcs::{BitInput, Learner, Mode, StepLearner, Xcs, Zcs};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
