@@ -12,7 +12,7 @@ pub fn all() -> Vec<Box<dyn Experiment>> {
 /// The sections of `lcsbot lab report`, in order.
 pub fn report_sections() -> Vec<lab::report::Section> {
     let mut s = Vec::new();
-    s.extend(lab::report::grid_sections());
+    s.extend(lab::grid::report_sections());
     s.extend(lab::arena_exp::report_sections());
     s
 }

@@ -20,7 +20,8 @@
 //! - [`out`]: atomic file writes and CSV.
 //! - [`grid`]: the grid-world experiments (ZCS and XCS on gridworlds.md), by name.
 //! - [`arena_exp`]: the robot-arena experiments (TCS, X-TCS, Q-learning in the simulated pen), by name.
-//! - [`report`]: `docs/reproduction.md`: every experiment run and tabulated, by sections.
+//! - [`report`]: `docs/reproduction.md`: every experiment run and tabulated, by sections (the
+//!   grid's and the arena's sections are in [`grid::report`] and [`arena_exp::report`]).
 #![deny(missing_docs)]
 
 pub mod arena_exp;

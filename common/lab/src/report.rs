@@ -4,8 +4,8 @@
 //! A report is a list of [`Section`]s; each holds [`Entry`]s (an experiment name, a note, and
 //! a [`Render`] function turning the experiment's [`RunReport`] into Markdown) and optional
 //! cross-experiment [`Comparison`]s (Welch t-tests between two single-treatment experiments).
-//! [`grid_sections`] gives the grid-world part; another part of the study (the arena) adds
-//! its own sections with its own renderers and passes the longer list to [`build`].
+//! [`grid::report_sections`] gives the grid-world part and [`crate::arena_exp::report_sections`]
+//! the arena's, each with its own renderer; the caller passes the list to [`build`].
 //!
 //! Lengths: [`ReportOptions::scale`] is handed to every experiment as the override
 //! `scale=F` (grid experiments multiply their trial counts by it; an experiment added later
@@ -37,6 +37,7 @@ use serde_json::Value;
 
 use crate::experiment::{find, Experiment, LabError, Override, RunOptions, RunReport};
 use crate::grid;
+use crate::grid::report::{at_optimum, cells};
 
 /// Turns one experiment's report into Markdown.
 pub type Render = fn(&RunReport) -> String;
@@ -153,206 +154,6 @@ impl ReportOptions<'_> {
         let by = |want: &str| self.scale_for.iter().find(|(n, _)| n == want).map(|&(_, s)| s);
         by(&label).or_else(|| by(e.name())).unwrap_or(self.scale)
     }
-}
-
-/// The renderer of grid experiments: [`grid::render`] of the summary plus a paragraph on how
-/// far the measured figures are from the optimum.
-pub fn render_grid(rep: &RunReport) -> String {
-    let mut md = grid::render(&rep.summary);
-    md.push('\n');
-    md.push_str(&grid_verdict(&rep.summary));
-    md.push('\n');
-    md
-}
-
-fn cells(doc: &Value) -> Vec<Value> {
-    match doc["cells"].as_array() {
-        Some(c) => c.clone(),
-        None => vec![doc.clone()],
-    }
-}
-
-fn point_label(c: &Value) -> String {
-    c["point"]
-        .as_object()
-        .map(|p| p.iter().map(|(k, v)| format!("{k}={}", v.as_str().unwrap_or(""))).collect::<Vec<_>>().join(", "))
-        .filter(|s| !s.is_empty())
-        .unwrap_or_else(|| "the run".into())
-}
-
-/// Whether a treatment counts as reaching the optimum: final steps within 5% of the optimal
-/// steps and final reward at least 95% of the optimal reward.
-pub fn at_optimum(c: &Value) -> bool {
-    let (s, r, so, ro) = figures(c);
-    (s - so).abs() <= 0.05 * so && r >= 0.95 * ro
-}
-
-fn figures(c: &Value) -> (f64, f64, f64, f64) {
-    let g = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
-    (g(&c["final"], "steps_mean"), g(&c["final"], "reward_mean"), g(&c["optimum"], "steps"), g(&c["optimum"], "reward"))
-}
-
-/// Plain sentences on the distance to the optimum, computed from the figures.
-pub fn grid_verdict(doc: &Value) -> String {
-    let cs = cells(doc);
-    if cs.is_empty() {
-        return String::new();
-    }
-    let describe = |c: &Value| {
-        let (s, r, so, ro) = figures(c);
-        format!(
-            "{:.2} steps against the optimum's {:.3} ({:+.0}%) and reward {:.0}% of the optimal {:.1}",
-            s,
-            so,
-            100.0 * (s - so) / so,
-            100.0 * r / ro,
-            ro
-        )
-    };
-    let perf = |c: &Value| c["final"]["performance"].as_f64().unwrap_or(f64::NEG_INFINITY);
-    let reached = cs.iter().filter(|c| at_optimum(c)).count();
-    let mut out = String::new();
-    if cs.len() == 1 {
-        let c = &cs[0];
-        out.push_str(&format!("Measured: {}. ", describe(c)));
-        out.push_str(if at_optimum(c) {
-            "That is at the optimum (steps within 5%, reward within 5%).\n"
-        } else {
-            "It does not reach the optimum (within 5% on both).\n"
-        });
-    } else {
-        let best = cs.iter().max_by(|a, b| perf(a).total_cmp(&perf(b))).unwrap_or(&cs[0]);
-        let worst = cs.iter().min_by(|a, b| perf(a).total_cmp(&perf(b))).unwrap_or(&cs[0]);
-        out.push_str(&format!(
-            "{reached} of {} treatments reach the optimum (steps within 5%, reward within 5%). \
-             Best by performance: {} with {} (performance {:.3}). Worst: {} with {} (performance {:.3}).\n",
-            cs.len(),
-            point_label(best),
-            describe(best),
-            perf(best),
-            point_label(worst),
-            describe(worst),
-            perf(worst)
-        ));
-    }
-    if let Some(tests) = doc["ttests"].as_array().filter(|t| !t.is_empty()) {
-        let mut by_metric: Vec<(String, usize, usize)> = vec![];
-        for t in tests {
-            let m = t["metric"].as_str().unwrap_or("").to_string();
-            let sig = usize::from(t["significant"] == true);
-            match by_metric.iter_mut().find(|e| e.0 == m) {
-                Some(e) => {
-                    e.1 += sig;
-                    e.2 += 1;
-                }
-                None => by_metric.push((m, sig, 1)),
-            }
-        }
-        let parts: Vec<String> = by_metric.iter().map(|(m, s, n)| format!("{m} {s} of {n}")).collect();
-        out.push_str(&format!("\nSignificant differences (95%, two-tailed) per metric: {}.\n", parts.join("; ")));
-    }
-    out
-}
-
-fn entry(name: &str, note: &str) -> Entry {
-    Entry { experiment: name.into(), note: note.into(), render: render_grid }
-}
-
-/// The grid-world sections of the report, one per system.
-pub fn grid_sections() -> Vec<Section> {
-    let zcs = Section {
-        title: "ZCS in the grid worlds".into(),
-        intro: "ZCS runs its on-line trials (roulette action choice, GA on), then a deterministic phase of 20% more \
-                trials (greedy, GA off, reinforcement on); the figures below are over the last window of that phase. \
-                Cells are 2 bits wide where the map allows it (3 for woods1em), as in the original ZCS runs."
-            .into(),
-        entries: vec![
-            entry("zcs-woods1-wilson", "Wilson's 1994 parameters on Woods1."),
-            entry("zcs-woods1-bull", "Bull's high learning rate and low discount on Woods1."),
-            entry("zcs-key-door", "Fetch the key, then the food; without the key the food is a rock."),
-            entry("zcs-carry-flag", "As key-door, but food without the key ends the trial with reward 1."),
-            entry("zcs-woods1e-t1", "Two goals chosen by the energy bit; no movement cost."),
-            entry("zcs-woods1e-t2", "Two goals, 0.01 energy per move, charged after the reward is assessed."),
-            entry(
-                "zcs-woods1e-t2-chargefirst",
-                "As above with the cost charged before the reward (non-Markov near e = 0.5).",
-            ),
-            entry("zcs-woods1e-t3-a", "Payoff proportional to the energy at the goal; the deceptive type."),
-            entry("zcs-woods1e-t3-b", "Type 3 with the second parameter set."),
-            entry("zcs-woods1em-t1", "Three goals (energy, maintenance, food) at three population sizes."),
-            entry("zcs-sweep-beta-gamma", "Learning rate against discount on woods1e-type1."),
-            entry("zcs-sweep-n-mu", "Population size against mutation rate on woods1e-type1."),
-        ],
-        comparisons: vec![
-            Comparison {
-                a: "zcs-woods1e-t2".into(),
-                b: "zcs-woods1e-t2-chargefirst".into(),
-                what: "charge after the reward (Markov) against charge first (non-Markov near the threshold)".into(),
-            },
-            Comparison {
-                a: "zcs-woods1e-t3-a".into(),
-                b: "zcs-woods1e-t3-b".into(),
-                what: "the two type-3 parameter sets".into(),
-            },
-            Comparison {
-                a: "zcs-woods1-wilson".into(),
-                b: "zcs-woods1-bull".into(),
-                what: "Wilson's against Bull's parameters".into(),
-            },
-        ],
-    };
-    let xcs = Section {
-        title: "XCS in the grid worlds".into(),
-        intro: "Explore and exploit trials alternate; the figures are over the last window of exploit trials (greedy, \
-                updates on, GA off, as the study's XCS code runs them). Defaults of lcs.md: nu = 5, F_I = 0.01, \
-                children's error x 0.25, free mutation, trials cut off at 50 steps without updating the last [A]. \
-                Cells are 3 bits wide."
-            .into(),
-        entries: vec![
-            entry("xcs-woods1", "The single-goal baseline."),
-            entry("xcs-maze5", "Lanzi's Maze5, with and without the gradient update."),
-            entry("xcs-key-door", "Key and door at two population sizes, random against roulette explore."),
-            entry("xcs-carry-flag", "Carry the flag, same treatments."),
-            entry("xcs-woods1e-t1", "Two goals, stepwise reward, no cost."),
-            entry("xcs-woods1e-t2", "Two goals, stepwise reward, 0.01 per move."),
-            entry("xcs-woods1e-t3", "Two goals, payoff proportional to the energy (deceptive)."),
-            entry("xcs-woods1em-t1", "Three goals, no cost, three population sizes."),
-            entry("xcs-woods1em-t2", "Three goals, 0.01 per move."),
-            entry("xcs-maze5em", "Three goals in Maze5em: population size, P# and the explore policy."),
-            entry("xcs-sweep-beta-gamma", "Learning rate against discount on woods1e-type1."),
-            entry("xcs-n-sweep", "How the population size needed depends on the explore policy, type 1 and type 3."),
-            entry("xcs-no-offspring-penalty", "The N sweep with the offspring fitness reduction off (factor 1) and on (0.1)."),
-            entry("xcs-specificity", "How specific the matching classifiers are at the end, per explore policy (table per state in the run folder)."),
-        ],
-        comparisons: vec![],
-    };
-    // lcs.md: the defaults are the XCS code's where the printed table is garbled; the printed
-    // table (`thesis-table`) and that code's own header (`xcs-c-1.1`) are reported beside them.
-    let rerun = |set: &str, title: &str, intro: &str| Section {
-        title: title.into(),
-        intro: intro.into(),
-        entries: xcs
-            .entries
-            .iter()
-            .map(|e| Entry { experiment: format!("{}@params={set}", e.experiment), ..e.clone() })
-            .collect(),
-        comparisons: vec![],
-    };
-    let thesis = rerun(
-        "thesis-table",
-        "XCS in the grid worlds with the study's printed table (params = thesis-table)",
-        "The same experiments with the parameter table as the study prints it: nu = 0.1 and F_I = 10 \
-         (lcs.md: values the XCS code the study ran does not use). Everything else as the defaults above, \
-         exploit trials learning.",
-    );
-    let code = rerun(
-        "xcs-c-1.1",
-        "XCS in the grid worlds with XCS-C 1.1's own defaults (params = xcs-c-1.1)",
-        "The same experiments with every default of the constants header of Butz's XCS-C 1.1 (gamma 0.95, mu 0.04, \
-         P# 0.6, tournament selection, gradient update, action-set subsumption, children initialised as its mode 3); \
-         the values each experiment of the study states (N, P#, explore policy, ...) stand over the set's.",
-    );
-    vec![zcs, xcs, thesis, code]
 }
 
 /// One run experiment in the report.
@@ -641,20 +442,6 @@ longer ways scores lower on the steps half only.\n\n";
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde_json::json;
-
-    #[test]
-    fn verdict_says_whether_the_optimum_is_reached() {
-        let c = |s: f64, r: f64| {
-            json!({"final": {"steps_mean": s, "reward_mean": r, "performance": 0.9},
-                                       "optimum": {"steps": 2.0, "reward": 1000.0}})
-        };
-        assert!(at_optimum(&c(2.09, 960.0)));
-        assert!(!at_optimum(&c(2.2, 1000.0)));
-        assert!(!at_optimum(&c(2.0, 900.0)));
-        let v = grid_verdict(&c(3.0, 1000.0));
-        assert!(v.contains("+50%") && v.contains("does not reach"), "{v}");
-    }
 
     /// An experiment that counts its runs and reports a fixed one-cell summary.
     struct Counting(std::sync::atomic::AtomicUsize);
@@ -821,21 +608,5 @@ mod tests {
         assert_eq!(opts.scale_of(&entry("xcs-n-sweep")), 0.5);
         assert_eq!(opts.scale_of(&entry("xcs-n-sweep@nu=2")), 0.5);
         assert_eq!(opts.scale_of(&entry("xcs-woods1@nu=5")), 1.0);
-    }
-
-    #[test]
-    fn every_grid_section_entry_is_in_the_catalogue() {
-        let cat = grid::catalogue();
-        for s in grid_sections() {
-            for e in s.entries {
-                find(&cat, e.name()).unwrap();
-            }
-        }
-        // Every grid experiment appears in the report.
-        let listed: Vec<String> =
-            grid_sections().into_iter().flat_map(|s| s.entries).map(|e| e.name().to_string()).collect();
-        for e in &cat {
-            assert!(listed.iter().any(|n| n == e.name()), "{} missing from the report", e.name());
-        }
     }
 }

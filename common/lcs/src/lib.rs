@@ -44,9 +44,15 @@
 //! - [`config`]: one config struct per system, TOML loading, `key=value` overrides, validation.
 //! - [`api`]: modes, events, records, statistics, errors and the driver traits.
 //! - [`persist`]: exact save/load with a versioned, checksummed format.
-//! - `xcs_core` / `zcs_core` (private): the accuracy- and strength-based
-//!   machinery; `xcs`, `xtcs`, `zcs`, `tcs`: the four drivers over them;
-//!   `sets`: index sets kept valid across removals.
+//! - `system`, `discrete`, `temporal` (private): what every system shares, written once: the
+//!   `Core` and `System` traits with [`Learner`] and [`Persist`] over them, the one
+//!   [`StepLearner`] driver and the one [`TemporalLearner`] driver; `docs/lcs.md` lists what a
+//!   new system's file supplies to them.
+//! - `xcs_core` / `zcs_core` (private): the accuracy- and strength-based machinery; `xcs`,
+//!   `xtcs`, `zcs`, `tcs`: what each system does in the drivers' places.
+//! - `book`, `timeline`, `checks`, `select`, `sets` (private): the trial book, the temporal
+//!   timeline, argument and input checks, roulette/argmax/explore policies, index sets kept
+//!   valid across removals.
 #![deny(missing_docs)]
 
 pub mod api;

@@ -28,9 +28,12 @@
 //! - [`settings`]: one treatment, `--set` keys and ranges.
 //! - [`engine`]: one seeded run, the protocols, per-trial rows, specificity per state.
 //! - [`presets`]: the rows of experiments.md.
+//! - [`report`]: the grid-world sections of `docs/reproduction.md` (the arena's are in
+//!   [`crate::arena_exp::report`]).
 
 pub mod engine;
 pub mod presets;
+pub mod report;
 pub mod settings;
 
 use std::collections::BTreeMap;
@@ -47,6 +50,7 @@ use crate::plot::{line_plot, HLine, Series};
 use crate::stats::{mean, sd, welch};
 use crate::sweep::Axis;
 use engine::{RunOutput, TrialRow};
+pub use report::report_sections;
 pub use settings::{Settings, System};
 
 /// Which treatments the t-tests compare.
