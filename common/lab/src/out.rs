@@ -1,7 +1,10 @@
-//! Writing a run folder: atomic file writes and a small CSV writer.
+//! Writing a run folder: the [`RunFolder`] writer grid and arena experiments share, atomic
+//! file writes and a small CSV writer.
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
+
+use serde_json::Value;
 
 /// A file could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -46,6 +49,74 @@ fn write_impl(path: &Path, bytes: &[u8], durable: bool) -> Result<(), WriteError
     }
     drop(f);
     std::fs::rename(&tmp, path).map_err(werr)
+}
+
+/// A run folder being written. Every file goes through [`RunFolder::put`], so the `files`
+/// list that [`RunFolder::finish`] puts into `summary.json` is what was written; `finish`
+/// then writes `summary.json` and `summary.md`. Grid and arena experiments write theirs with
+/// it.
+#[derive(Debug)]
+pub struct RunFolder {
+    dir: PathBuf,
+    files: Vec<String>,
+    json_newline: bool,
+}
+
+impl RunFolder {
+    /// A folder at `dir` (created with its first file); JSON files end with a newline.
+    pub fn new(dir: &Path) -> Self {
+        RunFolder { dir: dir.to_path_buf(), files: Vec::new(), json_newline: true }
+    }
+
+    /// JSON files without a final newline, as grid run folders have always been written.
+    pub fn without_json_newline(mut self) -> Self {
+        self.json_newline = false;
+        self
+    }
+
+    /// Writes the file `name` (a path relative to the folder) and lists it.
+    pub fn put(&mut self, name: &str, text: &str) -> Result<(), WriteError> {
+        write_atomic(&self.dir.join(name), text.as_bytes())?;
+        self.files.push(name.to_string());
+        Ok(())
+    }
+
+    /// Writes `v` as pretty JSON to `name` and lists it.
+    pub fn put_json(&mut self, name: &str, v: &Value) -> Result<(), WriteError> {
+        let text = self.json_text(v);
+        self.put(name, &text)
+    }
+
+    /// Lists `summary.json` and `summary.md` here (once), ahead of files written after them.
+    pub fn list_summary(&mut self) {
+        if !self.files.iter().any(|f| f == "summary.json") {
+            self.files.extend(["summary.json".to_string(), "summary.md".to_string()]);
+        }
+    }
+
+    /// Puts the list of files into `summary` under `"files"`, writes `summary.json` and the
+    /// `summary.md` that `markdown` renders from it, and returns that Markdown.
+    pub fn finish(
+        mut self,
+        summary: &mut Value,
+        markdown: impl FnOnce(&Value) -> String,
+    ) -> Result<String, WriteError> {
+        self.list_summary();
+        summary["files"] = Value::from(std::mem::take(&mut self.files));
+        let md = markdown(summary);
+        write_atomic(&self.dir.join("summary.json"), self.json_text(summary).as_bytes())?;
+        write_atomic(&self.dir.join("summary.md"), md.as_bytes())?;
+        Ok(md)
+    }
+
+    fn json_text(&self, v: &Value) -> String {
+        // A Value always serialises.
+        let mut s = serde_json::to_string_pretty(v).unwrap_or_default();
+        if self.json_newline {
+            s.push('\n');
+        }
+        s
+    }
 }
 
 /// Builds a CSV text: a header row and rows of already-formatted cells.

@@ -25,7 +25,7 @@
 use super::metrics::{self, Curve, Kind, SeriesFigures, FINAL_WINDOW};
 use super::{system_label, task_name};
 use crate::experiment::LabError;
-use crate::out::{write_atomic, Csv};
+use crate::out::{Csv, RunFolder};
 use crate::plot::{line_plot, HLine, Series};
 use arena::{RigExperiment, RunResult, Task, TrialRecord};
 use serde_json::{json, Value};
@@ -131,14 +131,10 @@ pub fn write_run_folder(
     results: &[RunResult],
     wall_s: f64,
 ) -> Result<Value, LabError> {
-    let mut files: Vec<String> = Vec::new();
-    let mut put = |name: &str, text: &str| -> Result<(), LabError> {
-        write_atomic(&out_dir.join(name), text.as_bytes())?;
-        files.push(name.to_string());
-        Ok(())
-    };
+    let mut folder = RunFolder::new(out_dir);
     let params = serde_json::to_value(cfg).map_err(|e| LabError::Other(format!("params to JSON: {e}")))?;
-    put("params.json", &pretty(&params))?;
+    folder.put_json("params.json", &params)?;
+    let mut put = |name: &str, text: &str| folder.put(name, text);
     put("trials.csv", &trials_csv(results))?;
 
     let band = {
@@ -252,9 +248,7 @@ pub fn write_run_folder(
         })
         .collect();
     let sim_time_s: f64 = results.iter().map(|r| r.sim_time_s).sum();
-    files.push("summary.json".into());
-    files.push("summary.md".into());
-    let summary = json!({
+    let mut summary = json!({
         "experiment": experiment_name,
         "system": cfg.system.name(),
         "task": cfg.task,
@@ -276,18 +270,9 @@ pub fn write_run_folder(
             "turn": cfg.sim.physics.turn.name(),
             "sample_hz": 1e9 / cfg.sim.sensors.period_ns.max(1) as f64,
         },
-        "files": files,
     });
-    write_atomic(&out_dir.join("summary.json"), pretty(&summary).as_bytes())?;
-    write_atomic(&out_dir.join("summary.md"), summary_markdown(&summary).as_bytes())?;
+    folder.finish(&mut summary, summary_markdown)?;
     Ok(summary)
-}
-
-fn pretty(v: &Value) -> String {
-    // A Value always serialises.
-    let mut s = serde_json::to_string_pretty(v).unwrap_or_default();
-    s.push('\n');
-    s
 }
 
 /// Formats an optional number of a JSON document (`—` for null).

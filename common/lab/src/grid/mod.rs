@@ -45,7 +45,7 @@ use serde_json::{json, Value};
 
 use crate::curves::{across_runs, windowed, Band};
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
-use crate::out::{write_atomic, Csv};
+use crate::out::{write_atomic, Csv, RunFolder};
 use crate::plot::{line_plot, HLine, Series};
 use crate::stats::{mean, sd, welch};
 use crate::sweep::Axis;
@@ -133,11 +133,8 @@ impl GridExperiment {
         let point: BTreeMap<String, String> = opts.overrides.iter().map(|o| (o.key.clone(), o.value.clone())).collect();
         let mut doc = summary(&self.name, &s, &problem, &opt, &runs, &states, wall_s);
         doc["overrides"] = json!(point);
-        write_run_folder(opts, &s, &problem, &opt, &runs, &states, &mut doc)?;
-        let md = render(&doc);
-        write_atomic(&opts.out_dir.join("summary.md"), md.as_bytes())?;
-        let text = serde_json::to_string_pretty(&doc).map_err(|e| LabError::Other(e.to_string()))?;
-        write_atomic(&opts.out_dir.join("summary.json"), text.as_bytes())?;
+        let folder = write_run_folder(opts, &s, &problem, &opt, &runs, &states, &doc)?;
+        let md = folder.finish(&mut doc, render)?;
         Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary: doc })
     }
 
@@ -327,54 +324,10 @@ fn write_run_folder(
     opt: &Optimum,
     runs: &[RunOutput],
     states: &[engine::State],
-    doc: &mut Value,
-) -> Result<(), LabError> {
-    let dir = &opts.out_dir;
-    let jerr = |e: serde_json::Error| LabError::Other(e.to_string());
-    let params = serde_json::to_string_pretty(&s.params_json(problem)).map_err(jerr)?;
-    write_atomic(&dir.join("params.json"), params.as_bytes())?;
-    let mut files =
-        vec!["params.json", "curve.csv", "specificity.csv", "steps.svg", "reward.svg", "summary.json", "summary.md"];
-    if s.trial_csv {
-        let mut csv = Csv::new(&[
-            "seed",
-            "trial",
-            "mode",
-            "start_row",
-            "start_col",
-            "goal",
-            "steps",
-            "reward",
-            "energy",
-            "need",
-            "cut_off",
-            "covers",
-            "macro_size",
-        ]);
-        for r in runs {
-            for t in &r.trials {
-                let goal = ["none", "food", "energy", "maintenance"][t.goal as usize];
-                let opt_num = |x: f64| if x.is_nan() { String::new() } else { format!("{x:.4}") };
-                csv.row([
-                    r.seed.to_string(),
-                    t.trial.to_string(),
-                    format!("{:?}", t.mode).to_ascii_lowercase(),
-                    t.start.row.to_string(),
-                    t.start.col.to_string(),
-                    goal.to_string(),
-                    t.steps.to_string(),
-                    format!("{}", t.reward),
-                    opt_num(t.energy),
-                    opt_num(t.need),
-                    u8::from(t.cut_off).to_string(),
-                    t.covers.to_string(),
-                    t.pop_macro.to_string(),
-                ]);
-            }
-        }
-        write_atomic(&dir.join("trials.csv"), csv.as_str().as_bytes())?;
-        files.push("trials.csv");
-    }
+    doc: &Value,
+) -> Result<RunFolder, LabError> {
+    let mut folder = RunFolder::new(&opts.out_dir).without_json_newline();
+    folder.put_json("params.json", &s.params_json(problem))?;
     // Curves: XCS over exploit trials only; ZCS over every trial (on-line, then deterministic).
     let series = |f: &dyn Fn(&TrialRow) -> f64| -> Band {
         let per_run: Vec<Vec<f64>> = runs
@@ -396,7 +349,7 @@ fn write_run_folder(
     for (i, xi) in x.iter().enumerate() {
         curve.row([*xi, steps.mean[i], steps.sd[i], reward.mean[i], reward.sd[i]]);
     }
-    write_atomic(&dir.join("curve.csv"), curve.as_str().as_bytes())?;
+    folder.put("curve.csv", curve.as_str())?;
     let mut spec = Csv::new(&["row", "col", "state", "mean_specificity", "sd", "runs_matched"]);
     for (st, v) in states.iter().zip(doc["specificity"]["per_state"].as_array().cloned().unwrap_or_default()) {
         let f = |k: &str| v[k].as_f64().map(|x| format!("{x:.4}")).unwrap_or_default();
@@ -409,7 +362,7 @@ fn write_run_folder(
             v["runs_matched"].to_string(),
         ]);
     }
-    write_atomic(&dir.join("specificity.csv"), spec.as_str().as_bytes())?;
+    folder.put("specificity.csv", spec.as_str())?;
     let (x_label, what) = match s.system {
         System::Xcs => ("exploit trial".to_string(), "exploit trials".to_string()),
         System::Zcs => ("trial".to_string(), format!("deterministic phase after trial {}", s.scaled_trials())),
@@ -434,10 +387,55 @@ fn write_run_folder(
             &[Series { label: s.system.name(), x: &tx, band: &tb }],
             &[HLine { label: &label, y }],
         )?;
-        write_atomic(&dir.join(file), svg.as_bytes())?;
+        folder.put(file, &svg)?;
     }
-    doc["files"] = json!(files);
-    Ok(())
+    // Grid folders list the summary before the per-trial table.
+    folder.list_summary();
+    if s.trial_csv {
+        folder.put("trials.csv", &trials_csv(runs))?;
+    }
+    Ok(folder)
+}
+
+/// One row per trial per run.
+fn trials_csv(runs: &[RunOutput]) -> String {
+    let mut csv = Csv::new(&[
+        "seed",
+        "trial",
+        "mode",
+        "start_row",
+        "start_col",
+        "goal",
+        "steps",
+        "reward",
+        "energy",
+        "need",
+        "cut_off",
+        "covers",
+        "macro_size",
+    ]);
+    for r in runs {
+        for t in &r.trials {
+            let goal = ["none", "food", "energy", "maintenance"][t.goal as usize];
+            let opt_num = |x: f64| if x.is_nan() { String::new() } else { format!("{x:.4}") };
+            csv.row([
+                r.seed.to_string(),
+                t.trial.to_string(),
+                format!("{:?}", t.mode).to_ascii_lowercase(),
+                t.start.row.to_string(),
+                t.start.col.to_string(),
+                goal.to_string(),
+                t.steps.to_string(),
+                format!("{}", t.reward),
+                opt_num(t.energy),
+                opt_num(t.need),
+                u8::from(t.cut_off).to_string(),
+                t.covers.to_string(),
+                t.pop_macro.to_string(),
+            ]);
+        }
+    }
+    csv.as_str().to_string()
 }
 
 /// Welch t-tests between the treatments of `cells` that differ only in the compared key.
