@@ -38,6 +38,7 @@ use serde_json::Value;
 use crate::experiment::{find, Experiment, LabError, Override, RunOptions, RunReport};
 use crate::grid;
 use crate::grid::report::{at_optimum, cells};
+use crate::grid::summary::Figures;
 
 /// Turns one experiment's report into Markdown.
 pub type Render = fn(&RunReport) -> String;
@@ -406,7 +407,7 @@ fn header(done: &[Done], unreadable: &[String], opts: &ReportOptions<'_>, total_
     md.push_str("## Overview\n\n| experiment | treatments | at the optimum | best performance | wall s |\n|---|---|---|---|---|\n");
     for d in done {
         let cs = cells(&d.report.summary);
-        let perfs: Vec<f64> = cs.iter().filter_map(|c| c["final"]["performance"].as_f64()).collect();
+        let perfs: Vec<f64> = cs.iter().filter_map(|c| Figures::of(c).final_figures.performance).collect();
         if perfs.is_empty() {
             // Not a grid experiment (the arena's have their own tables): no optimum to count.
             continue;

@@ -28,6 +28,7 @@
 //! - [`settings`]: one treatment, `--set` keys and ranges.
 //! - [`engine`]: one seeded run, the protocols, per-trial rows, specificity per state.
 //! - [`presets`]: the rows of experiments.md.
+//! - [`summary`]: `summary.json` as typed structs, written and read.
 //! - [`report`]: the grid-world sections of `docs/reproduction.md` (the arena's are in
 //!   [`crate::arena_exp::report`]).
 
@@ -35,6 +36,7 @@ pub mod engine;
 pub mod presets;
 pub mod report;
 pub mod settings;
+pub mod summary;
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -52,6 +54,10 @@ use crate::sweep::Axis;
 use engine::{RunOutput, TrialRow};
 pub use report::report_sections;
 pub use settings::{Settings, System};
+use summary::{
+    finite, Figures, FinalFigures, GoalSteps, OptimumFigures, RewardMax, RunFigures, Specificity, StateSpecificity,
+    Summary,
+};
 
 /// Which treatments the t-tests compare.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -244,14 +250,20 @@ fn summary(
     let reward: Vec<f64> = figs.iter().map(|f| f.1).collect();
     let perf: Vec<f64> = figs.iter().map(|&(st, rw)| opt.performance(rw, st)).collect();
     let spec: Vec<f64> = runs.iter().map(run_specificity).collect();
-    let per_run: Vec<Value> = runs
+    let per_run: Vec<RunFigures> = runs
         .iter()
         .zip(&figs)
         .zip(&perf)
         .zip(&spec)
-        .map(|(((r, &(st, rw)), &p), &sp)| {
-            json!({"seed": r.seed, "steps": st, "reward": rw, "performance": p, "specificity": num(sp),
-                   "population_specificity": r.pop_specificity, "macro_size": r.pop_macro, "env_steps": r.steps})
+        .map(|(((r, &(st, rw)), &p), &sp)| RunFigures {
+            seed: r.seed,
+            steps: st,
+            reward: rw,
+            performance: p,
+            specificity: finite(sp),
+            population_specificity: r.pop_specificity,
+            macro_size: r.pop_macro,
+            env_steps: r.steps,
         })
         .collect();
     let cut: Vec<f64> = runs
@@ -262,52 +274,63 @@ fn summary(
             tail.iter().filter(|t| t.cut_off).count() as f64 / tail.len().max(1) as f64
         })
         .collect();
-    let per_state: Vec<Value> = states
+    let per_state: Vec<StateSpecificity> = states
         .iter()
         .enumerate()
         .map(|(k, st)| {
             let v: Vec<f64> = runs.iter().filter_map(|r| r.specificity[k]).collect();
-            json!({"cell": [st.cell.row, st.cell.col], "state": st.perception.to_string(),
-                   "mean": num(if v.is_empty() { f64::NAN } else { mean(&v) }), "sd": num(sd(&v)), "runs_matched": v.len()})
+            StateSpecificity {
+                cell: [st.cell.row, st.cell.col],
+                state: st.perception.to_string(),
+                mean: finite(if v.is_empty() { f64::NAN } else { mean(&v) }),
+                sd: finite(sd(&v)),
+                runs_matched: v.len(),
+            }
         })
         .collect();
     let spec_ok: Vec<f64> = spec.iter().copied().filter(|x| x.is_finite()).collect();
     let env_steps: u64 = runs.iter().map(|r| r.steps).sum();
-    json!({
-        "experiment": name,
-        "system": s.system.name(),
-        "problem": s.problem.name(),
-        "runs": runs.len(),
-        "seeds": runs.iter().map(|r| r.seed).collect::<Vec<_>>(),
-        "params": s.params_json(problem),
-        "optimum": {
-            "steps": opt.steps_mean,
-            "reward": opt.reward_mean,
-            "per_goal": opt.per_goal.iter().map(|g| json!({"goal": g.goal.name(), "steps": g.steps_mean})).collect::<Vec<_>>(),
-            "reward_max": {"reward": opt.reward_max.reward_mean, "steps": opt.reward_max.steps_mean},
-            "cut_off_fraction": opt.cut_off_fraction,
+    let doc = Summary {
+        experiment: name.to_string(),
+        system: s.system.name().to_string(),
+        problem: s.problem.name().to_string(),
+        runs: runs.len(),
+        seeds: runs.iter().map(|r| r.seed).collect(),
+        params: s.params_json(problem),
+        optimum: OptimumFigures {
+            steps: opt.steps_mean,
+            reward: opt.reward_mean,
+            per_goal: opt
+                .per_goal
+                .iter()
+                .map(|g| GoalSteps { goal: g.goal.name().to_string(), steps: g.steps_mean })
+                .collect(),
+            reward_max: RewardMax { reward: opt.reward_max.reward_mean, steps: opt.reward_max.steps_mean },
+            cut_off_fraction: opt.cut_off_fraction,
         },
-        "final": {
-            "window": w,
-            "steps_mean": mean(&steps),
-            "steps_sd": sd(&steps),
-            "reward_mean": mean(&reward),
-            "reward_sd": sd(&reward),
-            "performance": opt.performance(mean(&reward), mean(&steps)),
-            "performance_sd": sd(&perf),
-            "cut_off_rate": mean(&cut),
+        final_figures: FinalFigures {
+            window: w,
+            steps_mean: mean(&steps),
+            steps_sd: sd(&steps),
+            reward_mean: mean(&reward),
+            reward_sd: sd(&reward),
+            performance: opt.performance(mean(&reward), mean(&steps)),
+            performance_sd: sd(&perf),
+            cut_off_rate: mean(&cut),
         },
-        "per_run": per_run,
-        "specificity": {
-            "overall": num(if spec_ok.is_empty() { f64::NAN } else { mean(&spec_ok) }),
-            "overall_sd": num(sd(&spec_ok)),
-            "population": mean(&runs.iter().map(|r| r.pop_specificity).collect::<Vec<_>>()),
-            "per_state": per_state,
+        per_run,
+        specificity: Specificity {
+            overall: finite(if spec_ok.is_empty() { f64::NAN } else { mean(&spec_ok) }),
+            overall_sd: finite(sd(&spec_ok)),
+            population: mean(&runs.iter().map(|r| r.pop_specificity).collect::<Vec<_>>()),
+            per_state,
         },
-        "env_steps": env_steps,
-        "wall_s": wall_s,
-        "env_steps_per_s": env_steps as f64 / wall_s.max(1e-9),
-    })
+        env_steps,
+        wall_s,
+        env_steps_per_s: env_steps as f64 / wall_s.max(1e-9),
+    };
+    // Through a Value, so the keys come out sorted, as they always have.
+    serde_json::to_value(doc).unwrap_or_default()
 }
 
 /// Every `k`-th point, so a plot holds at most about 1000.
@@ -495,7 +518,12 @@ pub fn ttest_entry(la: &str, a: &Value, lb: &str, b: &Value, m: &str) -> Value {
 }
 
 fn f(v: &Value, k: &str, prec: usize) -> String {
-    v[k].as_f64().map(|x| format!("{x:.prec$}")).unwrap_or_else(|| "-".into())
+    fmt(v[k].as_f64(), prec)
+}
+
+/// A figure with `prec` decimals, `-` where undefined.
+fn fmt(x: Option<f64>, prec: usize) -> String {
+    x.map(|x| format!("{x:.prec$}")).unwrap_or_else(|| "-".into())
 }
 
 /// Markdown of one summary (single treatment) or sweep document (several): a table of the
@@ -530,17 +558,18 @@ pub fn render(doc: &Value) -> String {
         let point = c["point"]
             .as_object()
             .map(|p| p.iter().map(|(k, v)| format!("{k}={}", v.as_str().unwrap_or(""))).collect::<Vec<_>>().join(", "));
-        let fin = &c["final"];
+        let figs = Figures::of(c);
+        let (fin, opt) = (&figs.final_figures, &figs.optimum);
         md.push_str(&format!(
             "| {} | {} ± {} | {} | {} ± {} | {} | {} |",
             point.filter(|p| !p.is_empty()).unwrap_or_else(|| c["problem"].as_str().unwrap_or("").to_string()),
-            f(fin, "steps_mean", 2),
-            f(fin, "steps_sd", 2),
-            f(&c["optimum"], "steps", 3),
-            f(fin, "reward_mean", 1),
-            f(fin, "reward_sd", 1),
-            f(&c["optimum"], "reward", 1),
-            f(fin, "performance", 3),
+            fmt(fin.steps_mean, 2),
+            fmt(fin.steps_sd, 2),
+            fmt(opt.steps, 3),
+            fmt(fin.reward_mean, 1),
+            fmt(fin.reward_sd, 1),
+            fmt(opt.reward, 1),
+            fmt(fin.performance, 3),
         ));
         if with_spec {
             md.push_str(&format!(

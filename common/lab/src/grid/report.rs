@@ -5,6 +5,7 @@
 
 use serde_json::Value;
 
+use super::summary::Figures;
 use crate::experiment::RunReport;
 use crate::report::{Comparison, Entry, Section};
 
@@ -41,8 +42,10 @@ pub fn at_optimum(c: &Value) -> bool {
 }
 
 fn figures(c: &Value) -> (f64, f64, f64, f64) {
-    let g = |v: &Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
-    (g(&c["final"], "steps_mean"), g(&c["final"], "reward_mean"), g(&c["optimum"], "steps"), g(&c["optimum"], "reward"))
+    let f = Figures::of(c);
+    let g = |x: Option<f64>| x.unwrap_or(f64::NAN);
+    let (fin, opt) = (&f.final_figures, &f.optimum);
+    (g(fin.steps_mean), g(fin.reward_mean), g(opt.steps), g(opt.reward))
 }
 
 /// Plain sentences on the distance to the optimum, computed from the figures.
@@ -62,7 +65,7 @@ pub fn verdict(doc: &Value) -> String {
             ro
         )
     };
-    let perf = |c: &Value| c["final"]["performance"].as_f64().unwrap_or(f64::NEG_INFINITY);
+    let perf = |c: &Value| Figures::of(c).final_figures.performance.unwrap_or(f64::NEG_INFINITY);
     let reached = cs.iter().filter(|c| at_optimum(c)).count();
     let mut out = String::new();
     if cs.len() == 1 {

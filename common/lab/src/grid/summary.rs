@@ -1,0 +1,260 @@
+//! The `summary.json` of a grid run folder as typed structs: [`Summary`] is what is written
+//! (through `serde_json::to_value`, so the keys come out sorted as they always have), and
+//! [`Figures`] is what the report reads back from a summary or a sweep cell. Key names are
+//! those of the files already written.
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+/// One grid run folder's summary (before the runner adds `overrides`, `files` and, in a
+/// sweep, `point`).
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    /// Experiment name.
+    pub experiment: String,
+    /// `zcs` or `xcs`.
+    pub system: String,
+    /// The problem's name.
+    pub problem: String,
+    /// Number of runs.
+    pub runs: usize,
+    /// The runs' seeds.
+    pub seeds: Vec<u64>,
+    /// Every parameter used (the `params.json` document).
+    pub params: Value,
+    /// The computed optimum.
+    pub optimum: OptimumFigures,
+    /// The final figures over runs.
+    #[serde(rename = "final")]
+    pub final_figures: FinalFigures,
+    /// The final figures of each run.
+    pub per_run: Vec<RunFigures>,
+    /// Specificity at the end of the runs.
+    pub specificity: Specificity,
+    /// Environment steps over all runs.
+    pub env_steps: u64,
+    /// Wall time of the runs, s.
+    pub wall_s: f64,
+    /// Environment steps per wall second.
+    pub env_steps_per_s: f64,
+}
+
+/// The optimum of the problem.
+#[derive(Clone, Debug, Serialize)]
+pub struct OptimumFigures {
+    /// Mean optimal steps.
+    pub steps: f64,
+    /// Mean optimal reward.
+    pub reward: f64,
+    /// Fewest steps per goal.
+    pub per_goal: Vec<GoalSteps>,
+    /// The reward-maximising policy.
+    pub reward_max: RewardMax,
+    /// Fraction of the trial mix that cannot reach a goal within the limit.
+    pub cut_off_fraction: f64,
+}
+
+/// Fewest steps to one goal.
+#[derive(Clone, Debug, Serialize)]
+pub struct GoalSteps {
+    /// The goal's name.
+    pub goal: String,
+    /// Mean fewest steps.
+    pub steps: f64,
+}
+
+/// The reward-maximising policy's figures.
+#[derive(Clone, Debug, Serialize)]
+pub struct RewardMax {
+    /// Mean reward.
+    pub reward: f64,
+    /// Mean steps.
+    pub steps: f64,
+}
+
+/// The final figures over runs (means of the runs' last-window means).
+#[derive(Clone, Debug, Serialize)]
+pub struct FinalFigures {
+    /// Trials in the final window.
+    pub window: usize,
+    /// Mean over runs of the final steps.
+    pub steps_mean: f64,
+    /// Sample sd over runs.
+    pub steps_sd: f64,
+    /// Mean over runs of the final reward.
+    pub reward_mean: f64,
+    /// Sample sd over runs.
+    pub reward_sd: f64,
+    /// The spec's combined score of the two means against the optimum.
+    pub performance: f64,
+    /// Sd of the per-run scores.
+    pub performance_sd: f64,
+    /// Fraction of the final window's trials cut off at the step limit.
+    pub cut_off_rate: f64,
+}
+
+/// One run's final figures.
+#[derive(Clone, Debug, Serialize)]
+pub struct RunFigures {
+    /// Seed.
+    pub seed: u64,
+    /// Final steps.
+    pub steps: f64,
+    /// Final reward.
+    pub reward: f64,
+    /// Performance.
+    pub performance: f64,
+    /// Mean specificity over matched states (null if none).
+    pub specificity: Option<f64>,
+    /// Mean specificity of the population.
+    pub population_specificity: f64,
+    /// Macroclassifiers at the end.
+    pub macro_size: usize,
+    /// Environment steps of the run.
+    pub env_steps: u64,
+}
+
+/// Specificity at the end of the runs.
+#[derive(Clone, Debug, Serialize)]
+pub struct Specificity {
+    /// Mean over runs of the mean over matched states (null if none).
+    pub overall: Option<f64>,
+    /// Its sd over runs.
+    pub overall_sd: Option<f64>,
+    /// Mean over runs of the population's mean specificity.
+    pub population: f64,
+    /// Per state.
+    pub per_state: Vec<StateSpecificity>,
+}
+
+/// Specificity of the classifiers matching one state, over runs.
+#[derive(Clone, Debug, Serialize)]
+pub struct StateSpecificity {
+    /// Row and column of the cell.
+    pub cell: [usize; 2],
+    /// The perception.
+    pub state: String,
+    /// Mean over the runs that matched it.
+    pub mean: Option<f64>,
+    /// Sd over those runs.
+    pub sd: Option<f64>,
+    /// Runs in which some classifier matched it.
+    pub runs_matched: usize,
+}
+
+/// What the report reads of a grid summary or sweep cell: the final figures and the optimum
+/// (a missing or null figure reads as undefined).
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(default)]
+pub struct Figures {
+    /// The final figures.
+    #[serde(rename = "final")]
+    pub final_figures: FinalView,
+    /// The optimum.
+    pub optimum: OptimumView,
+}
+
+/// The final figures the report reads.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(default)]
+pub struct FinalView {
+    /// Mean final steps.
+    pub steps_mean: Option<f64>,
+    /// Its sd over runs.
+    pub steps_sd: Option<f64>,
+    /// Mean final reward.
+    pub reward_mean: Option<f64>,
+    /// Its sd over runs.
+    pub reward_sd: Option<f64>,
+    /// Performance.
+    pub performance: Option<f64>,
+}
+
+/// The optimum the report reads.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(default)]
+pub struct OptimumView {
+    /// Mean optimal steps.
+    pub steps: Option<f64>,
+    /// Mean optimal reward.
+    pub reward: Option<f64>,
+}
+
+impl Figures {
+    /// The figures of a summary or cell (all undefined if it has none).
+    pub fn of(doc: &Value) -> Figures {
+        Figures::deserialize(doc).unwrap_or_default()
+    }
+}
+
+/// A number, or null where it is not finite (NaN is not JSON).
+pub fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn keys_are_those_of_the_files_written_and_figures_read_back() {
+        let s = Summary {
+            experiment: "e".into(),
+            system: "xcs".into(),
+            problem: "woods1".into(),
+            runs: 1,
+            seeds: vec![0],
+            params: Value::Null,
+            optimum: OptimumFigures {
+                steps: 2.0,
+                reward: 1000.0,
+                per_goal: vec![GoalSteps { goal: "food".into(), steps: 2.0 }],
+                reward_max: RewardMax { reward: 1000.0, steps: 2.0 },
+                cut_off_fraction: 0.0,
+            },
+            final_figures: FinalFigures {
+                window: 50,
+                steps_mean: 2.5,
+                steps_sd: f64::NAN,
+                reward_mean: 990.0,
+                reward_sd: 1.0,
+                performance: 0.9,
+                performance_sd: 0.0,
+                cut_off_rate: 0.0,
+            },
+            per_run: vec![],
+            specificity: Specificity { overall: None, overall_sd: None, population: 0.5, per_state: vec![] },
+            env_steps: 10,
+            wall_s: 1.0,
+            env_steps_per_s: 10.0,
+        };
+        let v = serde_json::to_value(&s).unwrap();
+        let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+        assert_eq!(
+            keys,
+            [
+                "env_steps",
+                "env_steps_per_s",
+                "experiment",
+                "final",
+                "optimum",
+                "params",
+                "per_run",
+                "problem",
+                "runs",
+                "seeds",
+                "specificity",
+                "system",
+                "wall_s"
+            ]
+        );
+        assert!(v["final"]["steps_sd"].is_null(), "NaN is written as null");
+        let f = Figures::of(&v);
+        assert_eq!((f.final_figures.steps_mean, f.final_figures.steps_sd), (Some(2.5), None));
+        assert_eq!(
+            (f.optimum.steps, f.optimum.reward, f.final_figures.performance),
+            (Some(2.0), Some(1000.0), Some(0.9))
+        );
+        assert!(Figures::of(&Value::Null).final_figures.performance.is_none());
+    }
+}
