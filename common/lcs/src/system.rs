@@ -4,7 +4,7 @@
 //! of all four systems.
 //!
 //! A driver implements [`System`] with [`system!`], a core implements [`Core`] with
-//! [`core_parts!`] and its own split, statistics, dump and consistency check. The traits
+//! [`core_parts!`] and its own statistics, dump and consistency check. The traits
 //! and the types in their signatures are nominally `pub` (the compiler wants that of what a
 //! public trait's blanket impl is written over) but live in private modules: no other crate
 //! can name or implement them.
@@ -82,11 +82,16 @@ pub trait Core {
     }
 }
 
-/// The accessors of [`Core`] over a core's fields `pop`, `rec`, `sets`, `time` and `input_len`.
+/// The accessors of [`Core`] over a core's fields `pop` (classifiers with a `cond`), `rec`,
+/// `sets`, `time` and `input_len`, and the continue/drop split over them.
 macro_rules! core_parts {
     () => {
         fn population(&self) -> &[Self::Classifier] {
             &self.pop
+        }
+        fn split(&mut self, x: &crate::system::Input<Self>) {
+            let pop = &self.pop;
+            self.sets.split_action_set(|i| pop[i as usize].cond.matches(x));
         }
         fn rec(&self) -> &crate::api::StepRecord {
             &self.rec

@@ -276,11 +276,6 @@ impl<C: Condition> Core for ZcsCore<C> {
     type Classifier = ZClassifier<C>;
     core_parts!();
 
-    fn split(&mut self, x: &C::Input) {
-        let pop = &self.pop;
-        self.sets.split_action_set(|i| pop[i as usize].cond.matches(x));
-    }
-
     fn is_valid(&self) -> bool {
         let na = self.n_actions;
         self.sums.len() == na
