@@ -28,10 +28,15 @@
 //! - [`settings`]: one treatment, `--set` keys and ranges.
 //! - [`engine`]: one seeded run, the protocols, per-trial rows, specificity per state.
 //! - [`presets`]: the rows of experiments.md.
+//! - [`summary`]: `summary.json` as typed structs, written and read.
+//! - [`report`]: the grid-world sections of `docs/reproduction.md` (the arena's are in
+//!   [`crate::arena_exp::report`]).
 
 pub mod engine;
 pub mod presets;
+pub mod report;
 pub mod settings;
+pub mod summary;
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -42,12 +47,17 @@ use serde_json::{json, Value};
 
 use crate::curves::{across_runs, windowed, Band};
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
-use crate::out::{write_atomic, Csv};
+use crate::out::{write_atomic, Csv, RunFolder};
 use crate::plot::{line_plot, HLine, Series};
 use crate::stats::{mean, sd, welch};
 use crate::sweep::Axis;
 use engine::{RunOutput, TrialRow};
+pub use report::report_sections;
 pub use settings::{Settings, System};
+use summary::{
+    finite, Figures, FinalFigures, GoalSteps, OptimumFigures, RewardMax, RunFigures, Specificity, StateSpecificity,
+    Summary,
+};
 
 /// Which treatments the t-tests compare.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -129,11 +139,8 @@ impl GridExperiment {
         let point: BTreeMap<String, String> = opts.overrides.iter().map(|o| (o.key.clone(), o.value.clone())).collect();
         let mut doc = summary(&self.name, &s, &problem, &opt, &runs, &states, wall_s);
         doc["overrides"] = json!(point);
-        write_run_folder(opts, &s, &problem, &opt, &runs, &states, &mut doc)?;
-        let md = render(&doc);
-        write_atomic(&opts.out_dir.join("summary.md"), md.as_bytes())?;
-        let text = serde_json::to_string_pretty(&doc).map_err(|e| LabError::Other(e.to_string()))?;
-        write_atomic(&opts.out_dir.join("summary.json"), text.as_bytes())?;
+        let folder = write_run_folder(opts, &s, &problem, &opt, &runs, &states, &doc)?;
+        let md = folder.finish(&mut doc, render)?;
         Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary: doc })
     }
 
@@ -243,14 +250,20 @@ fn summary(
     let reward: Vec<f64> = figs.iter().map(|f| f.1).collect();
     let perf: Vec<f64> = figs.iter().map(|&(st, rw)| opt.performance(rw, st)).collect();
     let spec: Vec<f64> = runs.iter().map(run_specificity).collect();
-    let per_run: Vec<Value> = runs
+    let per_run: Vec<RunFigures> = runs
         .iter()
         .zip(&figs)
         .zip(&perf)
         .zip(&spec)
-        .map(|(((r, &(st, rw)), &p), &sp)| {
-            json!({"seed": r.seed, "steps": st, "reward": rw, "performance": p, "specificity": num(sp),
-                   "population_specificity": r.pop_specificity, "macro_size": r.pop_macro, "env_steps": r.steps})
+        .map(|(((r, &(st, rw)), &p), &sp)| RunFigures {
+            seed: r.seed,
+            steps: st,
+            reward: rw,
+            performance: p,
+            specificity: finite(sp),
+            population_specificity: r.pop_specificity,
+            macro_size: r.pop_macro,
+            env_steps: r.steps,
         })
         .collect();
     let cut: Vec<f64> = runs
@@ -261,52 +274,63 @@ fn summary(
             tail.iter().filter(|t| t.cut_off).count() as f64 / tail.len().max(1) as f64
         })
         .collect();
-    let per_state: Vec<Value> = states
+    let per_state: Vec<StateSpecificity> = states
         .iter()
         .enumerate()
         .map(|(k, st)| {
             let v: Vec<f64> = runs.iter().filter_map(|r| r.specificity[k]).collect();
-            json!({"cell": [st.cell.row, st.cell.col], "state": st.perception.to_string(),
-                   "mean": num(if v.is_empty() { f64::NAN } else { mean(&v) }), "sd": num(sd(&v)), "runs_matched": v.len()})
+            StateSpecificity {
+                cell: [st.cell.row, st.cell.col],
+                state: st.perception.to_string(),
+                mean: finite(if v.is_empty() { f64::NAN } else { mean(&v) }),
+                sd: finite(sd(&v)),
+                runs_matched: v.len(),
+            }
         })
         .collect();
     let spec_ok: Vec<f64> = spec.iter().copied().filter(|x| x.is_finite()).collect();
     let env_steps: u64 = runs.iter().map(|r| r.steps).sum();
-    json!({
-        "experiment": name,
-        "system": s.system.name(),
-        "problem": s.problem.name(),
-        "runs": runs.len(),
-        "seeds": runs.iter().map(|r| r.seed).collect::<Vec<_>>(),
-        "params": s.params_json(problem),
-        "optimum": {
-            "steps": opt.steps_mean,
-            "reward": opt.reward_mean,
-            "per_goal": opt.per_goal.iter().map(|g| json!({"goal": g.goal.name(), "steps": g.steps_mean})).collect::<Vec<_>>(),
-            "reward_max": {"reward": opt.reward_max.reward_mean, "steps": opt.reward_max.steps_mean},
-            "cut_off_fraction": opt.cut_off_fraction,
+    let doc = Summary {
+        experiment: name.to_string(),
+        system: s.system.name().to_string(),
+        problem: s.problem.name().to_string(),
+        runs: runs.len(),
+        seeds: runs.iter().map(|r| r.seed).collect(),
+        params: s.params_json(problem),
+        optimum: OptimumFigures {
+            steps: opt.steps_mean,
+            reward: opt.reward_mean,
+            per_goal: opt
+                .per_goal
+                .iter()
+                .map(|g| GoalSteps { goal: g.goal.name().to_string(), steps: g.steps_mean })
+                .collect(),
+            reward_max: RewardMax { reward: opt.reward_max.reward_mean, steps: opt.reward_max.steps_mean },
+            cut_off_fraction: opt.cut_off_fraction,
         },
-        "final": {
-            "window": w,
-            "steps_mean": mean(&steps),
-            "steps_sd": sd(&steps),
-            "reward_mean": mean(&reward),
-            "reward_sd": sd(&reward),
-            "performance": opt.performance(mean(&reward), mean(&steps)),
-            "performance_sd": sd(&perf),
-            "cut_off_rate": mean(&cut),
+        final_figures: FinalFigures {
+            window: w,
+            steps_mean: mean(&steps),
+            steps_sd: sd(&steps),
+            reward_mean: mean(&reward),
+            reward_sd: sd(&reward),
+            performance: opt.performance(mean(&reward), mean(&steps)),
+            performance_sd: sd(&perf),
+            cut_off_rate: mean(&cut),
         },
-        "per_run": per_run,
-        "specificity": {
-            "overall": num(if spec_ok.is_empty() { f64::NAN } else { mean(&spec_ok) }),
-            "overall_sd": num(sd(&spec_ok)),
-            "population": mean(&runs.iter().map(|r| r.pop_specificity).collect::<Vec<_>>()),
-            "per_state": per_state,
+        per_run,
+        specificity: Specificity {
+            overall: finite(if spec_ok.is_empty() { f64::NAN } else { mean(&spec_ok) }),
+            overall_sd: finite(sd(&spec_ok)),
+            population: mean(&runs.iter().map(|r| r.pop_specificity).collect::<Vec<_>>()),
+            per_state,
         },
-        "env_steps": env_steps,
-        "wall_s": wall_s,
-        "env_steps_per_s": env_steps as f64 / wall_s.max(1e-9),
-    })
+        env_steps,
+        wall_s,
+        env_steps_per_s: env_steps as f64 / wall_s.max(1e-9),
+    };
+    // Through a Value, so the keys come out sorted, as they always have.
+    serde_json::to_value(doc).unwrap_or_default()
 }
 
 /// Every `k`-th point, so a plot holds at most about 1000.
@@ -323,54 +347,10 @@ fn write_run_folder(
     opt: &Optimum,
     runs: &[RunOutput],
     states: &[engine::State],
-    doc: &mut Value,
-) -> Result<(), LabError> {
-    let dir = &opts.out_dir;
-    let jerr = |e: serde_json::Error| LabError::Other(e.to_string());
-    let params = serde_json::to_string_pretty(&s.params_json(problem)).map_err(jerr)?;
-    write_atomic(&dir.join("params.json"), params.as_bytes())?;
-    let mut files =
-        vec!["params.json", "curve.csv", "specificity.csv", "steps.svg", "reward.svg", "summary.json", "summary.md"];
-    if s.trial_csv {
-        let mut csv = Csv::new(&[
-            "seed",
-            "trial",
-            "mode",
-            "start_row",
-            "start_col",
-            "goal",
-            "steps",
-            "reward",
-            "energy",
-            "need",
-            "cut_off",
-            "covers",
-            "macro_size",
-        ]);
-        for r in runs {
-            for t in &r.trials {
-                let goal = ["none", "food", "energy", "maintenance"][t.goal as usize];
-                let opt_num = |x: f64| if x.is_nan() { String::new() } else { format!("{x:.4}") };
-                csv.row([
-                    r.seed.to_string(),
-                    t.trial.to_string(),
-                    format!("{:?}", t.mode).to_ascii_lowercase(),
-                    t.start.row.to_string(),
-                    t.start.col.to_string(),
-                    goal.to_string(),
-                    t.steps.to_string(),
-                    format!("{}", t.reward),
-                    opt_num(t.energy),
-                    opt_num(t.need),
-                    u8::from(t.cut_off).to_string(),
-                    t.covers.to_string(),
-                    t.pop_macro.to_string(),
-                ]);
-            }
-        }
-        write_atomic(&dir.join("trials.csv"), csv.as_str().as_bytes())?;
-        files.push("trials.csv");
-    }
+    doc: &Value,
+) -> Result<RunFolder, LabError> {
+    let mut folder = RunFolder::new(&opts.out_dir).without_json_newline();
+    folder.put_json("params.json", &s.params_json(problem))?;
     // Curves: XCS over exploit trials only; ZCS over every trial (on-line, then deterministic).
     let series = |f: &dyn Fn(&TrialRow) -> f64| -> Band {
         let per_run: Vec<Vec<f64>> = runs
@@ -392,7 +372,7 @@ fn write_run_folder(
     for (i, xi) in x.iter().enumerate() {
         curve.row([*xi, steps.mean[i], steps.sd[i], reward.mean[i], reward.sd[i]]);
     }
-    write_atomic(&dir.join("curve.csv"), curve.as_str().as_bytes())?;
+    folder.put("curve.csv", curve.as_str())?;
     let mut spec = Csv::new(&["row", "col", "state", "mean_specificity", "sd", "runs_matched"]);
     for (st, v) in states.iter().zip(doc["specificity"]["per_state"].as_array().cloned().unwrap_or_default()) {
         let f = |k: &str| v[k].as_f64().map(|x| format!("{x:.4}")).unwrap_or_default();
@@ -405,7 +385,7 @@ fn write_run_folder(
             v["runs_matched"].to_string(),
         ]);
     }
-    write_atomic(&dir.join("specificity.csv"), spec.as_str().as_bytes())?;
+    folder.put("specificity.csv", spec.as_str())?;
     let (x_label, what) = match s.system {
         System::Xcs => ("exploit trial".to_string(), "exploit trials".to_string()),
         System::Zcs => ("trial".to_string(), format!("deterministic phase after trial {}", s.scaled_trials())),
@@ -430,10 +410,55 @@ fn write_run_folder(
             &[Series { label: s.system.name(), x: &tx, band: &tb }],
             &[HLine { label: &label, y }],
         )?;
-        write_atomic(&dir.join(file), svg.as_bytes())?;
+        folder.put(file, &svg)?;
     }
-    doc["files"] = json!(files);
-    Ok(())
+    // Grid folders list the summary before the per-trial table.
+    folder.list_summary();
+    if s.trial_csv {
+        folder.put("trials.csv", &trials_csv(runs))?;
+    }
+    Ok(folder)
+}
+
+/// One row per trial per run.
+fn trials_csv(runs: &[RunOutput]) -> String {
+    let mut csv = Csv::new(&[
+        "seed",
+        "trial",
+        "mode",
+        "start_row",
+        "start_col",
+        "goal",
+        "steps",
+        "reward",
+        "energy",
+        "need",
+        "cut_off",
+        "covers",
+        "macro_size",
+    ]);
+    for r in runs {
+        for t in &r.trials {
+            let goal = ["none", "food", "energy", "maintenance"][t.goal as usize];
+            let opt_num = |x: f64| if x.is_nan() { String::new() } else { format!("{x:.4}") };
+            csv.row([
+                r.seed.to_string(),
+                t.trial.to_string(),
+                format!("{:?}", t.mode).to_ascii_lowercase(),
+                t.start.row.to_string(),
+                t.start.col.to_string(),
+                goal.to_string(),
+                t.steps.to_string(),
+                format!("{}", t.reward),
+                opt_num(t.energy),
+                opt_num(t.need),
+                u8::from(t.cut_off).to_string(),
+                t.covers.to_string(),
+                t.pop_macro.to_string(),
+            ]);
+        }
+    }
+    csv.as_str().to_string()
 }
 
 /// Welch t-tests between the treatments of `cells` that differ only in the compared key.
@@ -493,7 +518,12 @@ pub fn ttest_entry(la: &str, a: &Value, lb: &str, b: &Value, m: &str) -> Value {
 }
 
 fn f(v: &Value, k: &str, prec: usize) -> String {
-    v[k].as_f64().map(|x| format!("{x:.prec$}")).unwrap_or_else(|| "-".into())
+    fmt(v[k].as_f64(), prec)
+}
+
+/// A figure with `prec` decimals, `-` where undefined.
+fn fmt(x: Option<f64>, prec: usize) -> String {
+    x.map(|x| format!("{x:.prec$}")).unwrap_or_else(|| "-".into())
 }
 
 /// Markdown of one summary (single treatment) or sweep document (several): a table of the
@@ -528,17 +558,18 @@ pub fn render(doc: &Value) -> String {
         let point = c["point"]
             .as_object()
             .map(|p| p.iter().map(|(k, v)| format!("{k}={}", v.as_str().unwrap_or(""))).collect::<Vec<_>>().join(", "));
-        let fin = &c["final"];
+        let figs = Figures::of(c);
+        let (fin, opt) = (&figs.final_figures, &figs.optimum);
         md.push_str(&format!(
             "| {} | {} ± {} | {} | {} ± {} | {} | {} |",
             point.filter(|p| !p.is_empty()).unwrap_or_else(|| c["problem"].as_str().unwrap_or("").to_string()),
-            f(fin, "steps_mean", 2),
-            f(fin, "steps_sd", 2),
-            f(&c["optimum"], "steps", 3),
-            f(fin, "reward_mean", 1),
-            f(fin, "reward_sd", 1),
-            f(&c["optimum"], "reward", 1),
-            f(fin, "performance", 3),
+            fmt(fin.steps_mean, 2),
+            fmt(fin.steps_sd, 2),
+            fmt(opt.steps, 3),
+            fmt(fin.reward_mean, 1),
+            fmt(fin.reward_sd, 1),
+            fmt(opt.reward, 1),
+            fmt(fin.performance, 3),
         ));
         if with_spec {
             md.push_str(&format!(
