@@ -129,7 +129,8 @@ impl TileMonitorSim {
         let report = TileReport {
             header: Header::new(self.seq, now),
             tile: self.belief as u8,
-            _pad: [0; 3],
+            stale: 0,
+            _pad: [0; 2],
             current_a: self.currents,
         };
         self.seq += 1;

@@ -110,8 +110,13 @@ impl Bench {
     }
     /// Queues a tile report stamped `stamp_ns`.
     fn tile_at(&mut self, tile: Tile, stamp_ns: u64) {
-        let r =
-            TileReport { header: Header::new(self.k, stamp_ns), tile: tile as u8, _pad: [0; 3], current_a: [0.05; 3] };
+        let r = TileReport {
+            header: Header::new(self.k, stamp_ns),
+            tile: tile as u8,
+            stale: 0,
+            _pad: [0; 2],
+            current_a: [0.05; 3],
+        };
         self.learner.on_tile_report(&r);
     }
     fn calibrate(&mut self) {

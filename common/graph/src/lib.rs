@@ -28,7 +28,12 @@
 //! # Layout
 //! - [`Graph`] and its sections: [`GraphSection`], [`TopicSpec`], [`ProcessSpec`].
 //! - [`GraphError`]: every way a graph file can be wrong, with its place.
+//! - [`SerialSection`] (`[process.serial]`, as written) and [`SerialSettings`] (checked, with
+//!   each kind's defaults): the ports, baud rates and timeouts of the `serial` back-ends.
 #![deny(missing_docs)]
+
+mod serial;
+pub use serial::{SerialSection, SerialSettings};
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -222,6 +227,10 @@ pub struct ProcessSpec {
     /// Kind-specific parameters, validated by the process's own typed config.
     #[serde(default)]
     pub params: toml::Table,
+    /// `[process.serial]`: ports, baud rate and timeouts of the `serial` back-end (required
+    /// by it, refused by the others).
+    #[serde(default)]
+    pub serial: Option<SerialSection>,
 }
 
 fn default_backend() -> String {
@@ -235,6 +244,12 @@ impl ProcessSpec {
     /// The binary's file name.
     pub fn bin_name(&self) -> String {
         self.bin.clone().unwrap_or_else(|| format!("lcsbot-{}", self.kind.name()))
+    }
+
+    /// The checked settings of the `serial` back-end, with the kind's defaults for what the
+    /// graph leaves out; `None` unless `backend = "serial"` (a parsed graph has checked them).
+    pub fn serial_settings(&self) -> Option<SerialSettings> {
+        (self.backend == "serial").then(|| SerialSettings::resolve(self.kind, self.serial.as_ref()))
     }
 }
 
@@ -439,6 +454,7 @@ impl Graph {
                     format!("'{}' is not a back-end of {} (valid: {})", p.backend, p.kind.name(), backends.join(", ")),
                 ));
             }
+            serial::check(p, &|span, key, message| invalid(span, format!("process '{name}'.{key}"), message))?;
         }
         Ok(())
     }

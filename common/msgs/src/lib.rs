@@ -52,7 +52,8 @@ pub use sim::{ClockTick, LockstepAck, RobotPose, WorldState};
 pub use tile_to_learner::{Tile, TileReport};
 
 /// Version of the wire protocol; bump on any change of a payload's layout or meaning.
-pub const PROTOCOL_VERSION: u16 = 1;
+/// 2: `TileReport::stale` (a padding byte became the supplies' stale bits).
+pub const PROTOCOL_VERSION: u16 = 2;
 
 /// First field of every message.
 #[repr(C)]
@@ -215,7 +216,13 @@ mod tests {
         let h = |seq| Header::new(seq, 1_000_000_007 * seq);
         vec![
             case(sample()),
-            case(TileReport { header: h(2), tile: Tile::Black as u8, _pad: [0; 3], current_a: [0.1, 0.9, 0.2] }),
+            case(TileReport {
+                header: h(2),
+                tile: Tile::Black as u8,
+                stale: 0b101,
+                _pad: [0; 2],
+                current_a: [0.1, 0.9, 0.2],
+            }),
             case(MotorCommand::new(h(3), Action::Wheels, 0.25, -0.125)),
             case(MotorState {
                 header: h(4),
@@ -300,9 +307,13 @@ mod tests {
 
     #[test]
     fn out_of_range_code_is_a_field_error() {
-        let t = TileReport { header: Header::default(), tile: 9, _pad: [0; 3], current_a: [0.0; 3] };
+        let t = TileReport { header: Header::default(), tile: 9, stale: 0, _pad: [0; 2], current_a: [0.0; 3] };
         let err = decode::<TileReport>(&encode(&t).unwrap()).unwrap_err();
         assert!(matches!(err, DecodeError::Field { field: "tile", .. }), "{err}");
+        let t = TileReport { tile: 1, stale: 8, ..t };
+        let err = decode::<TileReport>(&encode(&t).unwrap()).unwrap_err();
+        assert!(matches!(err, DecodeError::Field { field: "stale", .. }), "{err}");
+        assert!(TileReport { stale: 0b100, ..t }.is_stale(2) && !TileReport { stale: 0b100, ..t }.is_stale(0));
         let mut s = sample();
         s.ldr_ohm[1] = f32::NAN;
         assert!(matches!(

@@ -43,7 +43,8 @@ impl Tile {
 }
 
 /// One report of the tile monitor: the tile it believes the robot is on, with the currents
-/// it last read from the three supplies (home, black, white).
+/// it last read from the three supplies (home, black, white) and which of them failed to
+/// answer their last query (`stale`; the simulated monitor's supplies always answer).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 #[cfg_attr(feature = "zero-copy", derive(ZeroCopySend), type_name("lcsbot::TileReport"))]
@@ -52,8 +53,12 @@ pub struct TileReport {
     pub header: Header,
     /// [`Tile`] code.
     pub tile: u8,
+    /// Bit `i` set: supply `i` (0 home, 1 black, 2 white) did not answer its last query (it
+    /// stalled, answered garbage, or its port vanished), so `current_a[i]` is its last good
+    /// reading and the belief ignores it until it answers again.
+    pub stale: u8,
     /// Padding; always zero.
-    pub _pad: [u8; 3],
+    pub _pad: [u8; 2],
     /// Last measured current of each supply in amperes: home, black, white.
     pub current_a: [f32; 3],
 }
@@ -63,8 +68,13 @@ impl TileReport {
     pub fn tile(&self) -> Tile {
         Tile::from_code(self.tile).unwrap_or(Tile::None)
     }
+    /// Whether supply `i` (0 home, 1 black, 2 white) is stale.
+    pub fn is_stale(&self, i: usize) -> bool {
+        i < 3 && self.stale & (1 << i) != 0
+    }
     fn check(&self) -> Result<(), DecodeError> {
         check_code("lcsbot::TileReport", "tile", self.tile, Tile::COUNT)?;
+        check_code("lcsbot::TileReport", "stale", self.stale, 8)?;
         for &c in &self.current_a {
             check_finite("lcsbot::TileReport", "current_a", c)?;
         }
