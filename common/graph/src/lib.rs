@@ -454,7 +454,9 @@ impl Graph {
                     format!("'{}' is not a back-end of {} (valid: {})", p.backend, p.kind.name(), backends.join(", ")),
                 ));
             }
-            serial::check(p, &|span, key, message| invalid(span, format!("process '{name}'.{key}"), message))?;
+            serial::check(p, self.graph.clock, &|span, key, message| {
+                invalid(span, format!("process '{name}'.{key}"), message)
+            })?;
         }
         Ok(())
     }

@@ -11,7 +11,7 @@
 //!
 //! Every key but the port(s) has a default per kind; a key another kind reads, or a value out
 //! of range, is an error naming the file, the line and the key.
-use crate::{ProcessKind, ProcessSpec};
+use crate::{ClockMode, ProcessKind, ProcessSpec};
 use serde::{Deserialize, Serialize};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -154,8 +154,20 @@ impl SerialSettings {
 
 /// Checks `[process.serial]` against the process's kind and back-end; `invalid(span, key,
 /// message)` makes the error (the key relative to the process).
-pub(crate) fn check<E>(p: &ProcessSpec, invalid: &dyn Fn(Range<usize>, String, String) -> E) -> Result<(), E> {
+pub(crate) fn check<E>(
+    p: &ProcessSpec,
+    clock: ClockMode,
+    invalid: &dyn Fn(Range<usize>, String, String) -> E,
+) -> Result<(), E> {
     let kind = p.kind.name();
+    if p.backend == "serial" && clock != ClockMode::Monotonic {
+        // A real device does not wait for a lockstep round, nor follow simulated time.
+        return Err(invalid(
+            p.name.span(),
+            "backend".into(),
+            format!("the serial back-end runs in real time: graph.clock must be \"monotonic\", not {clock:?}"),
+        ));
+    }
     let Some(s) = &p.serial else {
         if p.backend == "serial" {
             let want =
@@ -378,6 +390,10 @@ serial = { port = "/dev/ttyACM1", retries = 4 }
                 "pen.toml:24: process 'motor'.serial.reopen_ms: 9000 ms is longer than reopen_max_ms",
             ),
             (HW.replace("retries = 4", "max_wheel_mps = -1.0"), "pen.toml:24: process 'motor'.serial.max_wheel_mps"),
+            (
+                HW.replace("clock = \"monotonic\"", "clock = \"lockstep\""),
+                "pen.toml:6: process 'sensors'.backend: the serial back-end runs in real time",
+            ),
         ];
         for (text, want) in cases {
             let e = err(&text);

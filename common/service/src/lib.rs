@@ -130,6 +130,9 @@ pub struct Context {
     pub bus: Bus,
     /// Continue from a checkpoint.
     pub resume: bool,
+    /// The graph file as given (`--graph`): files that belong to the graph, such as the tile
+    /// monitor's calibration, live beside it.
+    pub graph_file: PathBuf,
 }
 
 impl Context {
@@ -141,11 +144,11 @@ impl Context {
             .process(&args.name)
             .with_context(|| format!("{}: no process named '{}'", path.display(), args.name))?
             .clone();
-        // The hardware back-ends (serial, replay) have their seam in the graph but are not
-        // built yet: say so rather than run the simulation under their name.
-        if process.backend != "sim" {
+        // The replay back-end has its seam in the graph but is not built yet: say so rather
+        // than run the simulation under its name. (`serial` runs in the services.)
+        if process.backend != "sim" && process.backend != "serial" {
             anyhow::bail!(
-                "{}: process '{}': back-end '{}' is not available in this version (only 'sim')",
+                "{}: process '{}': back-end '{}' is not available in this version (only 'sim' and 'serial')",
                 path.display(),
                 args.name,
                 process.backend
@@ -155,7 +158,7 @@ impl Context {
         std::fs::create_dir_all(&run_dir).with_context(|| format!("creating {}", run_dir.display()))?;
         let cfg = bus_config(&graph, &process).with_context(|| format!("{}: [bus]", path.display()))?;
         let bus = Bus::new(cfg).with_context(|| format!("{}: [bus]", path.display()))?;
-        Ok(Context { graph, process, run_dir, bus, resume: args.resume })
+        Ok(Context { graph, process, run_dir, bus, resume: args.resume, graph_file: path.clone() })
     }
 
     /// The process's `params` table deserialised into its typed config (unknown keys are

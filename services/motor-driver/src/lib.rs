@@ -9,6 +9,12 @@
 //! (on another machine) has lost its liveliness, the wheels stop at once, before the
 //! watchdog would, until the learner commands again. On SIGINT/SIGTERM the driver publishes
 //! a final stopped state before it exits.
+//!
+//! Back-end `serial` ([`serial`]): the same logic on the monotonic clock, the wheel targets
+//! sent to the motor board over a serial port with acknowledgements and retries; the
+//! watchdog and the shutdown send a stop.
+
+pub mod serial;
 
 use anyhow::Result;
 use arena::MotorDriver;
@@ -18,8 +24,16 @@ use service::{Context, Shutdown};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
 
-/// Runs the driver until a stop is requested.
+/// Runs the driver of the process's back-end until a stop is requested.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
+    match ctx.process.backend.as_str() {
+        "serial" => serial::run(ctx, stop),
+        _ => run_sim(ctx, stop),
+    }
+}
+
+/// The `sim` back-end, in the lockstep protocol of [`service::lockstep`].
+fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     // One thread: the single-thread iceoryx2 port flavour (no lock per call).
     let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
@@ -119,7 +133,12 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
 
 /// Takes a command, treating a fall in sequence number with a later stamp as a restarted
 /// learner (its publisher numbers from zero again).
-fn take(driver: &mut MotorDriver, cfg: &arena::MotorConfig, last: &mut Option<MotorCommand>, c: &MotorCommand) {
+pub(crate) fn take(
+    driver: &mut MotorDriver,
+    cfg: &arena::MotorConfig,
+    last: &mut Option<MotorCommand>,
+    c: &MotorCommand,
+) {
     if let Some(prev) = last {
         if c.header.seq <= prev.header.seq && c.header.stamp_ns > prev.header.stamp_ns {
             info!("learner restarted (command numbers begin again)");

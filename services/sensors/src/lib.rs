@@ -3,6 +3,12 @@
 //!
 //! Back-end `sim`: the arena publishes the noiseless `WorldState` at each sample time and
 //! [`arena::SensorSim`] adds the seeded sensor noise, exactly as in the in-process rig.
+//!
+//! Back-end `serial` ([`serial`]): the sensor board's framed lines over a serial port
+//! (docs/hardware.md), in real time; samples carry the same fields, stamped with the
+//! machine's monotonic clock.
+
+pub mod serial;
 
 use anyhow::Result;
 use arena::SensorSim;
@@ -12,8 +18,16 @@ use service::{Context, Shutdown};
 use std::time::Duration;
 use tracing::info;
 
-/// Runs the sampler until a stop is requested.
+/// Runs the sampler of the process's back-end until a stop is requested.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
+    match ctx.process.backend.as_str() {
+        "serial" => serial::run(ctx, stop),
+        _ => run_sim(ctx, stop),
+    }
+}
+
+/// The `sim` back-end, in the lockstep protocol of [`service::lockstep`].
+fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     // One thread: the single-thread iceoryx2 port flavour (no lock per call).
     let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;

@@ -5,6 +5,11 @@
 //! `TileReport` whenever its belief is due. In the lockstep protocol it acknowledges each
 //! `ClockTick` once it has handled every pose up to the tick's stamp, so the learner knows
 //! every report stamped at or before a sample has been published.
+//!
+//! Back-end `serial` ([`serial`]): the real supplies over their serial ports with SCPI,
+//! in real time; reports carry the same fields, plus which supplies are stale.
+
+pub mod serial;
 
 use anyhow::Result;
 use arena::TileMonitorSim;
@@ -14,8 +19,16 @@ use service::{Context, Shutdown};
 use std::time::Duration;
 use tracing::{debug, info};
 
-/// Runs the monitor until a stop is requested.
+/// Runs the monitor of the process's back-end until a stop is requested.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
+    match ctx.process.backend.as_str() {
+        "serial" => serial::run(ctx, stop),
+        _ => run_sim(ctx, stop),
+    }
+}
+
+/// The `sim` back-end, in the lockstep protocol of [`service::lockstep`].
+fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     // One thread: the single-thread iceoryx2 port flavour (no lock per call).
     let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
