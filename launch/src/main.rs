@@ -6,6 +6,7 @@ use lab::{Experiment, Override, RunOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod calibrate;
 mod catalogue;
 mod supervise;
 
@@ -42,6 +43,34 @@ enum Cmd {
         /// Arguments handed to every process, after `--` (e.g. `-- --trials 20`).
         #[arg(last = true)]
         pass: Vec<String>,
+    },
+    /// Calibrate hardware: measure and save what its back-ends need (docs/hardware.md).
+    Calibrate {
+        #[command(subcommand)]
+        cmd: CalibrateCmd,
+    },
+}
+
+#[derive(Subcommand)]
+enum CalibrateCmd {
+    /// The tile monitor's supplies: idle levels and thresholds, saved beside the graph as
+    /// GRAPH-STEM.tiles.toml. Start with the robot off every monitored tile.
+    Tiles {
+        /// The graph file with a `serial` tile-monitor process.
+        graph: PathBuf,
+        /// The tile-monitor process (default: the graph's only serial one).
+        #[arg(long)]
+        process: Option<String>,
+        /// Readings per supply and level.
+        #[arg(long, default_value_t = 20)]
+        samples: usize,
+        /// Without --loaded: how far above the idle noise a reading counts as the robot, A.
+        #[arg(long, default_value_t = 0.05)]
+        margin_a: f64,
+        /// Also measure each supply with the robot on its tile (asks you to place it, in
+        /// turn); the threshold is then halfway between the two levels.
+        #[arg(long)]
+        loaded: bool,
     },
 }
 
@@ -156,6 +185,10 @@ fn real_main() -> Result<()> {
                 std::process::exit(code);
             }
             Ok(())
+        }
+        Cmd::Calibrate { cmd: CalibrateCmd::Tiles { graph, process, samples, margin_a, loaded } } => {
+            let opts = calibrate::Options { graph, process, samples, margin_a, loaded };
+            calibrate::tiles(&opts, &mut std::io::stdin().lock(), &mut std::io::stdout().lock()).map(|_| ())
         }
     }
 }

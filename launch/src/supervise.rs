@@ -103,6 +103,14 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
     std::fs::create_dir_all(&run_dir).with_context(|| format!("creating run folder {}", run_dir.display()))?;
     let graph_copy = run_dir.join("graph.toml");
     std::fs::write(&graph_copy, &text).with_context(|| format!("writing {}", graph_copy.display()))?;
+    // The tile monitor's calibration lives beside its graph: it goes with the copy (and so
+    // the run folder records the calibration the run used).
+    let calibration = graph::SerialSettings::calibration_path(&opts.graph);
+    if calibration.is_file() {
+        let to = graph::SerialSettings::calibration_path(&graph_copy);
+        std::fs::copy(&calibration, &to)
+            .with_context(|| format!("copying {} to {}", calibration.display(), to.display()))?;
+    }
 
     let stop = Arc::new(AtomicBool::new(false));
     {
