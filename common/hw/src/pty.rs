@@ -290,6 +290,7 @@ impl Drop for FakeSupply {
 /// to ignore some) and reports every command line it received.
 pub struct FakeMotorBoard {
     ignore: Arc<AtomicU64>,
+    delay_ms: Arc<AtomicU64>,
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
     received: Receiver<(u16, WheelCommand)>,
@@ -304,8 +305,9 @@ impl FakeMotorBoard {
         let path = device.path_str();
         let device = Arc::new(Mutex::new(device));
         let (ignore, stop) = (Arc::new(AtomicU64::new(0)), Arc::new(AtomicBool::new(false)));
+        let delay_ms = Arc::new(AtomicU64::new(0));
         let (tx, received): (Sender<(u16, WheelCommand)>, _) = mpsc::channel();
-        let (d, ig, sp) = (device.clone(), ignore.clone(), stop.clone());
+        let (d, ig, sp, dl) = (device.clone(), ignore.clone(), stop.clone(), delay_ms.clone());
         let thread = std::thread::spawn(move || {
             while !sp.load(Ordering::SeqCst) {
                 let line = match d.lock() {
@@ -321,12 +323,17 @@ impl FakeMotorBoard {
                     ig.fetch_sub(1, Ordering::SeqCst);
                     continue;
                 }
+                // A slow board: the delay is read as it goes, so shortening it ends a wait.
+                let t0 = Instant::now();
+                while t0.elapsed() < Duration::from_millis(dl.load(Ordering::SeqCst)) && !sp.load(Ordering::SeqCst) {
+                    std::thread::sleep(Duration::from_millis(5));
+                }
                 if let Ok(mut dev) = d.lock() {
                     let _ = dev.write(motor::encode_ack(seq).as_bytes());
                 }
             }
         });
-        Ok(FakeMotorBoard { ignore, stop, thread: Some(thread), received, path, _device: device })
+        Ok(FakeMotorBoard { ignore, delay_ms, stop, thread: Some(thread), received, path, _device: device })
     }
     /// The port's path.
     pub fn path(&self) -> &str {
@@ -335,6 +342,10 @@ impl FakeMotorBoard {
     /// Leaves the next `n` commands unacknowledged.
     pub fn ignore(&self, n: u64) {
         self.ignore.store(n, Ordering::SeqCst);
+    }
+    /// Acknowledges each command only after `d` (from the next one on, and the one waiting).
+    pub fn set_delay(&self, d: Duration) {
+        self.delay_ms.store(d.as_millis() as u64, Ordering::SeqCst);
     }
     /// The next command received, waiting until `deadline`.
     pub fn next_command(&self, deadline: Instant) -> Option<(u16, WheelCommand)> {

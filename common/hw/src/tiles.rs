@@ -250,7 +250,12 @@ impl TileMonitorSerial {
     pub fn next_report(&mut self, wait: Duration, now_ns: &dyn Fn() -> u64) -> Option<TileReport> {
         let ev = match self.rx.recv_timeout(wait) {
             Ok(ev) => ev,
-            Err(RecvTimeoutError::Timeout | RecvTimeoutError::Disconnected) => return None,
+            Err(RecvTimeoutError::Timeout) => return None,
+            Err(RecvTimeoutError::Disconnected) => {
+                // No supply thread left (none could be started): wait as promised, not spin.
+                std::thread::sleep(wait);
+                return None;
+            }
         };
         match ev {
             Event::Reading(i, a) => {

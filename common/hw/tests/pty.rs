@@ -1,7 +1,7 @@
 //! The drivers against fake devices on pseudo-terminals: normal exchanges, slow answers, a
 //! one-second stall, garbage and torn lines, a port pulled and plugged back in.
 //!
-//! Every wait is bounded by a deadline (generous: the machine may be loaded); nothing sleeps
+//! Every wait is bounded by a deadline (30 s, generous: the machine may be loaded); nothing sleeps
 //! to synchronise — the tests wait on what the driver returns.
 use hw::frame::{seal, Reject};
 use hw::motor::{MotorError, MotorLink, WheelCommand};
@@ -53,7 +53,7 @@ fn sensor_frames_become_samples_in_order() {
         board.write(encode(&frame(100 + k)).as_bytes()).unwrap();
     }
     for k in 0..5u16 {
-        let s = sample(&mut link, deadline(10));
+        let s = sample(&mut link, deadline(30));
         assert_eq!(s.header.seq, u64::from(k));
         assert_eq!(s.ldr_ohm, [1000.0 + f32::from(100 + k), 20_000.0, 300_000.0]);
         assert_eq!((s.ir, s.bumper, s._pad), ([0, 1, 0], [1, 0], [0; 3]));
@@ -87,8 +87,8 @@ fn garbage_and_torn_sensor_lines_are_counted_and_never_published() {
     for l in &lines {
         board.write(l).unwrap();
     }
-    let a = sample(&mut link, deadline(10));
-    let b = sample(&mut link, deadline(10));
+    let a = sample(&mut link, deadline(30));
+    let b = sample(&mut link, deadline(30));
     assert_eq!((a.header.seq, a.ldr_ohm[0]), (0, 1003.0));
     assert_eq!((b.header.seq, b.ldr_ohm[0]), (1, 1008.0));
     let c = link.counts();
@@ -116,7 +116,7 @@ fn a_slow_frame_and_a_one_second_stall_are_waited_out_and_reported_once() {
     board.write(&line.as_bytes()[..10]).unwrap();
     assert!(link.next(Duration::from_millis(50), &|| 0).is_none());
     board.write(&line.as_bytes()[10..]).unwrap();
-    assert_eq!(sample(&mut link, deadline(10)).ldr_ohm[0], 1001.0);
+    assert_eq!(sample(&mut link, deadline(30)).ldr_ohm[0], 1001.0);
     // One second of silence: one stall, however the waits fall.
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(1) {
@@ -124,7 +124,7 @@ fn a_slow_frame_and_a_one_second_stall_are_waited_out_and_reported_once() {
     }
     assert_eq!(link.counts().stalls, 1);
     board.write(encode(&frame(2)).as_bytes()).unwrap();
-    assert_eq!(sample(&mut link, deadline(10)).header.seq, 1);
+    assert_eq!(sample(&mut link, deadline(30)).header.seq, 1);
     assert_eq!(link.counts().stalls, 1);
     assert_eq!(link.counts().missed, 0);
 }
@@ -133,10 +133,10 @@ fn a_slow_frame_and_a_one_second_stall_are_waited_out_and_reported_once() {
 fn a_pulled_sensor_board_is_reopened_with_back_off() {
     let (_dir, mut board, mut link) = sensor_rig("sens-unplug", Duration::from_secs(5));
     board.write(encode(&frame(1)).as_bytes()).unwrap();
-    sample(&mut link, deadline(10));
+    sample(&mut link, deadline(30));
     board.unplug();
     // The driver notices the loss and keeps trying to reopen while the board is away.
-    let by = deadline(10);
+    let by = deadline(30);
     while link.counts().losses == 0 {
         assert!(Instant::now() < by, "loss not noticed");
         assert!(link.next(Duration::from_millis(50), &|| 0).is_none());
@@ -144,7 +144,7 @@ fn a_pulled_sensor_board_is_reopened_with_back_off() {
     assert!(!link.link().is_open());
     board.plug().unwrap();
     board.write(encode(&frame(2)).as_bytes()).unwrap();
-    let s = sample(&mut link, deadline(10));
+    let s = sample(&mut link, deadline(30));
     assert_eq!((s.header.seq, s.ldr_ohm[0]), (1, 1002.0));
     assert_eq!((link.link().opens(), link.counts().losses), (2, 1));
 }
@@ -161,13 +161,13 @@ fn motor_commands_are_acknowledged_retried_then_reported() {
     let (_dir, board, mut link) = motor_rig("motor", 2);
     let fwd = WheelCommand::from_mps(Action::Forward, 0.3, 0.3, 0.5);
     assert_eq!(link.send(&fwd).unwrap(), 1);
-    assert_eq!(board.next_command(deadline(5)), Some((0, fwd)));
+    assert_eq!(board.next_command(deadline(30)), Some((0, fwd)));
     // One lost acknowledgement: the same command (same number) again.
     board.ignore(1);
     let left = WheelCommand::from_mps(Action::Left, 0.1, 0.3, 0.5);
     assert_eq!(link.send(&left).unwrap(), 2);
-    assert_eq!(board.next_command(deadline(5)), Some((1, left)));
-    assert_eq!(board.next_command(deadline(5)), Some((1, left)));
+    assert_eq!(board.next_command(deadline(30)), Some((1, left)));
+    assert_eq!(board.next_command(deadline(30)), Some((1, left)));
     // A board that never answers: three sends, then an error naming port and command.
     board.ignore(3);
     match link.send(&WheelCommand::STOP) {
@@ -175,7 +175,7 @@ fn motor_commands_are_acknowledged_retried_then_reported() {
         other => panic!("{other:?}"),
     }
     for _ in 0..3 {
-        assert_eq!(board.next_command(deadline(5)), Some((2, WheelCommand::STOP)));
+        assert_eq!(board.next_command(deadline(30)), Some((2, WheelCommand::STOP)));
     }
     assert_eq!(link.send(&WheelCommand::STOP).unwrap(), 1);
     let c = link.counts();
@@ -186,12 +186,32 @@ fn motor_commands_are_acknowledged_retried_then_reported() {
 }
 
 #[test]
+fn slow_acks_are_waited_for_and_a_one_second_stall_is_reported_then_survived() {
+    let (_dir, board, mut link) = motor_rig("motor-slow", 2);
+    board.set_delay(Duration::from_millis(150));
+    assert_eq!(link.send(&WheelCommand::from_mps(Action::Forward, 0.3, 0.3, 0.5)).unwrap(), 1);
+    // The board stalls for a second: three sends of 300 ms each go unanswered in time.
+    board.set_delay(Duration::from_secs(1));
+    let left = WheelCommand::from_mps(Action::Left, 0.1, 0.3, 0.5);
+    assert!(matches!(link.send(&left), Err(MotorError::Unacked { seq: 1, attempts: 3, .. })));
+    // Back to speed: the next command gets through; the stalled one's late acks are skipped.
+    board.set_delay(Duration::ZERO);
+    let by = deadline(30);
+    while link.send(&WheelCommand::STOP).is_err() {
+        assert!(Instant::now() < by, "{:?}", link.counts());
+    }
+    let c = link.counts();
+    assert_eq!(c.unacked, 1, "{c:?}");
+    assert!(c.stray >= 1, "the late acknowledgements of command 1 were not seen: {c:?}");
+}
+
+#[test]
 fn garbage_and_late_acks_from_the_motor_board_are_skipped() {
     let dir = TempDir::new("motor-garbage").unwrap();
     let mut board = FakeDevice::new(dir.path(), "motor").unwrap();
     let mut link = MotorLink::new(Link::new(&board.path_str(), opener(), FAST), Duration::from_secs(2), 0);
     let t = std::thread::spawn(move || {
-        let line = board.read_line(deadline(10)).unwrap().unwrap();
+        let line = board.read_line(deadline(30)).unwrap().unwrap();
         assert!(line.starts_with("$M,0,F,200,200*"), "{line}");
         // Noise, a bad checksum, a torn ack, an ack of another command, then the real one.
         board.write(b"\x01\x02garbage\n$A,0*00\n$A,\n").unwrap();
@@ -212,7 +232,7 @@ fn a_pulled_motor_board_is_reported_and_reopened() {
     let mut link = MotorLink::new(Link::new(&board.path_str(), opener(), FAST), Duration::from_millis(200), 0);
     assert!(matches!(link.send(&WheelCommand::STOP), Err(MotorError::Unacked { .. })));
     board.unplug();
-    let by = deadline(10);
+    let by = deadline(30);
     loop {
         match link.send(&WheelCommand::STOP) {
             Err(MotorError::Io { .. } | MotorError::Away { .. }) => break,
@@ -223,13 +243,13 @@ fn a_pulled_motor_board_is_reported_and_reopened() {
     board.plug().unwrap();
     // Answer the first command that reaches the new board.
     let t = std::thread::spawn(move || {
-        let line = board.read_line(deadline(20)).unwrap().unwrap();
+        let line = board.read_line(deadline(30)).unwrap().unwrap();
         let body = hw::frame::unseal(line.as_bytes()).unwrap();
         let (seq, _) = hw::motor::parse_command(body).unwrap();
         board.write(hw::motor::encode_ack(seq).as_bytes()).unwrap();
         board
     });
-    let by = deadline(20);
+    let by = deadline(30);
     while link.send(&WheelCommand::STOP).is_err() {
         assert!(Instant::now() < by, "never reopened");
         std::thread::yield_now();
@@ -281,16 +301,16 @@ fn report_until(m: &mut TileMonitorSerial, by: Instant, want: impl Fn(&TileRepor
 #[test]
 fn the_monitor_follows_the_supplies_currents() {
     let mut t = supplies("tiles-normal", 1000);
-    let r = report_until(&mut t.m, deadline(10), |r| r.stale == 0);
+    let r = report_until(&mut t.m, deadline(30), |r| r.stale == 0);
     assert_eq!(r.tile(), Tile::None);
     t.s[1].set_current(0.45);
-    let r = report_until(&mut t.m, deadline(10), |r| r.tile() == Tile::Black);
+    let r = report_until(&mut t.m, deadline(30), |r| r.tile() == Tile::Black);
     assert!((r.current_a[1] - 0.45).abs() < 1e-6 && r.stale == 0, "{r:?}");
     t.s[1].set_current(0.05);
     t.s[2].set_current(0.5);
-    report_until(&mut t.m, deadline(10), |r| r.tile() == Tile::White);
+    report_until(&mut t.m, deadline(30), |r| r.tile() == Tile::White);
     t.s[2].set_current(0.05);
-    report_until(&mut t.m, deadline(10), |r| r.tile() == Tile::None && r.current_a[2] < 0.1);
+    report_until(&mut t.m, deadline(30), |r| r.tile() == Tile::None && r.current_a[2] < 0.1);
     // Reports are numbered from 0 without gaps; each supply was identified once.
     let c = t.m.counts();
     assert!(c.iter().all(|c| c.opens == 1 && c.timeouts == 0 && c.rejected == 0), "{c:?}");
@@ -300,65 +320,65 @@ fn the_monitor_follows_the_supplies_currents() {
 fn slow_answers_are_waited_for_and_a_stalled_supply_goes_stale_alone() {
     let mut t = supplies("tiles-stall", 1000);
     t.s[0].set_answer(Answer::After(Duration::from_millis(300)));
-    report_until(&mut t.m, deadline(10), |r| r.stale == 0);
+    report_until(&mut t.m, deadline(30), |r| r.stale == 0);
     let home_readings = t.m.counts()[0].readings;
-    report_until(&mut t.m, deadline(10), |_| true);
+    report_until(&mut t.m, deadline(30), |_| true);
     // Slow but in time: readings, no timeouts.
-    let by = deadline(10);
+    let by = deadline(30);
     while t.m.counts()[0].readings < home_readings + 2 {
-        assert!(Instant::now() < by);
+        assert!(Instant::now() < by, "{:?} queries {}", t.m.counts(), t.s[0].queries());
         t.m.next_report(Duration::from_millis(100), &|| 0);
     }
     assert_eq!(t.m.counts()[0].timeouts, 0);
     // A stall longer than the timeout: home is stale, black and white report on.
     t.s[0].set_answer(Answer::After(Duration::from_millis(1500)));
-    report_until(&mut t.m, deadline(10), |r| r.is_stale(0));
+    report_until(&mut t.m, deadline(30), |r| r.is_stale(0));
     let black = t.m.counts()[1].readings;
     t.s[1].set_current(0.45);
-    let r = report_until(&mut t.m, deadline(10), |r| r.tile() == Tile::Black);
+    let r = report_until(&mut t.m, deadline(30), |r| r.tile() == Tile::Black);
     assert!(r.is_stale(0) && !r.is_stale(1) && !r.is_stale(2), "{r:?}");
     assert!(t.m.counts()[1].readings > black);
     assert!(t.m.counts()[0].timeouts >= 1);
     // It answers again: stale no more.
     t.s[0].set_answer(Answer::Prompt);
-    report_until(&mut t.m, deadline(20), |r| r.stale == 0);
+    report_until(&mut t.m, deadline(30), |r| r.stale == 0);
 }
 
 #[test]
 fn garbage_answers_are_refused_and_counted() {
     let mut t = supplies("tiles-garbage", 1000);
-    report_until(&mut t.m, deadline(10), |r| r.stale == 0);
+    report_until(&mut t.m, deadline(30), |r| r.stale == 0);
     t.s[2].set_answer(Answer::Garbage("-113,\"Undefined header\"".into()));
-    let r = report_until(&mut t.m, deadline(10), |r| r.is_stale(2));
+    let r = report_until(&mut t.m, deadline(30), |r| r.is_stale(2));
     assert!((r.current_a[2] - 0.05).abs() < 1e-6, "the last good reading stays: {r:?}");
-    let by = deadline(10);
+    let by = deadline(30);
     while t.m.counts()[2].rejected < 3 {
         assert!(Instant::now() < by);
         t.m.next_report(Duration::from_millis(100), &|| 0);
     }
     // Three failures in a row: the port was closed and opened again (and the supply named).
-    let by = deadline(10);
+    let by = deadline(30);
     while t.m.counts()[2].opens < 2 {
         assert!(Instant::now() < by, "{:?}", t.m.counts());
         t.m.next_report(Duration::from_millis(100), &|| 0);
     }
     t.s[2].set_answer(Answer::Prompt);
-    report_until(&mut t.m, deadline(10), |r| r.stale == 0);
+    report_until(&mut t.m, deadline(30), |r| r.stale == 0);
     assert_eq!(t.m.counts()[0].rejected + t.m.counts()[1].rejected, 0);
 }
 
 #[test]
 fn a_vanished_supply_port_is_reported_and_reopened_without_stopping_the_others() {
     let mut t = supplies("tiles-unplug", 1000);
-    report_until(&mut t.m, deadline(10), |r| r.stale == 0);
+    report_until(&mut t.m, deadline(30), |r| r.stale == 0);
     t.s[2].unplug();
-    report_until(&mut t.m, deadline(10), |r| r.is_stale(2));
+    report_until(&mut t.m, deadline(30), |r| r.is_stale(2));
     t.s[0].set_current(0.4);
-    let r = report_until(&mut t.m, deadline(10), |r| r.tile() == Tile::Home);
+    let r = report_until(&mut t.m, deadline(30), |r| r.tile() == Tile::Home);
     assert!(r.is_stale(2) && !r.is_stale(0), "{r:?}");
     let asked = t.s[2].queries();
     t.s[2].plug().unwrap();
-    report_until(&mut t.m, deadline(20), |r| r.stale == 0);
+    report_until(&mut t.m, deadline(30), |r| r.stale == 0);
     // Reopened, named again (*IDN?) and measured.
     assert!(t.s[2].queries() >= asked + 2);
     let c = t.m.counts()[2];

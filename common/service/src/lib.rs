@@ -161,6 +161,17 @@ impl Context {
         Ok(Context { graph, process, run_dir, bus, resume: args.resume, graph_file: path.clone() })
     }
 
+    /// The context of process `name` of a parsed graph over a bus of the caller's (an
+    /// in-process bus in tests, or several services in one process); `graph_file` is where
+    /// the graph's companion files are looked for. Nothing is created on disk.
+    pub fn with_bus(graph: Graph, name: &str, graph_file: PathBuf, run_dir: PathBuf, bus: Bus) -> Result<Context> {
+        let process = graph
+            .process(name)
+            .with_context(|| format!("{}: no process named '{name}'", graph_file.display()))?
+            .clone();
+        Ok(Context { graph, process, run_dir, bus, resume: false, graph_file })
+    }
+
     /// The process's `params` table deserialised into its typed config (unknown keys are
     /// errors naming the process).
     pub fn params<T: serde::de::DeserializeOwned>(&self) -> Result<T> {

@@ -57,22 +57,17 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         }
     };
     while !stop.requested() {
-        if let Some(c) = service::recv(&mut cmds, TICK)? {
-            let now = monotonic_ns();
+        // Every command waiting, each stamped on arrival (the wait is the loop's tick).
+        let mut next = service::recv(&mut cmds, TICK)?;
+        let now = monotonic_ns();
+        while let Some(c) = next {
             crate::take(
                 &mut driver,
                 &cfg,
                 &mut last_cmd,
                 &MotorCommand { header: Header::new(c.header.seq, now), ..c },
             );
-            while let Some(c) = cmds.try_recv()? {
-                crate::take(
-                    &mut driver,
-                    &cfg,
-                    &mut last_cmd,
-                    &MotorCommand { header: Header::new(c.header.seq, now), ..c },
-                );
-            }
+            next = cmds.try_recv()?;
         }
         while let Some(st) = peers.try_recv()? {
             if Some(st.participant) == learner_id {

@@ -18,20 +18,13 @@ fn the_serial_back_end_drives_the_board_and_stops_it_on_watchdog_and_shutdown() 
     let bus = bus::Bus::in_process();
     let mut states = bus.subscriber::<MotorState>(topics::MOTOR_STATE).unwrap();
     let mut cmds = bus.publisher::<MotorCommand>(topics::MOTOR_CMD).unwrap();
-    let ctx = Context {
-        process: graph.process("motor").unwrap().clone(),
-        graph,
-        run_dir: dir.path().to_path_buf(),
-        bus: bus.clone(),
-        resume: false,
-        graph_file: dir.path().join("hw.toml"),
-    };
+    let ctx = Context::with_bus(graph, "motor", dir.path().join("hw.toml"), dir.path().into(), bus.clone()).unwrap();
     let stop = Shutdown::never();
     let svc = {
         let stop = stop.clone();
         std::thread::spawn(move || svc_motor_driver::run(&ctx, &stop))
     };
-    let deadline = || Instant::now() + Duration::from_secs(20);
+    let deadline = || Instant::now() + Duration::from_secs(30);
     let command_until = |want: &dyn Fn(&WheelCommand) -> bool| {
         let by = deadline();
         while let Some((_, c)) = board.next_command(by) {

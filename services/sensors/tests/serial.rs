@@ -17,14 +17,7 @@ fn the_serial_back_end_publishes_good_frames_only() {
     let graph = graph::Graph::parse(&text, "hw.toml").unwrap();
     let bus = bus::Bus::in_process();
     let mut rx = bus.subscriber::<SensorSample>(topics::SENSORS).unwrap();
-    let ctx = Context {
-        process: graph.process("sensors").unwrap().clone(),
-        graph,
-        run_dir: dir.path().to_path_buf(),
-        bus: bus.clone(),
-        resume: false,
-        graph_file: dir.path().join("hw.toml"),
-    };
+    let ctx = Context::with_bus(graph, "sensors", dir.path().join("hw.toml"), dir.path().into(), bus.clone()).unwrap();
     let stop = Shutdown::never();
     let svc = {
         let stop = stop.clone();
@@ -35,7 +28,7 @@ fn the_serial_back_end_publishes_good_frames_only() {
     board.write(encode(&f(1)).as_bytes()).unwrap();
     board.write(b"$S,2,1,1,1,0,0,0,0,0*00\n$S,3,1000\n").unwrap();
     board.write(encode(&f(4)).as_bytes()).unwrap();
-    let deadline = Instant::now() + Duration::from_secs(20);
+    let deadline = Instant::now() + Duration::from_secs(30);
     let mut got = Vec::new();
     while got.len() < 2 && Instant::now() < deadline {
         if let Some(s) = rx.recv_timeout(Duration::from_millis(200)).unwrap() {

@@ -10,14 +10,7 @@ fn context(dir: &std::path::Path, ports: &[String], bus: &bus::Bus) -> Context {
         "[graph]\nname = \"hw\"\nclock = \"monotonic\"\n\n[[process]]\nname = \"tiles\"\nkind = \"tile-monitor\"\nbackend = \"serial\"\nserial = {{ ports = {ports:?}, poll_ms = 20, reopen_ms = 20, reopen_max_ms = 200 }}\n"
     );
     let graph = graph::Graph::parse(&text, "hw.toml").unwrap();
-    Context {
-        process: graph.process("tiles").unwrap().clone(),
-        graph,
-        run_dir: dir.to_path_buf(),
-        bus: bus.clone(),
-        resume: false,
-        graph_file: dir.join("hw.toml"),
-    }
+    Context::with_bus(graph, "tiles", dir.join("hw.toml"), dir.to_path_buf(), bus.clone()).unwrap()
 }
 
 fn calibration(ports: &[String]) -> String {
@@ -58,7 +51,7 @@ fn the_serial_back_end_reports_the_supplies_and_stops_at_the_runs_end() {
         std::thread::spawn(move || svc_tile_monitor::run(&ctx, &stop))
     };
     let until = |rx: &mut bus::Subscriber<TileReport>, want: &dyn Fn(&TileReport) -> bool| {
-        let deadline = Instant::now() + Duration::from_secs(20);
+        let deadline = Instant::now() + Duration::from_secs(30);
         while Instant::now() < deadline {
             if let Some(r) = rx.recv_timeout(Duration::from_millis(200)).unwrap() {
                 if want(&r) {
@@ -77,7 +70,7 @@ fn the_serial_back_end_reports_the_supplies_and_stops_at_the_runs_end() {
     assert_eq!(r.tile(), Tile::Black);
     // The run's end stops the monitor by itself.
     let end = TrialEvent { header: Header::new(0, 0), kind: TrialEventKind::RunFinished as u8, ..Default::default() };
-    let deadline = Instant::now() + Duration::from_secs(20);
+    let deadline = Instant::now() + Duration::from_secs(30);
     while !svc.is_finished() {
         assert!(Instant::now() < deadline, "the monitor did not stop at the run's end");
         trial.send(&end).unwrap();
