@@ -130,6 +130,9 @@ pub struct Context {
     pub bus: Bus,
     /// Continue from a checkpoint.
     pub resume: bool,
+    /// The graph file as given (`--graph`): files that belong to the graph, such as the tile
+    /// monitor's calibration, live beside it.
+    pub graph_file: PathBuf,
 }
 
 impl Context {
@@ -141,11 +144,11 @@ impl Context {
             .process(&args.name)
             .with_context(|| format!("{}: no process named '{}'", path.display(), args.name))?
             .clone();
-        // The hardware back-ends (serial, replay) have their seam in the graph but are not
-        // built yet: say so rather than run the simulation under their name.
-        if process.backend != "sim" {
+        // The replay back-end has its seam in the graph but is not built yet: say so rather
+        // than run the simulation under its name. (`serial` runs in the services.)
+        if process.backend != "sim" && process.backend != "serial" {
             anyhow::bail!(
-                "{}: process '{}': back-end '{}' is not available in this version (only 'sim')",
+                "{}: process '{}': back-end '{}' is not available in this version (only 'sim' and 'serial')",
                 path.display(),
                 args.name,
                 process.backend
@@ -158,7 +161,18 @@ impl Context {
         if graph.graph.clock == graph::ClockMode::Lockstep {
             set_spin(LOCKSTEP_SPIN);
         }
-        Ok(Context { graph, process, run_dir, bus, resume: args.resume })
+        Ok(Context { graph, process, run_dir, bus, resume: args.resume, graph_file: path.clone() })
+    }
+
+    /// The context of process `name` of a parsed graph over a bus of the caller's (an
+    /// in-process bus in tests, or several services in one process); `graph_file` is where
+    /// the graph's companion files are looked for. Nothing is created on disk.
+    pub fn with_bus(graph: Graph, name: &str, graph_file: PathBuf, run_dir: PathBuf, bus: Bus) -> Result<Context> {
+        let process = graph
+            .process(name)
+            .with_context(|| format!("{}: no process named '{name}'", graph_file.display()))?
+            .clone();
+        Ok(Context { graph, process, run_dir, bus, resume: false, graph_file })
     }
 
     /// The process's `params` table deserialised into its typed config (unknown keys are
