@@ -163,18 +163,23 @@ fn the_motor_driver_and_the_sensors_killed_mid_run_are_restarted_and_the_run_goe
             }
         }
     };
-    for (at, name) in [("trial 3/30", "lcsbot-motor-driver"), ("trial 8/30", "lcsbot-sensors")] {
+    // (Process names as the kernel keeps them: 15 characters at most.)
+    for (at, comm, name) in
+        [("trial 3/30", "lcsbot-motor-dr", "motor-driver"), ("trial 8/30", "lcsbot-sensors", "sensors")]
+    {
         wait_for(at);
-        let pid = child_named(child.id(), name).unwrap_or_else(|| panic!("no {name} process"));
+        let pid = child_named(child.id(), comm).unwrap_or_else(|| panic!("no {comm} process"));
         signal(pid, libc::SIGKILL);
-        let short = name.trim_start_matches("lcsbot-");
-        wait_for(&format!("lcsbot: {short} failed (killed by signal 9); restart 1 of"));
+        wait_for(&format!("lcsbot: {name} failed (signal 9); restart 1 of"));
     }
     let out = wait_with_watchdog(child, Duration::from_secs(300), "graph with its motor driver and sensors killed");
     let all = reader.join().expect("stderr reader");
     assert!(out.status.success(), "{all}");
     // While the driver was gone the arena stopped the wheels rather than hold the last targets.
-    assert!(all.contains("no wheel targets from the motor driver within the lockstep timeout; wheels stopped"), "{all}");
+    assert!(
+        all.contains("no wheel targets from the motor driver within the lockstep timeout; wheels stopped"),
+        "{all}"
+    );
     assert_eq!(csv_rows(&out_dir.join("trials.csv")).len(), 31, "30 trials and a header\n{all}");
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).expect("summary")).expect("json");

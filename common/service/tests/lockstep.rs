@@ -68,8 +68,7 @@ kind = "learner"
 
 fn context(name: &str, timeout_ms: u64, bus: &Bus) -> Context {
     let graph = graph::Graph::parse(&graph_text(timeout_ms), "lockstep-test.toml").expect("test graph");
-    let process = graph.process(name).expect("process").clone();
-    Context { graph, process, run_dir: std::env::temp_dir(), bus: bus.clone(), resume: false }
+    Context::with_bus(graph, name, "lockstep-test.toml".into(), std::env::temp_dir(), bus.clone()).expect("context")
 }
 
 /// The learner's two publishers (a restarted learner makes new ones, numbered from 0).

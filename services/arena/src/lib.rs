@@ -173,7 +173,10 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                 if now >= state_deadline {
                     // A motor driver that is not there drives nothing: the wheels stop (a real
                     // motor controller's own timeout), rather than keep the last targets.
-                    warn!(group = g, "no wheel targets from the motor driver within the lockstep timeout; wheels stopped");
+                    warn!(
+                        group = g,
+                        "no wheel targets from the motor driver within the lockstep timeout; wheels stopped"
+                    );
                     last_target = (0.0, 0.0);
                     skipped = true;
                     break;
