@@ -97,14 +97,13 @@ pub fn graph_copy(shipped: &str, dir: &Path, file: &str, edits: &[(&str, &str)])
 
 /// Starts `lcsbot` with arguments, output captured.
 pub fn spawn_lcsbot(args: &[&str]) -> Child {
-    Command::new(bin_dir().join("lcsbot"))
-        .args(args)
-        .current_dir(root())
-        .stdin(Stdio::null())
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("start lcsbot")
+    piped(&mut Command::new(bin_dir().join("lcsbot"))).args(args).spawn().expect("start lcsbot")
+}
+
+/// Sets a command up as the tests run `lcsbot`: from the workspace root, no input, both
+/// output streams piped (read them with [`Watched`]).
+pub fn piped(cmd: &mut Command) -> &mut Command {
+    cmd.current_dir(root()).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped())
 }
 
 /// A running child whose output is read line by line as it comes (a child blocked on a full
@@ -161,6 +160,12 @@ impl Watched {
             String::from_utf8_lossy(&self.stdout),
             String::from_utf8_lossy(&self.stderr)
         )
+    }
+
+    /// The next line the child prints (either stream), if one comes within `timeout`.
+    pub fn next_line(&mut self, timeout: Duration) -> Option<String> {
+        let l = self.lines.recv_timeout(timeout).ok()?;
+        Some(self.keep(l))
     }
 
     /// Waits for a line (either stream) containing `pat` and returns it; fails, after killing

@@ -2,7 +2,6 @@
 //! launcher restarts it, it resumes from its checkpoint, the run completes, the checkpoint is
 //! whole after every kill (its checksum verified), each kill costs at most the trial in
 //! flight, and the final checkpoint holds exactly the run's trials.
-use std::io::BufRead;
 use std::time::{Duration, Instant};
 use systest::*;
 
@@ -50,21 +49,10 @@ fn the_learner_killed_twenty_times_loses_at_most_the_trial_in_flight_each_time()
     );
     let out_dir = s.0.join("run");
     let ck = out_dir.join("checkpoint.lcsbot");
-    let mut child = spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
+    let mut w = Watched::new(spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]));
     // The log as it comes: the highest trial the learner has reported done, and its resumes.
-    let (tx, rx) = std::sync::mpsc::channel::<String>();
-    let stderr = child.stderr.take().expect("stderr");
-    let reader = std::thread::spawn(move || {
-        let mut all = String::new();
-        for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
-            let _ = tx.send(line.clone());
-            all.push_str(&line);
-            all.push('\n');
-        }
-        all
-    });
     let mut done = 0usize; // trials reported done (1-based count) so far
-    let mut take = |line: &str, done: &mut usize| -> Option<usize> {
+    let take = |line: &str, done: &mut usize| -> Option<usize> {
         if let Some(rest) = line.split("trial ").nth(1).filter(|_| line.contains(" energy ")) {
             if let Some(n) = rest.split('/').next().and_then(|n| n.parse::<usize>().ok()) {
                 *done = (*done).max(n);
@@ -81,7 +69,7 @@ fn the_learner_killed_twenty_times_loses_at_most_the_trial_in_flight_each_time()
         let delay = Duration::from_millis(next(&mut rng, 50, 700));
         let until = Instant::now() + delay;
         while Instant::now() < until {
-            if let Ok(l) = rx.recv_timeout(Duration::from_millis(10)) {
+            if let Some(l) = w.next_line(Duration::from_millis(10)) {
                 take(&l, &mut done);
             }
         }
@@ -89,7 +77,7 @@ fn the_learner_killed_twenty_times_loses_at_most_the_trial_in_flight_each_time()
         if done >= TRIALS - 5 {
             break; // too near the end for another kill to land mid-run
         }
-        let Some(learner) = child_named(child.id(), "lcsbot-learner") else { continue };
+        let Some(learner) = child_named(w.id(), "lcsbot-learner") else { continue };
         let before = done;
         signal(learner, libc::SIGKILL);
         kills += 1;
@@ -101,8 +89,7 @@ fn the_learner_killed_twenty_times_loses_at_most_the_trial_in_flight_each_time()
         // (or, between a trial's end and its checkpoint at home, that trial) is run again.
         let deadline = Instant::now() + Duration::from_secs(60);
         let resumed = loop {
-            let l =
-                rx.recv_timeout(deadline.saturating_duration_since(Instant::now())).expect("no resume after a kill");
+            let l = w.next_line(deadline.saturating_duration_since(Instant::now())).expect("no resume after a kill");
             if let Some(n) = take(&l, &mut done) {
                 break n;
             }
@@ -111,8 +98,8 @@ fn the_learner_killed_twenty_times_loses_at_most_the_trial_in_flight_each_time()
         repeated += before - resumed.min(before);
     }
     eprintln!("{kills} kills; {repeated} finished trials run again in all; {:.1} s", t0.elapsed().as_secs_f64());
-    let out = wait_with_watchdog(child, Duration::from_secs(400), "graph with a learner killed twenty times");
-    let all = reader.join().expect("stderr reader");
+    let out = w.finish(Duration::from_secs(400), "graph with a learner killed twenty times");
+    let all = text(&out);
     assert!(out.status.success(), "{all}");
     assert!(kills >= 15, "only {kills} kills landed mid-run\n{all}");
     let rows = csv_rows(&out_dir.join("trials.csv"));
@@ -140,40 +127,18 @@ fn the_motor_driver_and_the_sensors_killed_mid_run_are_restarted_and_the_run_goe
         ],
     );
     let out_dir = s.0.join("run");
-    let mut child = spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
-    let (tx, rx) = std::sync::mpsc::channel::<String>();
-    let stderr = child.stderr.take().expect("stderr");
-    let reader = std::thread::spawn(move || {
-        let mut all = String::new();
-        for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
-            let _ = tx.send(line.clone());
-            all.push_str(&line);
-            all.push('\n');
-        }
-        all
-    });
-    let wait_for = |what: &str| {
-        let deadline = Instant::now() + Duration::from_secs(120);
-        loop {
-            let l = rx
-                .recv_timeout(deadline.saturating_duration_since(Instant::now()))
-                .unwrap_or_else(|_| panic!("no log line with {what:?} within 120 s"));
-            if l.contains(what) {
-                return;
-            }
-        }
-    };
+    let mut w = Watched::new(spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]));
     // (Process names as the kernel keeps them: 15 characters at most.)
     for (at, comm, name) in
         [("trial 3/30", "lcsbot-motor-dr", "motor-driver"), ("trial 8/30", "lcsbot-sensors", "sensors")]
     {
-        wait_for(at);
-        let pid = child_named(child.id(), comm).unwrap_or_else(|| panic!("no {comm} process"));
+        w.wait_for_line(at, Duration::from_secs(120));
+        let pid = child_named(w.id(), comm).unwrap_or_else(|| panic!("no {comm} process"));
         signal(pid, libc::SIGKILL);
-        wait_for(&format!("lcsbot: {name} failed (signal 9); restart 1 of"));
+        w.wait_for_line(&format!("lcsbot: {name} failed (signal 9); restart 1 of"), Duration::from_secs(120));
     }
-    let out = wait_with_watchdog(child, Duration::from_secs(300), "graph with its motor driver and sensors killed");
-    let all = reader.join().expect("stderr reader");
+    let out = w.finish(Duration::from_secs(300), "graph with its motor driver and sensors killed");
+    let all = text(&out);
     assert!(out.status.success(), "{all}");
     // While the driver was gone the arena stopped the wheels rather than hold the last targets.
     assert!(

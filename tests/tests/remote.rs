@@ -5,7 +5,7 @@
 //! latter as root only; the test says why it skips otherwise). And a run in which a lockstep
 //! wait times out says so in its `summary.json`.
 use std::path::Path;
-use std::process::{Child, Stdio};
+use std::process::Child;
 use std::time::Duration;
 use systest::netns::NetnsPair;
 use systest::*;
@@ -48,15 +48,12 @@ impl Link<'_> {
     fn spawn(&self, robot: bool, args: &[&str]) -> Child {
         match self {
             Link::Loopback => spawn_lcsbot(args),
-            Link::Namespaces(ns) => ns
-                .command(if robot { &ns.robot } else { &ns.other }, &bin_dir().join("lcsbot"))
-                .args(args)
-                .current_dir(root())
-                .stdin(Stdio::null())
-                .stdout(Stdio::piped())
-                .stderr(Stdio::piped())
-                .spawn()
-                .expect("start lcsbot in a namespace"),
+            Link::Namespaces(ns) => {
+                piped(&mut ns.command(if robot { &ns.robot } else { &ns.other }, &bin_dir().join("lcsbot")))
+                    .args(args)
+                    .spawn()
+                    .expect("start lcsbot in a namespace")
+            }
         }
     }
 }
@@ -194,7 +191,6 @@ fn across_two_network_namespaces_the_robot_pc_split_logs_the_same_trials() {
 
 #[test]
 fn a_lockstep_run_whose_timeout_fires_says_so_in_its_summary() {
-    use std::io::BufRead;
     let _serial = serial();
     let s = Scratch::new("skips");
     let g = graph_copy(
@@ -208,29 +204,16 @@ fn a_lockstep_run_whose_timeout_fires_says_so_in_its_summary() {
         ],
     );
     let out_dir = s.0.join("run");
-    let mut child = spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]);
-    let (tx, rx) = std::sync::mpsc::channel();
-    let stderr = child.stderr.take().expect("stderr");
-    let reader = std::thread::spawn(move || {
-        let mut all = String::new();
-        for line in std::io::BufReader::new(stderr).lines().map_while(Result::ok) {
-            if line.contains("trial 1/6") {
-                let _ = tx.send(());
-            }
-            all.push_str(&line);
-            all.push('\n');
-        }
-        all
-    });
-    // After the first trial, the learner is stopped for ten lockstep timeouts: the arena
-    // steps on without it.
-    rx.recv_timeout(LIMIT).expect("the first trial did not end");
-    let learner = child_named(child.id(), "lcsbot-learner").expect("learner process");
+    let mut w = Watched::new(spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", out_dir.to_str().unwrap()]));
+    // After the first trial, the learner is stopped for ten lockstep timeouts (the sleep is
+    // the fault, not a wait for anything): the arena steps on without it.
+    w.wait_for_line("trial 1/6", LIMIT);
+    let learner = child_named(w.id(), "lcsbot-learner").expect("learner process");
     signal(learner, libc::SIGSTOP);
     std::thread::sleep(Duration::from_millis(1000));
     signal(learner, libc::SIGCONT);
-    let out = wait_with_watchdog(child, LIMIT, "graph with a stalled learner");
-    let all = reader.join().expect("stderr reader");
+    let out = w.finish(LIMIT, "graph with a stalled learner");
+    let all = text(&out);
     assert!(out.status.success(), "{all}");
     assert!(all.contains("learner silent"), "the arena did not step on without the learner\n{all}");
     let skips = lockstep_skips(&out_dir).unwrap_or_else(|| panic!("no lockstep_skips in the summary\n{all}"));
