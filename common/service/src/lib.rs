@@ -158,7 +158,10 @@ impl Context {
         std::fs::create_dir_all(&run_dir).with_context(|| format!("creating {}", run_dir.display()))?;
         let cfg = bus_config(&graph, &process).with_context(|| format!("{}: [bus]", path.display()))?;
         let bus = Bus::new(cfg).with_context(|| format!("{}: [bus]", path.display()))?;
-        if graph.graph.clock == graph::ClockMode::Lockstep {
+        // The long spin only where a round crosses the network: on one machine the hops are
+        // microseconds and 100 µs catches them, and under competing load a long spin hands the
+        // core to the competitor for whole time slices (the suite under two busy loops).
+        if graph.graph.clock == graph::ClockMode::Lockstep && graph.graph.machines.len() > 1 {
             set_spin(LOCKSTEP_SPIN);
         }
         Ok(Context { graph, process, run_dir, bus, resume: args.resume, graph_file: path.clone() })
@@ -267,14 +270,14 @@ pub fn exit(r: Result<()>) -> std::process::ExitCode {
 /// outside lockstep.
 pub const SPIN: std::time::Duration = std::time::Duration::from_micros(100);
 
-/// The same in a lockstep graph ([`Context::load`] sets it): long enough that no wait of a
-/// round sleeps, whichever machine the answer comes from.
+/// The same in a lockstep graph spread over several machines ([`Context::load`] sets it):
+/// long enough that no wait of a round sleeps while an answer crosses the network.
 pub const LOCKSTEP_SPIN: std::time::Duration = std::time::Duration::from_millis(5);
 
 static SPIN_NS: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(SPIN.as_nanos() as u64);
 
-/// How long [`recv`] spins in this process: [`SPIN`], or [`LOCKSTEP_SPIN`] once a lockstep
-/// graph's context is loaded.
+/// How long [`recv`] spins in this process: [`SPIN`], or [`LOCKSTEP_SPIN`] once the context
+/// of a lockstep graph over several machines is loaded.
 pub fn spin() -> std::time::Duration {
     std::time::Duration::from_nanos(SPIN_NS.load(std::sync::atomic::Ordering::Relaxed))
 }
@@ -292,9 +295,10 @@ pub fn set_spin(d: std::time::Duration) {
 /// iceoryx2 events) on every hop. Measured on the 2-core machine with the 20-trial sim graph:
 /// blocking at once 3.0 s of simulation loop, spinning 100 µs first 0.55 s. On this virtual
 /// machine a core that has nothing to run halts, and waking it costs tens of microseconds, so
-/// in lockstep, where an answer over zenoh takes 50-150 µs, every wait spins up to 5 ms: the
-/// remote-learner graph's round fell from about 420 µs to 170 µs (docs/architecture.md,
-/// "Speed"). Outside lockstep the waits are long and spinning would only burn the core.
+/// in a lockstep graph over several machines, where an answer over zenoh takes 50-150 µs,
+/// every wait spins up to 5 ms: the remote-learner graph's round fell from about 420 µs to
+/// 170 µs (docs/architecture.md, "Speed"). On one machine 100 µs is enough, and outside
+/// lockstep the waits are long and spinning would only burn the core.
 pub fn recv<M: bus::Payload, F: bus::Flavour>(
     sub: &mut bus::Subscriber<M, F>,
     timeout: std::time::Duration,
