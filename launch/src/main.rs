@@ -7,7 +7,6 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 mod calibrate;
-mod catalogue;
 mod supervise;
 
 #[derive(Parser)]
@@ -194,7 +193,7 @@ fn real_main() -> Result<()> {
 }
 
 fn lab_cmd(cmd: LabCmd) -> Result<()> {
-    let cat = catalogue::all();
+    let cat = lab::catalogue::all();
     match cmd {
         LabCmd::List => {
             let w = cat.iter().map(|e| e.name().len()).max().unwrap_or(10);
@@ -240,7 +239,7 @@ fn report_cmd(
     cache: Option<PathBuf>,
     notes: Option<PathBuf>,
 ) -> Result<()> {
-    let mut sections = catalogue::report_sections();
+    let mut sections = lab::catalogue::report_sections();
     if let Some(o) = &only {
         sections.retain(|s| s.title.contains(o.as_str()));
         anyhow::ensure!(!sections.is_empty(), "--only {o:?}: no report section has that in its title");

@@ -46,6 +46,7 @@
 //! - [`experiment`]: [`RigExperiment`] config, presets, [`run`] → [`RunResult`].
 //! - [`optimal`]: the optimal band of time to goal.
 //! - [`svg`]: [`pen_svg`], the pen with the robot's paths.
+//! - [`pen_env`]: [`PenEnv`], the pen as a step environment for an outside agent (Gymnasium).
 //! - [`rng`]: seeded per-component streams.
 #![deny(missing_docs)]
 
@@ -58,6 +59,7 @@ pub mod learner;
 pub mod monitor;
 pub mod motor;
 pub mod optimal;
+pub mod pen_env;
 pub mod rig;
 pub mod rng;
 pub mod schedule;
@@ -73,6 +75,7 @@ pub use learner::{Learner, LearnerError, ProtocolConfig, WanderConfig};
 pub use monitor::{latency_bounds, MonitorConfig, TileMonitorSim};
 pub use motor::{MotorConfig, MotorDriver, WheelTargets};
 pub use optimal::{optimal_band, optimal_band_for};
+pub use pen_env::{PenEnv, PenError, PenStep, StepInfo};
 pub use rig::{Rig, RigError, SimConfig, Trajectory, TrialLog, TrialRecord};
 pub use schedule::{plan, Alternation, Task, TrialPlan};
 pub use sensors::{SensorConfig, SensorSim};

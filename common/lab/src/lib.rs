@@ -18,6 +18,7 @@
 //! - [`runner`]: seeded jobs over all cores, results in seed order.
 //! - [`plot`]: SVG line plots with bands and optimum lines; heat-maps.
 //! - [`out`]: atomic file writes and CSV.
+//! - [`catalogue`]: every experiment by name (grid and arena) and the report's sections, in order.
 //! - [`grid`]: the grid-world experiments (ZCS and XCS on gridworlds.md), by name.
 //! - [`arena_exp`]: the robot-arena experiments (TCS, X-TCS, Q-learning in the simulated pen), by name.
 //! - [`report`]: `docs/reproduction.md`: every experiment run and tabulated, by sections (the
@@ -25,6 +26,7 @@
 #![deny(missing_docs)]
 
 pub mod arena_exp;
+pub mod catalogue;
 pub mod curves;
 pub mod experiment;
 pub mod grid;

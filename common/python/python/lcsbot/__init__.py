@@ -1,0 +1,49 @@
+"""lcsbot: learning classifier systems for multi-objective robot control, from Python.
+
+The four systems of the study, the grid worlds and the simulated robot pen, and the lab's
+experiments, backed by the Rust implementation:
+
+- :class:`Zcs` and :class:`Xcs` drive discrete multistep problems:
+  ``decide(state, explore) -> action``, ``reward(r, terminal)``, ``end_trial()``.
+- :class:`Tcs` and :class:`Xtcs` run the drop-decision cycle over timestamped samples:
+  ``start_trial(t)``, ``start_action(sample, t)``, ``offer(sample, t)``, ``event(kind, t)``.
+- :mod:`lcsbot.envs` registers Gymnasium environments on import: every grid problem
+  (``lcsbot/Woods1-v0`` ... ``lcsbot/Maze5em-v0``) and the pen (``lcsbot/Pen-one-v0``,
+  ``lcsbot/Pen-two-v0``).
+- :mod:`lcsbot.lab` runs the study's experiments by name.
+
+Configs are keyword arguments with the names and validation of ``lcsbot lab run --set``;
+a bad key or value raises ``ValueError`` naming it::
+
+    import lcsbot
+    xcs = lcsbot.Xcs(n_actions=8, input_len=16, seed=1, n=800, nu=5)
+    a = xcs.decide("0101000100000000", explore=True)
+    xcs.reward(0.0, terminal=False)
+"""
+
+from lcsbot._lcsbot import (
+    GridWorld,
+    Pen,
+    Tcs,
+    Xcs,
+    Xtcs,
+    Zcs,
+    __version__,
+    grid_problems,
+    pen_presets,
+)
+from lcsbot import envs, lab
+
+__all__ = [
+    "Zcs",
+    "Xcs",
+    "Tcs",
+    "Xtcs",
+    "GridWorld",
+    "Pen",
+    "grid_problems",
+    "pen_presets",
+    "envs",
+    "lab",
+    "__version__",
+]
