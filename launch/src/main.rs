@@ -91,8 +91,21 @@ enum LabCmd {
         /// An axis `KEY=v1,v2,...` or `KEY=start..end:step`; give one or more.
         #[arg(long = "vary", required = true)]
         vary: Vec<String>,
+        /// Run only share I of N of the cells (`--shard 0/3`; cell i goes to shard i mod N),
+        /// writing shard.json for `lcsbot lab merge` instead of sweep.json.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
         #[command(flatten)]
         common: Common,
+    },
+    /// Join the folders of every shard of a sharded sweep into OUT: the same sweep.json,
+    /// heat-maps and summary as the unsharded sweep writes.
+    Merge {
+        /// The folder to write.
+        out: PathBuf,
+        /// The shards' folders (every shard once).
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
     },
     /// Run every experiment of the report's sections and write docs/reproduction.md.
     Report {
@@ -209,11 +222,18 @@ fn lab_cmd(cmd: LabCmd) -> Result<()> {
             println!("wrote {}", report.out_dir.display());
             Ok(())
         }
-        LabCmd::Sweep { name, vary, common } => {
+        LabCmd::Sweep { name, vary, shard, common } => {
             let exp = lab::experiment::find(&cat, &name)?;
             let axes = vary.iter().map(|v| v.parse::<Axis>()).collect::<Result<Vec<_>, _>>()?;
-            let report =
-                with_progress(&common, |opts| lab::sweep::run_sweep(exp, &axes, opts), exp, &format!("{name}-sweep"))?;
+            let shard = shard.map(|s| s.parse::<lab::sweep::Shard>()).transpose()?;
+            let run = |opts: &RunOptions<'_>| lab::sweep::run_sweep_shard(exp, &axes, opts, shard);
+            let report = with_progress(&common, run, exp, &format!("{name}-sweep"))?;
+            println!("{}", report.summary_md);
+            println!("wrote {}", report.out_dir.display());
+            Ok(())
+        }
+        LabCmd::Merge { out, dirs } => {
+            let report = lab::sweep::merge(&out, &dirs)?;
             println!("{}", report.summary_md);
             println!("wrote {}", report.out_dir.display());
             Ok(())

@@ -114,9 +114,9 @@ pub fn bit_input(x: &Bound<'_, PyAny>) -> PyResult<BitInput> {
             Ok(0) => false,
             Ok(1) => true,
             Ok(v) => return Err(PyValueError::new_err(format!("state[{i}] = {v}: a bit input takes 0 or 1"))),
-            Err(_) => item
-                .extract::<bool>()
-                .map_err(|_| PyValueError::new_err(format!("state[{i}]: not 0, 1 or a bool")))?,
+            Err(_) => {
+                item.extract::<bool>().map_err(|_| PyValueError::new_err(format!("state[{i}]: not 0, 1 or a bool")))?
+            }
         };
         bits.push(b);
     }
@@ -137,9 +137,9 @@ fn mode_of(explore: bool, mode: Option<&str>) -> PyResult<Mode> {
         Some("explore") => Ok(Mode::Explore),
         Some("exploit") => Ok(Mode::Exploit),
         Some("deterministic") => Ok(Mode::Deterministic),
-        Some(other) => {
-            Err(PyValueError::new_err(format!("mode = {other:?}: expected \"explore\", \"exploit\" or \"deterministic\"")))
-        }
+        Some(other) => Err(PyValueError::new_err(format!(
+            "mode = {other:?}: expected \"explore\", \"exploit\" or \"deterministic\""
+        ))),
     }
 }
 

@@ -9,6 +9,9 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64Mcg;
 use std::sync::Mutex;
 
+/// What a Gymnasium `step` returns: (observation, reward, terminated, truncated, info).
+type Step<'py, O> = (O, f64, bool, bool, Bound<'py, PyDict>);
+
 /// The grid problems by name, in the spec's order.
 #[pyfunction]
 pub fn grid_problems() -> Vec<&'static str> {
@@ -96,9 +99,11 @@ impl GridWorld {
 
     /// One move (0..7 clockwise from North): (perception, reward, terminated, truncated,
     /// info). `terminated`: a goal ended the trial; `truncated`: the step limit did.
-    fn step<'py>(&mut self, py: Python<'py>, action: i64) -> PyResult<(Vec<u8>, f64, bool, bool, Bound<'py, PyDict>)> {
+    fn step<'py>(&mut self, py: Python<'py>, action: i64) -> PyResult<Step<'py, Vec<u8>>> {
         if !(0..8).contains(&action) {
-            return Err(PyValueError::new_err(format!("action = {action}: expected 0..7 (N, NE, E, SE, S, SW, W, NW)")));
+            return Err(PyValueError::new_err(format!(
+                "action = {action}: expected 0..7 (N, NE, E, SE, S, SW, W, NW)"
+            )));
         }
         if !self.started {
             return Err(PyRuntimeError::new_err("step before reset"));
@@ -193,7 +198,7 @@ impl Pen {
 
     /// Drives the wheels with `action` (0 left, 1 forward, 2 right) until the next
     /// decision: (observation, reward, terminated, truncated, info).
-    fn step<'py>(&self, py: Python<'py>, action: i64) -> PyResult<(Vec<f64>, f64, bool, bool, Bound<'py, PyDict>)> {
+    fn step<'py>(&self, py: Python<'py>, action: i64) -> PyResult<Step<'py, Vec<f64>>> {
         let mut env = self.lock()?;
         let pen: &mut PenEnv = &mut env;
         let s = py.detach(|| pen.step(action)).map_err(pen_err)?;

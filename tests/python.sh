@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# The Python side of the test command: a fresh virtual environment, the package installed
+# from the checkout with pip (maturin builds the extension, reusing the workspace's target/),
+# then pytest over the package's tests and the repository's Python checks.
+#
+# Run from anywhere: bash tests/python.sh. Needs python3 (3.9 or later) with venv and pip,
+# and the registry for numpy, gymnasium, pytest and mcap.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$PWD
+venv="$root/target/py-venv"
+python="${PYTHON:-python3}"
+
+echo "== python: fresh venv at $venv"
+rm -rf "$venv"
+"$python" -m venv "$venv"
+"$venv/bin/pip" install --quiet --upgrade pip
+"$venv/bin/pip" install --quiet pytest mcap
+
+echo "== python: pip install ./common/python"
+CARGO_TARGET_DIR="$root/target" "$venv/bin/pip" install --quiet "$root/common/python"
+
+echo "== python: pytest"
+tests=(common/python/tests)
+if [ -d tests/python ]; then tests+=(tests/python); fi
+LCSBOT_BIN="${LCSBOT_BIN:-$root/target/release/lcsbot}" "$venv/bin/python" -m pytest -q "${tests[@]}"
