@@ -145,6 +145,49 @@ def run_lcsbot(trials: int, seed: int, step_limit: Optional[int]) -> Result:
     return res
 
 
+def run_lcsbot_gym(trials: int, seed: int, step_limit: Optional[int]) -> Result:
+    """The same loop through `gymnasium.make("lcsbot/Maze5-v0")`: numpy observations, the
+    Gymnasium wrappers (order enforcing, passive checker) on every call."""
+    import gymnasium as gym
+
+    import lcsbot.envs  # noqa: F401
+
+    kw = {} if step_limit is None else {"step_limit": step_limit}
+    env = gym.make("lcsbot/Maze5-v0", **kw)
+    n = env.observation_space.n
+    xcs = lcsbot.Xcs(8, n, seed=seed, n=1000)
+
+    def body(res: Result) -> None:
+        decide, reward, end_trial, step = xcs.decide, xcs.reward, xcs.end_trial, env.step
+        obs, _ = env.reset(seed=seed)
+        for t in range(2 * trials):
+            explore = t % 2 == 0
+            if t:
+                obs, _ = env.reset()
+            xcs.start_trial()
+            steps = 0
+            while True:
+                a = decide(obs, explore)
+                obs, r, terminated, truncated, _ = step(a)
+                steps += 1
+                if terminated:
+                    reward(r, True)
+                    break
+                if truncated:
+                    end_trial(r)
+                    break
+                reward(r, False)
+            res.steps += steps
+            res.trials += 1
+            if not explore:
+                res.exploit_steps.append(steps)
+                res.exploit_goal.append(terminated)
+
+    res = timed("lcsbot+gym", body)
+    res.pop_macro = int(xcs.stats()["macro_size"])
+    return res
+
+
 def xcsf_params(x_dim: int, seed: int) -> dict:
     return dict(
         x_dim=x_dim,
@@ -278,6 +321,7 @@ def main(argv: Optional[List[str]] = None) -> int:
           f"step limit {step_limit or lcsbot.GridWorld('maze5').step_limit}, seed {args.seed}, N = 1000")
 
     results = [run_lcsbot(args.trials, args.seed, step_limit)]
+    gym_res = run_lcsbot_gym(args.trials, args.seed, step_limit)
     if not args.skip_xcsf:
         import xcsf
 
@@ -290,7 +334,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     print()
     print(f"{'system':<12} {'trials':>7} {'steps':>9} {'cpu s':>7} {'wall s':>7} {'steps/cpu-s':>12} "
           f"{'trials/cpu-s':>12} {'steps/wall-s':>12} {'us/step':>8} {'exploit steps':>14} {'goal %':>7} {'[P]':>5}")
-    for r in results:
+    for r in results + [gym_res]:
         last = r.exploit_steps[-w:]
         goal = r.exploit_goal[-w:]
         print(f"{r.name:<12} {r.trials:>7} {r.steps:>9} {r.cpu_s:>7.2f} {r.wall_s:>7.2f} "
@@ -317,6 +361,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     print(f"Rust bench: {rust:,.0f} steps/CPU-s = {rust_us:.2f} us/step ({src})")
     print(f"through Python: {py_us:.2f} us/step = {py_us - rust_us:.2f} us more per step "
           f"(decide + reward/end_trial + GridWorld.step + loop; world and loop alone {world_us:.2f} us)")
+    # The floor of a call into the extension: a getter that does no work.
+    probe = lcsbot.Xcs(8, 24, seed=0, n=1000)
+    reps = 1_000_000
+    c0 = time.process_time()
+    for _ in range(reps):
+        probe.time
+    call_ns = 1e9 * (time.process_time() - c0) / reps
+    print(f"one call into the extension that does no work (Xcs.time getter): {call_ns:.0f} ns")
+    gym_us = 1e6 * gym_res.cpu_s / gym_res.steps
+    print(f"through gymnasium.make('lcsbot/Maze5-v0') (numpy observations, wrappers): {gym_us:.2f} us/step")
     return 0
 
 

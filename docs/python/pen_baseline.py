@@ -137,6 +137,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--runs", type=int, default=3, help="seeds 0..runs-1")
     ap.add_argument("--trials", type=int, default=200, help="trials (episodes) per run")
+    ap.add_argument("--sb3-trials", type=int, default=None, help="episodes per DQN/PPO run (default: --trials)")
     ap.add_argument("--window", type=int, default=50)
     ap.add_argument("--eval", type=int, default=50, help="greedy episodes after training (DQN/PPO)")
     ap.add_argument("--algo", choices=["dqn", "ppo"], default="dqn")
@@ -167,7 +168,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         torch.set_num_threads(1)
         print(f"stable-baselines3 {stable_baselines3.__version__}, torch {torch.__version__}, 1 torch thread")
         for seed in range(args.runs):
-            r = sb3_run(args.algo, seed, args.trials, args.eval)
+            r = sb3_run(args.algo, seed, args.sb3_trials or args.trials, args.eval)
             note = f"{r['steps']} steps, {r['wall_s']:.0f} s wall, {r['cpu_s']:.0f} s CPU"
             rows.append((args.algo.upper(), seed, pct(r["train"][-w:]), pct(r["eval"]), len(r["train"]), note))
             print(f"  {args.algo} seed {seed}: {note}", flush=True)

@@ -98,8 +98,9 @@ enum LabCmd {
         #[command(flatten)]
         common: Common,
     },
-    /// Join the folders of every shard of a sharded sweep into OUT: the same sweep.json,
-    /// heat-maps and summary as the unsharded sweep writes.
+    /// Join the folders of every shard of a sharded sweep into OUT (the same sweep.json,
+    /// heat-maps and summary as the unsharded sweep writes), or the cache folders of every
+    /// shard of a sharded report (OUT becomes the whole cache, and OUT/report.md the report).
     Merge {
         /// The folder to write.
         out: PathBuf,
@@ -148,6 +149,10 @@ enum LabCmd {
         /// `<section-title-slug>.md` at the end of each section (docs/reproduction-notes).
         #[arg(long)]
         notes: Option<PathBuf>,
+        /// Run only share I of N of the entries (`--shard 0/3`; entry k goes to shard k mod N)
+        /// into --cache, for `lcsbot lab merge`; no report is written.
+        #[arg(long, value_name = "I/N")]
+        shard: Option<String>,
     },
 }
 
@@ -233,13 +238,26 @@ fn lab_cmd(cmd: LabCmd) -> Result<()> {
             Ok(())
         }
         LabCmd::Merge { out, dirs } => {
+            // A report's shards leave report-shard.json in their cache folders; a sweep's
+            // leave shard.json in their run folders.
+            if dirs.first().is_some_and(|d| d.join(lab::report::REPORT_SHARD_FILE).exists()) {
+                let args: Vec<String> = std::env::args().skip(1).collect();
+                let command = format!("lcsbot {}", args.join(" "));
+                let sections = lab::catalogue::report_sections();
+                let md = lab::report::merge_report(&cat, &sections, &out, &dirs, command)?;
+                let file = out.join("report.md");
+                lab::out::write_atomic(&file, md.as_bytes())?;
+                println!("wrote {}", file.display());
+                return Ok(());
+            }
             let report = lab::sweep::merge(&out, &dirs)?;
             println!("{}", report.summary_md);
             println!("wrote {}", report.out_dir.display());
             Ok(())
         }
-        LabCmd::Report { out, runs, scale, scale_for, runs_dir, threads, quiet, only, resume, cache, notes } => {
-            report_cmd(&cat, out, runs, scale, &scale_for, runs_dir, threads, quiet, only, resume, cache, notes)
+        LabCmd::Report { out, runs, scale, scale_for, runs_dir, threads, quiet, only, resume, cache, notes, shard } => {
+            let shard = shard.map(|s| s.parse::<lab::sweep::Shard>()).transpose()?;
+            report_cmd(&cat, out, runs, scale, &scale_for, runs_dir, threads, quiet, only, resume, cache, notes, shard)
         }
     }
 }
@@ -258,6 +276,7 @@ fn report_cmd(
     resume: bool,
     cache: Option<PathBuf>,
     notes: Option<PathBuf>,
+    shard: Option<lab::sweep::Shard>,
 ) -> Result<()> {
     let mut sections = lab::catalogue::report_sections();
     if let Some(o) = &only {
@@ -296,6 +315,12 @@ fn report_cmd(
         cache,
         notes,
     };
+    if let Some(sh) = shard {
+        let md = lab::report::build_shard(cat, &sections, &opts, sh);
+        bar.finish_and_clear();
+        print!("{}", md.context("report shard")?);
+        return Ok(());
+    }
     let md = lab::report::build(cat, &sections, &opts);
     bar.finish_and_clear();
     let md = md.context("report")?;

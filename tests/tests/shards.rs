@@ -155,3 +155,48 @@ fn a_shard_out_of_range_is_an_error() {
     let o = lcsbot(&["lab".into(), "merge".into(), dir.0.join("m").display().to_string(), dir.0.display().to_string()]);
     assert!(!o.status.success() && text(&o).contains("shard.json"), "{}", text(&o));
 }
+
+#[test]
+fn two_report_shards_merged_give_the_unsharded_report() {
+    let dir = Scratch::new("report-shards");
+    let d = |p: &str| dir.0.join(p).display().to_string();
+    let base = |extra: &[String]| -> Vec<String> {
+        let mut v: Vec<String> =
+            ["lab", "report", "--only", "ZCS", "--scale", "0.02", "--runs", "1", "--threads", "1", "--quiet"]
+                .iter()
+                .map(|s| s.to_string())
+                .collect();
+        v.extend(["--runs-dir".to_string(), d("runs")]);
+        v.extend(extra.iter().cloned());
+        v
+    };
+    let o = lcsbot(&base(&["--out".into(), d("whole.md")]));
+    assert!(o.status.success(), "{}", text(&o));
+    let children: Vec<_> = (0..2)
+        .map(|i| {
+            let args = base(&["--cache".into(), d(&format!("c{i}")), "--shard".into(), format!("{i}/2")]);
+            let a: Vec<&str> = args.iter().map(String::as_str).collect();
+            spawn_lcsbot(&a)
+        })
+        .collect();
+    for c in children {
+        let o = wait_with_watchdog(c, LIMIT, "report shard");
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(text(&o).contains("6 of 12 entries"), "{}", text(&o));
+    }
+    let o = lcsbot(&["lab".into(), "merge".into(), d("merged"), d("c1"), d("c0")]);
+    assert!(o.status.success(), "{}", text(&o));
+    let whole = std::fs::read_to_string(dir.0.join("whole.md")).unwrap();
+    let merged = std::fs::read_to_string(dir.0.join("merged/report.md")).unwrap();
+    // Everything from the overview on is the same text; the header names the merge command
+    // and says the entries came from the shards.
+    let body = |t: &str| t[t.find("## Overview").expect("overview")..].to_string();
+    assert_eq!(body(&whole), body(&merged));
+    assert!(merged.contains("Command: `lcsbot lab merge") && merged.contains("Resumed: 12 of 12"));
+    // A missing shard is refused before anything runs.
+    let o = lcsbot(&["lab".into(), "merge".into(), d("m2"), d("c0")]);
+    assert!(!o.status.success() && text(&o).contains("1/2 missing"), "{}", text(&o));
+    // A sharded report needs a cache to leave its entries in.
+    let o = lcsbot(&base(&["--shard".into(), "0/2".into()]));
+    assert!(!o.status.success() && text(&o).contains("--cache"), "{}", text(&o));
+}

@@ -255,6 +255,191 @@ fn save_entry(
     Ok(())
 }
 
+/// Runs entry `e` of experiment `exp`, or with [`ReportOptions::resume`] takes its result
+/// from the cache or its run folder: (report, wall seconds, scale, reused).
+fn run_entry(
+    exp: &dyn Experiment,
+    e: &Entry,
+    opts: &ReportOptions<'_>,
+    unreadable: &mut Vec<String>,
+) -> Result<(RunReport, f64, f64, bool), LabError> {
+    let scale = opts.scale_of(e);
+    let mut overrides =
+        if scale == 1.0 { vec![] } else { vec![Override { key: "scale".into(), value: scale.to_string() }] };
+    overrides.extend(e.overrides()?);
+    let name = e.label();
+    let progress = |d: usize, n: usize| (opts.progress)(&name, d, n);
+    let ro = RunOptions {
+        runs: opts.runs,
+        overrides,
+        out_dir: opts.runs_dir.join(e.label()),
+        threads: opts.threads,
+        progress: &progress,
+    };
+    let req = request(&name, &ro.overrides, ro.runs);
+    let hit = if opts.resume {
+        let from_cache = match opts.cache.as_deref() {
+            Some(c) => cached_or_note(&cache_file(c, &name, scale), &ro.out_dir, &req, unreadable),
+            None => None,
+        };
+        from_cache.or_else(|| cached_or_note(&ro.out_dir.join(ENTRY_FILE), &ro.out_dir, &req, unreadable))
+    } else {
+        None
+    };
+    match hit {
+        Some((report, wall_s)) => Ok((report, wall_s, scale, true)),
+        None => {
+            let t = Instant::now();
+            let report = exp.run(&ro)?;
+            let wall_s = t.elapsed().as_secs_f64();
+            save_entry(&report, &req, wall_s, opts.cache.as_deref(), scale)?;
+            Ok((report, wall_s, scale, false))
+        }
+    }
+}
+
+/// The file a report shard leaves in its cache folder: what was asked, its share, and the
+/// entries it holds, for [`merge_report`].
+pub const REPORT_SHARD_FILE: &str = "report-shard.json";
+
+/// What identifies a report: shards of one request may be merged, shards of two may not.
+fn report_request(sections: &[Section], opts: &ReportOptions<'_>) -> Value {
+    serde_json::json!({
+        "sections": sections.iter().map(|s| s.title.clone()).collect::<Vec<_>>(),
+        "runs": opts.runs,
+        "scale": opts.scale,
+        "scale_for": opts.scale_for.iter().map(|(n, f)| format!("{n}={f}")).collect::<Vec<_>>(),
+        "runs_dir": opts.runs_dir.display().to_string(),
+        "notes": opts.notes.as_ref().map(|n| n.display().to_string()),
+        "results_version": RESULTS_VERSION,
+    })
+}
+
+/// Runs this shard's share of the entries (entry k of the sections, in order, when
+/// `k % count == index`) into the cache (`opts.cache`, required) and writes
+/// [`REPORT_SHARD_FILE`] there; returns a one-paragraph summary (the report itself is written
+/// by [`merge_report`]).
+pub fn build_shard(
+    catalogue: &[Box<dyn Experiment>],
+    sections: &[Section],
+    opts: &ReportOptions<'_>,
+    shard: crate::sweep::Shard,
+) -> Result<String, LabError> {
+    let cache = opts.cache.as_deref().ok_or_else(|| {
+        LabError::Other("a sharded report keeps its entries in --cache DIR for `lcsbot lab merge`: give --cache".into())
+    })?;
+    let mut unreadable = vec![];
+    let mut held = vec![];
+    let mut k = 0;
+    for s in sections {
+        for e in &s.entries {
+            if shard.owns(k) {
+                run_entry(find(catalogue, e.name())?, e, opts, &mut unreadable)?;
+                let scale = opts.scale_of(e);
+                let file = cache_file(cache, &e.label(), scale);
+                held.push(file.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default());
+            }
+            k += 1;
+        }
+    }
+    let doc = serde_json::json!({
+        "request": report_request(sections, opts),
+        "shard": {"index": shard.index, "count": shard.count},
+        "entries": held,
+    });
+    let text = serde_json::to_string_pretty(&doc).map_err(|e| LabError::Other(e.to_string()))?;
+    crate::out::write_atomic(&cache.join(REPORT_SHARD_FILE), text.as_bytes())?;
+    Ok(format!(
+        "Shard {} of {} of the report: {} of {k} entries in `{}`. Join the shards with `lcsbot lab merge OUT DIR...`.\n",
+        shard.index,
+        shard.count,
+        held.len(),
+        cache.display()
+    ))
+}
+
+/// Joins the cache folders of every shard of one sharded report into `out` (the entries
+/// copied: a cache of the whole report) and builds the report from it, running nothing:
+/// the same sections, tables and figures as the unsharded report. Its header differs in
+/// what it must: the command, and that every entry was taken from the shards' results.
+/// `catalogue` and `all_sections` are the lab's (the shards' request names the sections).
+pub fn merge_report(
+    catalogue: &[Box<dyn Experiment>],
+    all_sections: &[Section],
+    out: &std::path::Path,
+    dirs: &[PathBuf],
+    command: String,
+) -> Result<String, LabError> {
+    let mut shards = Vec::new();
+    for d in dirs {
+        let file = d.join(REPORT_SHARD_FILE);
+        let bad = |why: String| LabError::Other(format!("{}: {why}", file.display()));
+        let text = std::fs::read_to_string(&file).map_err(|e| bad(format!("cannot read ({e})")))?;
+        let v: Value = serde_json::from_str(&text).map_err(|e| bad(format!("not a report shard file: {e}")))?;
+        let index = v["shard"]["index"].as_u64().ok_or_else(|| bad("no shard.index".into()))? as usize;
+        let count = v["shard"]["count"].as_u64().ok_or_else(|| bad("no shard.count".into()))? as usize;
+        if count == 0 || index >= count {
+            return Err(bad(format!("shard {index}/{count} is out of range")));
+        }
+        let entries: Vec<String> = v["entries"]
+            .as_array()
+            .ok_or_else(|| bad("no entries".into()))?
+            .iter()
+            .filter_map(|e| e.as_str().map(str::to_string))
+            .collect();
+        shards.push((d.clone(), v["request"].clone(), crate::sweep::Shard { index, count }, entries));
+    }
+    let listed: Vec<_> = shards.iter().map(|(d, r, s, _)| (d.as_path(), r, *s)).collect();
+    crate::sweep::check_shards(&listed, "report")?;
+    let req = &shards[0].1;
+    std::fs::create_dir_all(out).map_err(|e| LabError::Other(format!("{}: {e}", out.display())))?;
+    for (d, _, _, entries) in &shards {
+        for name in entries {
+            let from = d.join(name);
+            std::fs::copy(&from, out.join(name)).map_err(|e| LabError::Other(format!("{}: {e}", from.display())))?;
+        }
+    }
+    let titles: Vec<&str> =
+        req["sections"].as_array().map(|a| a.iter().filter_map(Value::as_str).collect()).unwrap_or_default();
+    let sections: Vec<Section> = all_sections.iter().filter(|s| titles.contains(&s.title.as_str())).cloned().collect();
+    let scale_for = req["scale_for"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(Value::as_str)
+                .filter_map(|s| s.rsplit_once('=').and_then(|(n, f)| Some((n.to_string(), f.parse().ok()?))))
+                .collect()
+        })
+        .unwrap_or_default();
+    let opts = ReportOptions {
+        runs: req["runs"].as_u64().map(|r| r as usize),
+        scale: req["scale"].as_f64().unwrap_or(1.0),
+        scale_for,
+        runs_dir: PathBuf::from(req["runs_dir"].as_str().unwrap_or("out/report")),
+        threads: 1,
+        progress: &|_, _, _| {},
+        command,
+        resume: true,
+        cache: Some(out.to_path_buf()),
+        notes: req["notes"].as_str().map(PathBuf::from),
+    };
+    // Every entry must come from a shard: a miss would run it here.
+    let mut k = 0;
+    for s in &sections {
+        for e in &s.entries {
+            let file = cache_file(out, &e.label(), opts.scale_of(e));
+            if !file.exists() {
+                return Err(LabError::Other(format!(
+                    "merge: no shard holds entry {k} ({}); was every shard run to the end?",
+                    e.label()
+                )));
+            }
+            k += 1;
+        }
+    }
+    build(catalogue, &sections, &opts)
+}
+
 /// Runs every experiment of `sections` and returns the Markdown report.
 pub fn build(
     catalogue: &[Box<dyn Experiment>],
@@ -280,40 +465,7 @@ pub fn build(
         body.push_str(&format!("## {}\n\n{}\n\n", s.title, s.intro));
         for e in &s.entries {
             let exp = find(catalogue, e.name())?;
-            let scale = opts.scale_of(e);
-            let mut overrides =
-                if scale == 1.0 { vec![] } else { vec![Override { key: "scale".into(), value: scale.to_string() }] };
-            overrides.extend(e.overrides()?);
-            let name = e.label();
-            let progress = |d: usize, n: usize| (opts.progress)(&name, d, n);
-            let ro = RunOptions {
-                runs: opts.runs,
-                overrides,
-                out_dir: opts.runs_dir.join(e.label()),
-                threads: opts.threads,
-                progress: &progress,
-            };
-            let req = request(&name, &ro.overrides, ro.runs);
-            let hit = if opts.resume {
-                let from_cache = match opts.cache.as_deref() {
-                    Some(c) => cached_or_note(&cache_file(c, &name, scale), &ro.out_dir, &req, &mut unreadable),
-                    None => None,
-                };
-                from_cache.or_else(|| cached_or_note(&ro.out_dir.join(ENTRY_FILE), &ro.out_dir, &req, &mut unreadable))
-            } else {
-                None
-            };
-            let reused = hit.is_some();
-            let (report, wall_s) = match hit {
-                Some(h) => h,
-                None => {
-                    let t = Instant::now();
-                    let report = exp.run(&ro)?;
-                    let wall_s = t.elapsed().as_secs_f64();
-                    save_entry(&report, &req, wall_s, opts.cache.as_deref(), scale)?;
-                    (report, wall_s)
-                }
-            };
+            let (report, wall_s, scale, reused) = run_entry(exp, e, opts, &mut unreadable)?;
             body.push_str(&format!(
                 "### {}\n\n{} {} (`{}`; run folder `{}`; {:.0} s.)\n\n",
                 e.label(),

@@ -290,44 +290,13 @@ fn axes_of(request: &Value, file: &Path) -> Result<Vec<Axis>, LabError> {
 /// unsharded sweep writes them. Shards of different requests, a shard given twice, or a
 /// missing shard are errors naming the folder (or the missing shard numbers).
 pub fn merge(out: &Path, dirs: &[PathBuf]) -> Result<RunReport, LabError> {
-    let first_dir = dirs.first().ok_or_else(|| LabError::Other("merge: no shard folders given".into()))?;
+    if dirs.is_empty() {
+        return Err(LabError::Other("merge: no shard folders given".into()));
+    }
     let shards = dirs.iter().map(|d| read_shard(d)).collect::<Result<Vec<_>, _>>()?;
     let first = &shards[0];
-    let count = first.shard.count;
-    let mut seen: Vec<Option<&Path>> = vec![None; count];
-    for s in &shards {
-        if s.request != first.request {
-            return Err(LabError::Other(format!(
-                "{}: a shard of another sweep than {} (experiment, axes, runs or --set differ)",
-                s.dir.display(),
-                first_dir.display()
-            )));
-        }
-        if s.shard.count != count {
-            return Err(LabError::Other(format!(
-                "{}: shard {}/{} does not match {}'s {} shards",
-                s.dir.display(),
-                s.shard.index,
-                s.shard.count,
-                first_dir.display(),
-                count
-            )));
-        }
-        if let Some(other) = seen[s.shard.index] {
-            return Err(LabError::Other(format!(
-                "{}: shard {}/{count} given twice (also {})",
-                s.dir.display(),
-                s.shard.index,
-                other.display()
-            )));
-        }
-        seen[s.shard.index] = Some(&s.dir);
-    }
-    let missing: Vec<String> =
-        seen.iter().enumerate().filter(|(_, s)| s.is_none()).map(|(i, _)| format!("{i}/{count}")).collect();
-    if !missing.is_empty() {
-        return Err(LabError::Other(format!("merge: shard(s) {} missing", missing.join(", "))));
-    }
+    let listed: Vec<(&Path, &Value, Shard)> = shards.iter().map(|s| (s.dir.as_path(), &s.request, s.shard)).collect();
+    check_shards(&listed, "sweep")?;
     let axes = axes_of(&first.request, &first.dir.join(SHARD_FILE))?;
     let grid = cells(&axes);
     let mut docs: Vec<Option<Value>> = vec![None; grid.len()];
@@ -349,6 +318,50 @@ pub fn merge(out: &Path, dirs: &[PathBuf]) -> Result<RunReport, LabError> {
         })
         .collect::<Result<Vec<_>, _>>()?;
     write_sweep(&first.request, &axes, docs, out)
+}
+
+/// Checks that `shards` (folder, request, share) are every share of one request, once each:
+/// a share of another request (another `what`), of another count, given twice, or missing
+/// is an error naming the folder (or the missing shares).
+pub(crate) fn check_shards(shards: &[(&Path, &Value, Shard)], what: &str) -> Result<(), LabError> {
+    let Some(&(first_dir, first_req, first)) = shards.first() else {
+        return Err(LabError::Other("merge: no shard folders given".into()));
+    };
+    let count = first.count;
+    let mut seen: Vec<Option<&Path>> = vec![None; count];
+    for &(dir, req, sh) in shards {
+        if req != first_req {
+            return Err(LabError::Other(format!(
+                "{}: a shard of another {what} than {} (what was asked differs: experiments, lengths, runs or --set)",
+                dir.display(),
+                first_dir.display()
+            )));
+        }
+        if sh.count != count {
+            return Err(LabError::Other(format!(
+                "{}: shard {}/{} does not match {}'s {count} shards",
+                dir.display(),
+                sh.index,
+                sh.count,
+                first_dir.display()
+            )));
+        }
+        if let Some(other) = seen[sh.index] {
+            return Err(LabError::Other(format!(
+                "{}: shard {}/{count} given twice (also {})",
+                dir.display(),
+                sh.index,
+                other.display()
+            )));
+        }
+        seen[sh.index] = Some(dir);
+    }
+    let missing: Vec<String> =
+        seen.iter().enumerate().filter(|(_, s)| s.is_none()).map(|(i, _)| format!("{i}/{count}")).collect();
+    if !missing.is_empty() {
+        return Err(LabError::Other(format!("merge: shard(s) {} missing", missing.join(", "))));
+    }
+    Ok(())
 }
 
 /// Copies the folder `from` into `to` (created), files and sub-folders.
