@@ -8,6 +8,7 @@
 //! `RuntimeError`. Nothing here panics on what Python passes in.
 use pyo3::prelude::*;
 
+mod args;
 mod lab;
 mod systems;
 mod worlds;

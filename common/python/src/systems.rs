@@ -4,6 +4,7 @@
 //! `condition="ternary"` for bit inputs, `"interval"` for reals in [0, 1]). Configs come
 //! from keyword arguments with the names and validation of `--set` (`params=NAME` applied
 //! first, as the lab does).
+use crate::args;
 use lcs::{
     BitInput, Condition, ConfigError, Decision, EndReason, Event, Interval, LcsError, Learner, Mode, Persist,
     StepLearner, TemporalLearner, Ternary, TrialRecord,
@@ -140,6 +141,23 @@ fn mode_of(explore: bool, mode: Option<&str>) -> PyResult<Mode> {
         Some(other) => Err(PyValueError::new_err(format!(
             "mode = {other:?}: expected \"explore\", \"exploit\" or \"deterministic\""
         ))),
+    }
+}
+
+/// The mode of a decision from the `explore` flag (default True) and `mode` text.
+fn mode_arg(explore: Option<&Bound<'_, PyAny>>, mode: Option<&Bound<'_, PyAny>>) -> PyResult<Mode> {
+    let explore = args::opt(explore, "explore", args::flag)?.unwrap_or(true);
+    let mode = args::opt(mode, "mode", args::text)?;
+    mode_of(explore, mode.as_deref())
+}
+
+/// A trial's start time: finite.
+fn finite_time(t: &Bound<'_, PyAny>) -> PyResult<f64> {
+    let v = args::real(t, "t")?;
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(PyValueError::new_err(format!("t = {v}: expected a finite time")))
     }
 }
 
@@ -413,16 +431,20 @@ macro_rules! system_class {
         #[pymethods]
         impl $py {
             #[new]
-            #[pyo3(signature = (n_actions, input_len, seed = 0, condition = $default_cond, **config))]
+            #[pyo3(signature = (n_actions, input_len, seed = None, condition = None, **config))]
             fn new(
-                n_actions: usize,
-                input_len: usize,
-                seed: u64,
-                condition: &str,
+                n_actions: &Bound<'_, PyAny>,
+                input_len: &Bound<'_, PyAny>,
+                seed: Option<&Bound<'_, PyAny>>,
+                condition: Option<&Bound<'_, PyAny>>,
                 config: Option<&Bound<'_, PyDict>>,
             ) -> PyResult<Self> {
+                let n_actions = args::size(n_actions, "n_actions")?;
+                let input_len = args::size(input_len, "input_len")?;
+                let seed = args::opt(seed, "seed", args::count)?.unwrap_or(0);
+                let condition = args::opt(condition, "condition", args::text)?;
                 let cfg: $cfg = config_from(config)?;
-                let inner = if condition_kind(condition)? {
+                let inner = if condition_kind(condition.as_deref().unwrap_or($default_cond))? {
                     Inner::Ternary(lcs::$sys::<Ternary>::new(cfg, n_actions, input_len, seed).map_err(cfg_err)?)
                 } else {
                     Inner::Interval(lcs::$sys::<Interval>::new(cfg, n_actions, input_len, seed).map_err(cfg_err)?)
@@ -522,24 +544,37 @@ macro_rules! step_methods {
         /// Forms [M] (covering as needed), chooses an action, forms [A] and reinforces
         /// [A]-1. `explore` picks the config's explore policy (learning, GA) or the best
         /// action (exploit); `mode` ("explore", "exploit", "deterministic") overrides it.
-        #[pyo3(signature = (state, explore = true, mode = None))]
-        fn decide(&mut self, state: &Bound<'_, PyAny>, explore: bool, mode: Option<&str>) -> PyResult<usize> {
-            let m = mode_of(explore, mode)?;
+        #[pyo3(signature = (state, explore = None, mode = None))]
+        fn decide(
+            &mut self,
+            state: &Bound<'_, PyAny>,
+            explore: Option<&Bound<'_, PyAny>>,
+            mode: Option<&Bound<'_, PyAny>>,
+        ) -> PyResult<usize> {
+            let m = mode_arg(explore, mode)?;
             with_input!(&mut self.inner, state, s, x => s.decide(x, m).map_err(lcs_err))
         }
 
         /// The reward of the last decision; `terminal` closes the trial. Returns the
         /// finished trial's record (a dict) when it closes one, else None.
-        #[pyo3(signature = (r, terminal = false))]
-        fn reward<'py>(&mut self, py: Python<'py>, r: f64, terminal: bool) -> PyResult<Option<Bound<'py, PyDict>>> {
+        #[pyo3(signature = (r, terminal = None))]
+        fn reward<'py>(
+            &mut self,
+            py: Python<'py>,
+            r: &Bound<'py, PyAny>,
+            terminal: Option<&Bound<'py, PyAny>>,
+        ) -> PyResult<Option<Bound<'py, PyDict>>> {
+            let r = args::real(r, "r")?;
+            let terminal = args::opt(terminal, "terminal", args::flag)?.unwrap_or(false);
             let out = with_sys!(&mut self.inner, s => s.reward(r, terminal).map_err(lcs_err)?);
             out.trial.map(|t| trial_dict(py, &t)).transpose()
         }
 
         /// Closes a trial the environment cut off (step limit, no goal) with the last
         /// step's reward `r`, as the config's `cutoff` says; returns the trial's record.
-        #[pyo3(signature = (r = 0.0))]
-        fn end_trial<'py>(&mut self, py: Python<'py>, r: f64) -> PyResult<Option<Bound<'py, PyDict>>> {
+        #[pyo3(signature = (r = None))]
+        fn end_trial<'py>(&mut self, py: Python<'py>, r: Option<&Bound<'py, PyAny>>) -> PyResult<Option<Bound<'py, PyDict>>> {
+            let r = args::opt(r, "r", args::real)?.unwrap_or(0.0);
             let out = with_sys!(&mut self.inner, s => s.cut_off(r).map_err(lcs_err)?);
             out.trial.map(|t| trial_dict(py, &t)).transpose()
         }
@@ -553,21 +588,31 @@ macro_rules! temporal_methods {
         #[pymethods]
         impl $py {
         /// Begins a trial at time `t` (seconds of the caller's clock); forgets [A]-1.
-        fn start_trial(&mut self, t: f64) {
-            with_sys!(&mut self.inner, s => s.start_trial(t))
+        fn start_trial(&mut self, t: &Bound<'_, PyAny>) -> PyResult<()> {
+            let t = finite_time(t)?;
+            with_sys!(&mut self.inner, s => s.start_trial(t));
+            Ok(())
         }
 
         /// Forms [M] for `sample` at time `t`, chooses an action and forms [A].
-        #[pyo3(signature = (sample, t, explore = true, mode = None))]
-        fn start_action(&mut self, sample: &Bound<'_, PyAny>, t: f64, explore: bool, mode: Option<&str>) -> PyResult<usize> {
-            let m = mode_of(explore, mode)?;
+        #[pyo3(signature = (sample, t, explore = None, mode = None))]
+        fn start_action(
+            &mut self,
+            sample: &Bound<'_, PyAny>,
+            t: &Bound<'_, PyAny>,
+            explore: Option<&Bound<'_, PyAny>>,
+            mode: Option<&Bound<'_, PyAny>>,
+        ) -> PyResult<usize> {
+            let t = args::real(t, "t")?;
+            let m = mode_arg(explore, mode)?;
             with_input!(&mut self.inner, sample, s, x => s.start_action(x, t, m).map_err(lcs_err))
         }
 
         /// Offers the next sample to the running action (the drop decision): returns
         /// "continue", or why the action ended ("all-dropped", "drop-won",
         /// "action-timeout").
-        fn offer(&mut self, sample: &Bound<'_, PyAny>, t: f64) -> PyResult<&'static str> {
+        fn offer(&mut self, sample: &Bound<'_, PyAny>, t: &Bound<'_, PyAny>) -> PyResult<&'static str> {
+            let t = args::real(t, "t")?;
             let d = with_input!(&mut self.inner, sample, s, x => s.offer(x, t).map_err(lcs_err)?);
             Ok(match d {
                 Decision::Continue => "continue",
@@ -579,7 +624,16 @@ macro_rules! temporal_methods {
         /// `"timeout"` (ends the trial, no update) or `"bumper"` (ends the action).
         /// Returns how the action ended.
         #[pyo3(signature = (kind, t, r = None))]
-        fn event(&mut self, kind: &str, t: f64, r: Option<f64>) -> PyResult<&'static str> {
+        fn event(
+            &mut self,
+            kind: &Bound<'_, PyAny>,
+            t: &Bound<'_, PyAny>,
+            r: Option<&Bound<'_, PyAny>>,
+        ) -> PyResult<&'static str> {
+            let kind = args::text(kind, "kind")?;
+            let kind = kind.as_str();
+            let t = args::real(t, "t")?;
+            let r = args::opt(r, "r", args::real)?;
             let ev = match (kind, r) {
                 ("reward", Some(r)) => Event::Reward { r },
                 ("reward", None) => return Err(PyValueError::new_err("event \"reward\" needs r")),

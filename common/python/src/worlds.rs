@@ -1,5 +1,6 @@
 //! The grid worlds and the pen as step environments for the Gymnasium classes of the Python
 //! package (`lcsbot.envs`).
+use crate::args;
 use arena::{PenEnv, PenError};
 use gridworld::{optimum, Environment, Problem, ProblemKind};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
@@ -47,9 +48,17 @@ fn bits(p: gridworld::Perception) -> Vec<u8> {
 impl GridWorld {
     /// The problem by name (see `grid_problems()`); `step_limit` overrides the problem's.
     #[new]
-    #[pyo3(signature = (problem, step_limit = None, seed = 0))]
-    fn new(problem: &str, step_limit: Option<u32>, seed: u64) -> PyResult<Self> {
-        let mut p = Problem::new(problem_kind(problem)?);
+    #[pyo3(signature = (problem, step_limit = None, seed = None))]
+    fn new(
+        problem: &Bound<'_, PyAny>,
+        step_limit: Option<&Bound<'_, PyAny>>,
+        seed: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let mut p = Problem::new(problem_kind(&args::text(problem, "problem")?)?);
+        let seed = args::opt(seed, "seed", args::count)?.unwrap_or(0);
+        let step_limit = args::opt(step_limit, "step_limit", args::count)?
+            .map(|l| u32::try_from(l).map_err(|_| PyValueError::new_err(format!("step_limit = {l}: too large"))))
+            .transpose()?;
         if let Some(limit) = step_limit {
             p = p.with_step_limit(limit).map_err(|e| PyValueError::new_err(format!("step_limit: {e}")))?;
         }
@@ -86,20 +95,21 @@ impl GridWorld {
     /// Starts a trial (the world anew from `seed` when given); returns the first perception
     /// as bytes of 0/1.
     #[pyo3(signature = (seed = None))]
-    fn reset(&mut self, seed: Option<u64>) -> Vec<u8> {
-        if let Some(s) = seed {
+    fn reset(&mut self, seed: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<u8>> {
+        if let Some(s) = args::opt(seed, "seed", args::count)? {
             // The world's own trial sequence (e.g. the maintenance problems' blocks of goal
             // needs) starts over too, so a seed fixes everything that follows.
             self.env = Environment::new(self.env.problem().clone());
             self.rng = Pcg64Mcg::seed_from_u64(s);
         }
         self.started = true;
-        bits(self.env.reset(&mut self.rng))
+        Ok(bits(self.env.reset(&mut self.rng)))
     }
 
     /// One move (0..7 clockwise from North): (perception, reward, terminated, truncated,
     /// info). `terminated`: a goal ended the trial; `truncated`: the step limit did.
-    fn step<'py>(&mut self, py: Python<'py>, action: i64) -> PyResult<Step<'py, Vec<u8>>> {
+    fn step<'py>(&mut self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<Step<'py, Vec<u8>>> {
+        let action = args::int(action, "action")?;
         if !(0..8).contains(&action) {
             return Err(PyValueError::new_err(format!(
                 "action = {action}: expected 0..7 (N, NE, E, SE, S, SW, W, NW)"
@@ -154,8 +164,16 @@ impl Pen {
     /// system is the caller), every stream from `seed`. `teleport_home` moves the robot
     /// home between trials instead of the wander.
     #[new]
-    #[pyo3(signature = (preset = "xtcs-two", seed = 0, teleport_home = false))]
-    fn new(preset: &str, seed: u64, teleport_home: bool) -> PyResult<Self> {
+    #[pyo3(signature = (preset = None, seed = None, teleport_home = None))]
+    fn new(
+        preset: Option<&Bound<'_, PyAny>>,
+        seed: Option<&Bound<'_, PyAny>>,
+        teleport_home: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        let preset = args::opt(preset, "preset", args::text)?.unwrap_or_else(|| "xtcs-two".into());
+        let preset = preset.as_str();
+        let seed = args::opt(seed, "seed", args::count)?.unwrap_or(0);
+        let teleport_home = args::opt(teleport_home, "teleport_home", args::flag)?.unwrap_or(false);
         let mut cfg = arena::preset(preset).ok_or_else(|| {
             PyValueError::new_err(format!("preset = {preset:?}: expected one of {}", arena::PRESETS.join(", ")))
         })?;
@@ -186,7 +204,12 @@ impl Pen {
     /// Runs to the next trial's first decision (a new pen from `seed` when given):
     /// (observation, info).
     #[pyo3(signature = (seed = None))]
-    fn reset<'py>(&self, py: Python<'py>, seed: Option<u64>) -> PyResult<(Vec<f64>, Bound<'py, PyDict>)> {
+    fn reset<'py>(
+        &self,
+        py: Python<'py>,
+        seed: Option<&Bound<'py, PyAny>>,
+    ) -> PyResult<(Vec<f64>, Bound<'py, PyDict>)> {
+        let seed = args::opt(seed, "seed", args::count)?;
         let mut env = self.lock()?;
         if let Some(s) = seed {
             *env = PenEnv::new(&self.cfg, s).map_err(pen_err)?;
@@ -198,7 +221,8 @@ impl Pen {
 
     /// Drives the wheels with `action` (0 left, 1 forward, 2 right) until the next
     /// decision: (observation, reward, terminated, truncated, info).
-    fn step<'py>(&self, py: Python<'py>, action: i64) -> PyResult<Step<'py, Vec<f64>>> {
+    fn step<'py>(&self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<Step<'py, Vec<f64>>> {
+        let action = args::int(action, "action")?;
         let mut env = self.lock()?;
         let pen: &mut PenEnv = &mut env;
         let s = py.detach(|| pen.step(action)).map_err(pen_err)?;

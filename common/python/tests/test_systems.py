@@ -200,3 +200,41 @@ def test_xtcs_population_dicts_carry_the_accuracy_figures():
     assert set(c) >= {"condition", "bounds", "action", "p", "eps", "F", "exp", "n"}
     assert all(len(b) == 2 and b[0] <= b[1] for b in c["bounds"])
     assert math.isfinite(c["p"])
+
+
+@pytest.mark.parametrize(
+    "call, name",
+    [
+        (lambda: lcsbot.Xcs(-1, 3), "n_actions"),
+        (lambda: lcsbot.Xcs(2, "three"), "input_len"),
+        (lambda: lcsbot.Xcs(2, 3, seed=-5), "seed"),
+        (lambda: lcsbot.Xcs(2, 3, seed=True), "seed"),
+        (lambda: lcsbot.Xcs(2, 3, condition=7), "condition"),
+        (lambda: lcsbot.Xcs(2, 3).decide([0, 1, 0], "yes"), "explore"),
+        (lambda: lcsbot.Xcs(2, 3).decide([0, 1, 0], True, mode=3), "mode"),
+        (lambda: lcsbot.Xtcs(3, 2).start_trial("now"), "t"),
+        (lambda: lcsbot.Xtcs(3, 2).start_trial(float("nan")), "t"),
+        (lambda: lcsbot.GridWorld("woods1", step_limit=-1), "step_limit"),
+        (lambda: lcsbot.GridWorld("woods1").step("N"), "action"),
+        (lambda: lcsbot.Pen("xtcs-one", seed=-1), "seed"),
+    ],
+)
+def test_a_wrong_type_or_range_names_the_parameter(call, name):
+    with pytest.raises(ValueError, match=rf"\b{name}\b"):
+        call()
+
+
+def test_protocol_misuse_is_a_runtime_error_not_a_crash():
+    x = lcsbot.Xcs(2, 3)
+    x.decide("010", True)
+    with pytest.raises(RuntimeError):
+        x.decide("010", True)
+    with pytest.raises(ValueError, match="non-finite"):
+        x.reward(float("nan"), True)
+    t = lcsbot.Xtcs(3, 2)
+    with pytest.raises(RuntimeError, match="no trial"):
+        t.start_action([0.5, 0.5], 0.0)
+    t.start_trial(0.0)
+    t.start_action([0.5, 0.5], 0.0)
+    with pytest.raises(RuntimeError, match="before"):
+        t.offer([0.5, 0.5], -1.0)
