@@ -369,6 +369,24 @@ def main(argv: Optional[List[str]] = None) -> int:
         probe.time
     call_ns = 1e9 * (time.process_time() - c0) / reps
     print(f"one call into the extension that does no work (Xcs.time getter): {call_ns:.0f} ns")
+    # What the form of the state costs: decide+reward on one Maze5 state, exploit mode.
+    state = lcsbot.GridWorld("maze5", seed=args.seed).reset()
+    forms = {
+        "bytes": state,
+        "str": "".join(str(b) for b in state),
+        "list": list(state),
+        "numpy int8": np.frombuffer(state, dtype=np.int8).copy(),
+    }
+    reps = 20_000
+    cost = []
+    for name, st in forms.items():
+        probe.start_trial()
+        c0 = time.process_time()
+        for _ in range(reps):
+            probe.decide(st, False)
+            probe.reward(0.0)
+        cost.append(f"{name} {1e6 * (time.process_time() - c0) / reps:.2f}")
+    print("decide+reward on one state, by the state's form (us): " + ", ".join(cost))
     gym_us = 1e6 * gym_res.cpu_s / gym_res.steps
     print(f"through gymnasium.make('lcsbot/Maze5-v0') (numpy observations, wrappers): {gym_us:.2f} us/step")
     return 0

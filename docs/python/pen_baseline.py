@@ -5,6 +5,7 @@ An example, not a test (torch is large). Needs stable-baselines3 in the environm
     .venv/bin/pip install stable-baselines3          # pulls torch
     .venv/bin/python docs/python/pen_baseline.py                 # 3 seeds, 200 trials, DQN
     .venv/bin/python docs/python/pen_baseline.py --algo ppo --runs 1 --trials 100
+    .venv/bin/python docs/python/pen_baseline.py --runs 2 --trials 1000   # longer runs
 
 The task is the two-objective pen, `lcsbot/Pen-two-v0`, with the robot teleported home
 between trials (`teleport_home=True`) so every trial starts from the same place and the
@@ -16,16 +17,18 @@ run is quicker; the wander home is part of the study's protocol but no agent act
   Its per-trial CSV gives each trial's success.
 - DQN/PPO: one fresh model per seed s (`seed=s`, so the pen is `reset(seed=s)`: the same
   pen and the same energy schedule as X-TCS's run s), trained on-line until T episodes
-  (trials) have finished. Rewards are divided by 10,000 (the correct goal's undiscounted
-  reward) for the network; this scales, it does not reshape. Every other setting is the
-  library's default except where noted in `make_model`.
+  (trials) have finished (`--sb3-trials` sets another number). Rewards are divided by
+  10,000 (the correct goal's undiscounted reward) for the network; this scales, it does
+  not reshape. Every other setting is the library's default except where noted in
+  `make_model`; torch runs on one thread.
 
-Success = the trial reached the correct goal (the higher-energy goal the energy level asks
-for). Printed per seed and over seeds: the share of successes in the last `--window`
-trials (50 by default) — for X-TCS all trials of the window (explore and exploit) and its
-exploit trials alone; for DQN/PPO the last training episodes (DQN still at its final
-epsilon of 0.05) and then `--eval` further greedy episodes (`deterministic=True`) on the
-same pen, learning off.
+Success = the trial reached the correct goal (black below energy 0.5, white from 0.5 on;
+10,000 against 10 for the wrong one, both discounted by time). Printed per seed and over
+seeds: the share of successes in the last `--window` trials (50 by default) — for X-TCS
+all trials of the window (explore and exploit) and, beside it, its exploit trials alone;
+for DQN/PPO the last training episodes (DQN still at its final epsilon of 0.05) and,
+beside it, `--eval` further greedy episodes (`deterministic=True`) on the same pen,
+learning off.
 """
 
 from __future__ import annotations

@@ -10,6 +10,13 @@
 //!
 //! `BENCH_N` (default 20000) sets the number of round trips per iceoryx2 case (zenoh and
 //! bridge cases use a quarter).
+//!
+//! Load: the sensor topic at 1 kHz for `BENCH_LOAD_S` seconds (default 60; 0 skips it),
+//! `bus-probe rate-pub` → `bus-probe lat-sub`, first over iceoryx2, then from iceoryx2
+//! through a `bus-probe bridge` process to a zenoh subscriber over loopback: samples lost,
+//! latency from the send stamp to arrival (p50 / p99 / max), and each process's CPU as a
+//! share of one core over the run. The bridged case counts from the second second (the
+//! zenoh subscriber's link may come up after the first samples are bridged).
 
 use bus::{Backend, Bus, BusConfig, WhenFull};
 use iceoryx2::prelude::*;
@@ -286,13 +293,125 @@ fn throughput(name: &str, mut pc: BusConfig, mut sc: BusConfig, n: usize) -> Str
     format!("{name:<50} {:>10.0} msg/s ({n} samples, none lost)", n as f64 / dt)
 }
 
+/// A probe whose output lines arrive on a channel.
+struct Lined {
+    child: Child,
+    lines: std::sync::mpsc::Receiver<String>,
+}
+
+impl Lined {
+    fn spawn(mode: &str, topic: &str, count: usize, cfg: &BusConfig, env: &[(&str, &str)]) -> Self {
+        let mut c = Command::new(PROBE);
+        c.args([mode, topic, &count.to_string(), &toml::to_string(cfg).expect("config")])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit());
+        for (k, v) in env {
+            c.env(k, v);
+        }
+        let mut child = c.spawn().expect("spawn bus-probe");
+        let out = child.stdout.take().expect("stdout");
+        let (tx, lines) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for l in BufReader::new(out).lines().map_while(Result::ok) {
+                if tx.send(l).is_err() {
+                    break;
+                }
+            }
+        });
+        let me = Lined { child, lines };
+        me.line_starting("READY", Duration::from_secs(60));
+        me
+    }
+
+    fn line_starting(&self, prefix: &str, limit: Duration) -> String {
+        let end = Instant::now() + limit;
+        loop {
+            let left = end.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(l) if l.starts_with(prefix) => return l,
+                Ok(_) => {}
+                Err(_) => panic!("probe: no {prefix} line within {limit:?}"),
+            }
+        }
+    }
+
+    fn close_stdin(&mut self) {
+        drop(self.child.stdin.take());
+    }
+}
+
+impl Drop for Lined {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+/// `key=value` of a RESULT line.
+fn field(line: &str, key: &str) -> f64 {
+    line.split_whitespace()
+        .find_map(|kv| kv.strip_prefix(key).and_then(|v| v.strip_prefix('=')))
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(f64::NAN)
+}
+
+/// The 1 kHz load cases (see the module docs).
+fn load(seconds: u64, port: u16) {
+    let n = (seconds * 1000) as usize;
+    let limit = Duration::from_secs(seconds + 60);
+    let row = |name: &str, publ: &str, sub: &str, bridge: Option<&str>| {
+        let wall = field(publ, "wall_s");
+        let share = |l: &str| format!("{:.1}%", 100.0 * field(l, "cpu_s") / wall);
+        println!(
+            "{name:<44} lost {:>3.0} of {:>6.0}  latency p50 {:>5.0} µs  p99 {:>6.0} µs  max {:>6.0} µs  CPU pub {} sub {}{}",
+            field(sub, "lost"),
+            field(sub, "counted"),
+            field(sub, "p50_us"),
+            field(sub, "p99_us"),
+            field(sub, "max_us"),
+            share(publ),
+            share(sub),
+            bridge.map(|b| format!(" bridge {}", share(b))).unwrap_or_default()
+        );
+    };
+    println!();
+    println!("load: sensor topic at 1 kHz for {seconds} s");
+    {
+        let c = cfg("l1", Backend::Iceoryx2);
+        let sub = Lined::spawn("lat-sub", "load", n, &c, &[]);
+        let publ = Lined::spawn("rate-pub", "load", n, &c, &[("RATE_HZ", "1000")]);
+        let (p, s) = (publ.line_starting("RESULT", limit), sub.line_starting("RESULT", limit));
+        row("iceoryx2 (process → process)", &p, &s, None);
+    }
+    {
+        let mut bc = cfg("l2", Backend::Iceoryx2);
+        bc.zenoh.listen = vec![format!("tcp/127.0.0.1:{port}")];
+        let mut bridge = Lined::spawn("bridge", "load", 0, &bc, &[]);
+        let mut zc = bc.clone();
+        zc.default_backend = Backend::Zenoh;
+        zc.zenoh.listen.clear();
+        zc.zenoh.connect = vec![format!("tcp/127.0.0.1:{port}")];
+        zc.node_name = "remote".into();
+        let sub = Lined::spawn("lat-sub", "load", n, &zc, &[("WARMUP", "1000")]);
+        let mut pc = bc.clone();
+        pc.zenoh.listen.clear();
+        pc.node_name = "sensors".into();
+        let publ = Lined::spawn("rate-pub", "load", n, &pc, &[("RATE_HZ", "1000")]);
+        let (p, s) = (publ.line_starting("RESULT", limit), sub.line_starting("RESULT", limit));
+        bridge.close_stdin();
+        let b = bridge.line_starting("RESULT", Duration::from_secs(30));
+        row("iceoryx2 → bridge → zenoh (loopback)", &p, &s, Some(&b));
+    }
+}
+
 fn main() {
     // `cargo bench` passes `--bench`; nothing else to parse.
     let n: usize = std::env::var("BENCH_N").ok().and_then(|v| v.parse().ok()).unwrap_or(20_000);
     let nz = (n / 4).max(1000);
     let mut rows = Vec::new();
     // Free loopback ports from the OS, one per zenoh link below.
-    let port: [u16; 4] = std::array::from_fn(|_| systest::free_port());
+    let port: [u16; 5] = std::array::from_fn(|_| systest::free_port());
 
     // iceoryx2, busy-poll.
     {
@@ -396,6 +515,10 @@ fn main() {
     pc.zenoh.listen.clear();
     pc.zenoh.connect = vec![format!("tcp/127.0.0.1:{}", port[3])];
     println!("{}", throughput("bus zenoh throughput (loopback TCP)", pc, sc, tn));
+    let load_s: u64 = std::env::var("BENCH_LOAD_S").ok().and_then(|v| v.parse().ok()).unwrap_or(60);
+    if load_s > 0 {
+        load(load_s, port[4]);
+    }
     for prefix in PREFIXES.lock().map(|p| p.clone()).unwrap_or_default() {
         common::purge_prefix(&prefix);
     }

@@ -11,7 +11,13 @@
 //! - `hold`: opens a publisher on `topic`, sends `count` samples, then waits to be killed;
 //! - `bridge`: bridges `topic` both ways until stdin closes;
 //! - `raw-iox-echo` / `raw-zenoh-echo`: the echo peer written directly against iceoryx2 /
-//!   zenoh, 64-byte payloads, for the benchmark's raw baseline.
+//!   zenoh, 64-byte payloads, for the benchmark's raw baseline;
+//! - `rate-pub`: waits for a subscriber, then sends `count` samples paced at `RATE_HZ`
+//!   (default 1000) on an absolute schedule, each stamped with its send time
+//!   (CLOCK_MONOTONIC); reports how late the pacing ran and its CPU time;
+//! - `lat-sub`: receives until `count` samples or 5 s of silence; reports received, lost
+//!   (sequence numbers from `WARMUP` (default 0) up to `count` that never came), latency
+//!   percentiles (arrival − stamp) and its CPU time.
 
 use bus::bridge::{Bridge, BridgeTopic, Direction};
 use bus::{Bus, BusConfig};
@@ -123,9 +129,88 @@ fn echo<F: bus::Flavour>(
     Ok(n)
 }
 
+/// User + system CPU seconds of this process so far.
+fn cpu_s() -> f64 {
+    // SAFETY: getrusage writes into the struct we own.
+    let mut u: libc::rusage = unsafe { std::mem::zeroed() };
+    unsafe { libc::getrusage(libc::RUSAGE_SELF, &mut u) };
+    let t = |v: libc::timeval| v.tv_sec as f64 + v.tv_usec as f64 * 1e-6;
+    t(u.ru_utime) + t(u.ru_stime)
+}
+
+fn env_u64(name: &str, default: u64) -> u64 {
+    std::env::var(name).ok().and_then(|v| v.parse().ok()).unwrap_or(default)
+}
+
+/// `rate-pub`: `count` samples at `RATE_HZ`, stamped when sent.
+fn rate_pub(bus: &Bus, topic: &str, count: u64) -> Res {
+    let hz = env_u64("RATE_HZ", 1000).max(1);
+    let mut p = bus.publisher::<SensorSample>(topic)?;
+    say("READY");
+    if !p.wait_for_subscribers(Duration::from_secs(30)) {
+        return Err("no subscriber within 30 s".into());
+    }
+    let period_ns = 1_000_000_000 / hz;
+    let t0 = mono_ns();
+    let mut late_max_ns = 0;
+    for i in 0..count {
+        let due = t0 + i * period_ns;
+        let now = mono_ns();
+        if now < due {
+            std::thread::sleep(Duration::from_nanos(due - now));
+        }
+        let mut m = sample(i);
+        m.header.stamp_ns = mono_ns();
+        late_max_ns = late_max_ns.max(m.header.stamp_ns.saturating_sub(due));
+        p.send(&m)?;
+    }
+    let wall_s = (mono_ns() - t0) as f64 * 1e-9;
+    std::thread::sleep(Duration::from_millis(300));
+    say(&format!("RESULT sent={count} wall_s={wall_s:.3} late_max_us={} cpu_s={:.3}", late_max_ns / 1000, cpu_s()));
+    Ok(())
+}
+
+/// `lat-sub`: latency and loss of a paced stream.
+fn lat_sub(bus: &Bus, topic: &str, count: u64) -> Res {
+    let warmup = env_u64("WARMUP", 0);
+    let mut s = bus.subscriber::<SensorSample>(topic)?;
+    say("READY");
+    let mut lat: Vec<u64> = Vec::with_capacity(count as usize);
+    let mut seen = vec![false; count as usize];
+    let mut got = 0u64;
+    while let Some(m) = s.recv_timeout(Duration::from_secs(5))? {
+        let now = mono_ns();
+        let seq = m.header.seq;
+        if seq >= warmup && seq < count {
+            seen[seq as usize] = true;
+            lat.push(now.saturating_sub(m.header.stamp_ns));
+        }
+        got += 1;
+        if seq + 1 >= count {
+            break;
+        }
+    }
+    let lost = seen[warmup.min(count) as usize..].iter().filter(|s| !**s).count();
+    lat.sort_unstable();
+    let at = |q: f64| if lat.is_empty() { 0 } else { lat[((lat.len() as f64 - 1.0) * q).round() as usize] / 1000 };
+    let st = s.stats();
+    say(&format!(
+        "RESULT received={got} counted={} lost={lost} p50_us={} p99_us={} max_us={} gaps={} cpu_s={:.3}",
+        lat.len(),
+        at(0.5),
+        at(0.99),
+        lat.last().copied().unwrap_or(0) / 1000,
+        st.gaps,
+        cpu_s()
+    ));
+    Ok(())
+}
+
 fn run(mode: &str, topic: &str, count: u64, cfg: BusConfig) -> Res {
     let bus = Bus::new(cfg)?;
     match mode {
+        "rate-pub" => rate_pub(&bus, topic, count)?,
+        "lat-sub" => lat_sub(&bus, topic, count)?,
         "pub" => {
             let mut p = bus.publisher::<SensorSample>(topic)?;
             say("READY");
@@ -211,7 +296,13 @@ fn run(mode: &str, topic: &str, count: u64, cfg: BusConfig) -> Res {
             let _ = std::io::stdin().lock().read_line(&mut line);
             let st = b.stats();
             b.stop();
-            say(&format!("RESULT to_zenoh={} from_zenoh={} errors={}", st.to_zenoh, st.from_zenoh, st.errors));
+            say(&format!(
+                "RESULT to_zenoh={} from_zenoh={} errors={} cpu_s={:.3}",
+                st.to_zenoh,
+                st.from_zenoh,
+                st.errors,
+                cpu_s()
+            ));
         }
         other => return Err(format!("unknown mode {other:?}").into()),
     }
