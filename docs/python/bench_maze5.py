@@ -17,9 +17,16 @@ bits), so the environment's cost is the same on both sides.
 
 What is timed: CPU seconds of this process (`time.process_time`, so the two Rust builds
 that may share the machine do not count) and wall seconds over each whole run: the
-learner's calls, the world's `reset`/`step`, and the Python loop. A third run walks the
-same world with random actions and no learner, to take the world and loop out of the
-per-step figure of each learner. xcsf runs with `omp_num_threads = 1`.
+learner's calls, the world's `reset`/`step`, and the Python loop. Besides the two runs:
+the same lcsbot run through `gymnasium.make("lcsbot/Maze5-v0")` (numpy observations and
+Gymnasium's wrappers; the same seed gives the same trials), a walk of the same world with
+random actions and no learner (the world and loop alone), the cost of one call into the
+extension that does no work, and of decide+reward on one state passed as bytes, str, list
+and numpy array. xcsf runs with `omp_num_threads = 1`.
+
+The Python overhead is set against a Rust figure of `cargo bench -p lcsbot-lab --bench
+grid` (XCS maze5 N=1000 nu=5, the same protocol): docs/lcs.md's by default, or a fresh one
+given with `--rust-steps-per-s`.
 
 Settings. lcsbot: `lcsbot.Xcs` defaults (lcs.md) with `n = 1000`. xcsf: its ternary
 condition (`bits = 1`, so each perception bit is one allele), integer actions, constant

@@ -257,3 +257,96 @@ fn tls_name_verification_refuses_an_address_not_in_the_certificate() {
     delivers(&listener, &mut rx);
     assert_eq!(rx_bad.try_recv().unwrap(), None);
 }
+
+/// Publishes from each of `refused` for [`REFUSED_FOR`] and checks that `rx` (on the graph's
+/// side) receives none of it and that no refused publisher ever sees a subscriber.
+fn accepts_nothing_from(refused: &[&Bus], rx: &mut Subscriber<SensorSample>) {
+    let mut txs: Vec<_> = refused.iter().map(|b| b.publisher::<SensorSample>("sensors").unwrap()).collect();
+    let end = Instant::now() + REFUSED_FOR;
+    let mut i = 0;
+    while Instant::now() < end {
+        for (k, tx) in txs.iter_mut().enumerate() {
+            assert!(!tx.has_subscribers(), "refused publisher {k} matched a subscriber");
+            tx.send(&sample(i)).unwrap();
+        }
+        i += 1;
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(rx.recv_timeout(Duration::from_millis(200)).unwrap(), None, "a refused peer's sample arrived");
+    assert_eq!(rx.stats().received, 0);
+    assert!(i >= 50, "only {i} rounds sent in {REFUSED_FOR:?}");
+}
+
+/// A listener with TLS and user/password both on (as a graph's PC side would run).
+fn tls_auth_listener(test: &str, port: u16, dir: &TempDir) -> Bus {
+    let dict = dir.0.join("peers.txt");
+    std::fs::write(&dict, "robot:secret\n").expect("write dictionary");
+    let mut c = config(test, "listener");
+    c.zenoh.listen = vec![format!("tls/127.0.0.1:{port}")];
+    c.zenoh.tls = Some(TlsConfig {
+        root_ca_certificate: fixture("ca.pem"),
+        listen_private_key: Some(fixture("server-key.pem")),
+        listen_certificate: Some(fixture("server.pem")),
+        ..TlsConfig::default()
+    });
+    c.zenoh.auth = Some(AuthConfig {
+        user: "lab".into(),
+        password: "lab-pass".into(),
+        dictionary_file: Some(dict.to_string_lossy().into_owned()),
+    });
+    Bus::new(c).expect("listener config")
+}
+
+/// A TLS connector trusting fixture `ca`, presenting `credentials`.
+fn tls_auth_connector(test: &str, node: &str, port: u16, ca: &str, credentials: Option<(&str, &str)>) -> Bus {
+    let mut c = config(test, node);
+    c.zenoh.connect = vec![format!("tls/127.0.0.1:{port}")];
+    c.zenoh.tls = Some(TlsConfig { root_ca_certificate: fixture(ca), ..TlsConfig::default() });
+    c.zenoh.auth = credentials.map(|(user, password)| AuthConfig {
+        user: user.into(),
+        password: password.into(),
+        dictionary_file: None,
+    });
+    Bus::new(c).expect("connector config")
+}
+
+#[test]
+fn with_tls_and_usrpwd_on_a_peer_lacking_either_can_neither_read_nor_publish() {
+    let test = "tls_usrpwd";
+    let dir = TempDir::new(test);
+    let port = systest::free_port();
+    let listener = tls_auth_listener(test, port, &dir);
+    let no_password = tls_auth_connector(test, "nopwd", port, "ca.pem", None);
+    let wrong_password = tls_auth_connector(test, "wrongpwd", port, "ca.pem", Some(("robot", "guess")));
+    let untrusted = tls_auth_connector(test, "untrusted", port, "other-ca.pem", Some(("robot", "secret")));
+    let strangers = [&no_password, &wrong_password, &untrusted];
+
+    // Reading: nothing the graph publishes reaches them.
+    let mut refused: Vec<Subscriber<SensorSample>> =
+        strangers.iter().map(|b| b.subscriber::<SensorSample>("sensors").unwrap()).collect();
+    let mut refs: Vec<&mut Subscriber<SensorSample>> = refused.iter_mut().collect();
+    delivers_nothing(&listener, &mut refs);
+    // Their own subscribers would match their own publishers within the session.
+    drop(refs);
+    drop(refused);
+    // Publishing: nothing they publish reaches the graph.
+    let mut graph_rx = listener.subscriber::<SensorSample>("sensors").unwrap();
+    accepts_nothing_from(&strangers, &mut graph_rx);
+
+    // Control: the right CA and credentials both ways.
+    let robot = tls_auth_connector(test, "robot", port, "ca.pem", Some(("robot", "secret")));
+    let mut rx = robot.subscriber::<SensorSample>("sensors").unwrap();
+    delivers(&listener, &mut rx);
+    // Only the graph's subscriber may match the robot's publisher now (a subscriber in the
+    // same session would match locally, and the graph's first one saw the listener's own
+    // samples).
+    drop(rx);
+    drop(graph_rx);
+    let mut graph_rx = listener.subscriber::<SensorSample>("sensors").unwrap();
+    let mut tx = robot.publisher::<SensorSample>("sensors").unwrap();
+    assert!(tx.wait_for_subscribers(PATIENCE), "the graph's subscriber did not match the robot");
+    tx.send(&sample(7)).unwrap();
+    // The publisher numbers its own samples: compare the payload.
+    let got = graph_rx.recv_timeout(PATIENCE).unwrap().map(|m| (m.header.stamp_ns, m.ldr_ohm));
+    assert_eq!(got, Some((sample(7).header.stamp_ns, sample(7).ldr_ohm)));
+}

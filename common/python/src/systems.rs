@@ -107,6 +107,20 @@ pub fn bit_input(x: &Bound<'_, PyAny>) -> PyResult<BitInput> {
         }
         return Ok(BitInput::from_bools(&bits));
     }
+    // numpy arrays of one-byte items (int8, uint8, bool): their bytes, without a Python call
+    // per element.
+    if let Ok(dtype) = x.getattr("dtype") {
+        let one_byte = dtype.getattr("itemsize").and_then(|s| s.extract::<usize>()).is_ok_and(|s| s == 1);
+        let integral = dtype
+            .getattr("kind")
+            .and_then(|k| k.extract::<String>())
+            .is_ok_and(|k| matches!(k.as_str(), "i" | "u" | "b"));
+        if one_byte && integral {
+            if let Ok(b) = x.call_method0("tobytes") {
+                return bit_input(&b);
+            }
+        }
+    }
     let n = x.len().map_err(|_| PyValueError::new_err("state: expected a string of 0/1 or a sequence of 0/1"))?;
     let mut bits = Vec::with_capacity(n);
     for (i, item) in x.try_iter()?.enumerate() {
@@ -115,9 +129,12 @@ pub fn bit_input(x: &Bound<'_, PyAny>) -> PyResult<BitInput> {
             Ok(0) => false,
             Ok(1) => true,
             Ok(v) => return Err(PyValueError::new_err(format!("state[{i}] = {v}: a bit input takes 0 or 1"))),
-            Err(_) => {
-                item.extract::<bool>().map_err(|_| PyValueError::new_err(format!("state[{i}]: not 0, 1 or a bool")))?
-            }
+            Err(_) => match (item.extract::<bool>(), item.extract::<f64>()) {
+                (Ok(b), _) => b,
+                (_, Ok(0.0)) => false,
+                (_, Ok(1.0)) => true,
+                _ => return Err(PyValueError::new_err(format!("state[{i}]: not 0, 1 or a bool"))),
+            },
         };
         bits.push(b);
     }
@@ -335,8 +352,10 @@ fn numpy_columns<'py>(py: Python<'py>, cols: &Bound<'py, PyDict>, ternary: bool)
     Ok(out)
 }
 
-fn save_state<S: Persist>(s: &S, path: &str) -> PyResult<()> {
-    let tmp = format!("{path}.tmp");
+fn save_state<S: Persist>(s: &S, path: &std::path::Path) -> PyResult<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = std::path::PathBuf::from(tmp);
     let write = || -> Result<(), String> {
         let mut f = std::fs::File::create(&tmp).map_err(|e| e.to_string())?;
         s.save(&mut f).map_err(|e| e.to_string())?;
@@ -345,26 +364,27 @@ fn save_state<S: Persist>(s: &S, path: &str) -> PyResult<()> {
     };
     write().map_err(|e| {
         let _ = std::fs::remove_file(&tmp);
-        PyOSError::new_err(format!("cannot save to {path}: {e}"))
+        PyOSError::new_err(format!("cannot save to {}: {e}", path.display()))
     })
 }
 
-fn load_state<S: Persist>(path: &str) -> Result<S, String> {
+fn load_state<S: Persist>(path: &std::path::Path) -> Result<S, String> {
     let mut f = std::fs::File::open(path).map_err(|e| e.to_string())?;
     S::load(&mut f).map_err(|e| e.to_string())
 }
 
 /// Loads `path` as the ternary or the interval form of a system.
-fn load_either<T: Persist, I: Persist>(path: &str) -> PyResult<Inner<T, I>> {
-    if !std::path::Path::new(path).exists() {
-        return Err(PyOSError::new_err(format!("cannot load {path}: no such file")));
+fn load_either<T: Persist, I: Persist>(path: &std::path::Path) -> PyResult<Inner<T, I>> {
+    if !path.exists() {
+        return Err(PyOSError::new_err(format!("cannot load {}: no such file", path.display())));
     }
     match load_state::<T>(path) {
         Ok(t) => Ok(Inner::Ternary(t)),
         Err(et) => match load_state::<I>(path) {
             Ok(i) => Ok(Inner::Interval(i)),
             Err(ei) => Err(PyValueError::new_err(format!(
-                "cannot load {path}: as ternary conditions: {et}; as interval conditions: {ei}"
+                "cannot load {}: as ternary conditions: {et}; as interval conditions: {ei}",
+                path.display()
             ))),
         },
     }
@@ -509,15 +529,15 @@ macro_rules! system_class {
 
             /// Writes the whole state (population, counters, random stream) to `path`:
             /// a temporary file, fsync, rename.
-            fn save(&self, path: &str) -> PyResult<()> {
-                with_sys!(&self.inner, s => save_state(s, path))
+            fn save(&self, path: std::path::PathBuf) -> PyResult<()> {
+                with_sys!(&self.inner, s => save_state(s, &path))
             }
 
             /// Reads a state written by `save`; the loaded system goes on exactly as the
             /// saved one would have.
             #[staticmethod]
-            fn load(path: &str) -> PyResult<Self> {
-                Ok(Self { inner: load_either(path)? })
+            fn load(path: std::path::PathBuf) -> PyResult<Self> {
+                Ok(Self { inner: load_either(&path)? })
             }
 
             fn __repr__(&self) -> String {

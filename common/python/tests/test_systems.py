@@ -238,3 +238,23 @@ def test_protocol_misuse_is_a_runtime_error_not_a_crash():
     t.start_action([0.5, 0.5], 0.0)
     with pytest.raises(RuntimeError, match="before"):
         t.offer([0.5, 0.5], -1.0)
+
+
+def test_paths_floats_and_numpy_inputs_are_accepted(tmp_path):
+    x = lcsbot.Xcs(2, 3, seed=1, n=50)
+    a = x.decide(np.array([0, 1, 0], dtype=np.int8), True)
+    x.reward(0.0, True)
+    b = x.decide([0.0, 1.0, 0.0], True)
+    x.reward(0.0, True)
+    assert a in (0, 1) and b in (0, 1)
+    with pytest.raises(ValueError, match=r"state\[1\]"):
+        x.decide([0.0, 0.5, 1.0], True)
+    with pytest.raises(ValueError, match="bit input"):
+        x.decide(np.array([0, 2, 1], dtype=np.uint8), True)
+    p = tmp_path / "x.state"  # a pathlib.Path
+    x.save(p)
+    assert lcsbot.Xcs.load(p).population() == x.population()
+    with pytest.raises(ValueError, match="runs"):
+        lcsbot.lab.run("xcs-woods1", runs=-1)
+    with pytest.raises(ValueError, match="threads"):
+        lcsbot.lab.run("xcs-woods1", runs=1, threads=0)

@@ -32,8 +32,10 @@ def run(
     run goes to a temporary folder that is removed afterwards. An unknown name, key or a
     bad value raises ``ValueError`` naming it.
     """
-    if runs is not None and (isinstance(runs, bool) or not isinstance(runs, int)):
-        raise ValueError(f"runs = {runs!r}: expected an int")
+    if runs is not None and (isinstance(runs, bool) or not isinstance(runs, int) or runs < 1):
+        raise ValueError(f"runs = {runs!r}: expected a whole number >= 1")
+    if threads is not None and (isinstance(threads, bool) or not isinstance(threads, int) or threads < 1):
+        raise ValueError(f"threads = {threads!r}: expected a whole number >= 1")
     overrides = dict(set or {})
     if out is None:
         with tempfile.TemporaryDirectory(prefix="lcsbot-lab-") as tmp:
