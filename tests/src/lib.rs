@@ -11,6 +11,7 @@
 #![deny(missing_docs)]
 
 pub mod netns;
+pub mod relay;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
