@@ -1,4 +1,6 @@
-//! `lcsbot`: run the study's experiments by name (`lab`) and the process graph (`run`).
+//! `lcsbot`: run the study's experiments by name (`lab`) and the process graph (`run`),
+//! record a live graph (`record`, MCAP) and look at its topics (`topic list | echo | hz`;
+//! both in the `lcsbot-rec` crate).
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use lab::sweep::Axis;
@@ -44,6 +46,25 @@ enum Cmd {
         #[arg(last = true)]
         pass: Vec<String>,
     },
+    /// Record every topic of a running graph into an MCAP file (start it before the graph).
+    Record {
+        /// The graph file of the running graph.
+        graph: PathBuf,
+        /// Which machine of the graph to record on (default: the graph's first).
+        #[arg(long)]
+        machine: Option<String>,
+        /// The MCAP file to write.
+        #[arg(long)]
+        out: PathBuf,
+        /// Only these topics (default: all of them).
+        #[arg(long, num_args = 1..)]
+        topics: Vec<String>,
+    },
+    /// Look at a live graph's topics.
+    Topic {
+        #[command(subcommand)]
+        cmd: TopicCmd,
+    },
     /// Calibrate hardware: measure and save what its back-ends need (docs/hardware.md).
     Calibrate {
         #[command(subcommand)]
@@ -71,6 +92,53 @@ enum CalibrateCmd {
         /// turn); the threshold is then halfway between the two levels.
         #[arg(long)]
         loaded: bool,
+    },
+}
+
+#[derive(Subcommand)]
+enum TopicCmd {
+    /// Every topic with its type and transport, and what came on it within --wait.
+    List {
+        /// The graph file.
+        graph: PathBuf,
+        /// Which machine of the graph to look from (default: the graph's first).
+        #[arg(long)]
+        machine: Option<String>,
+        /// Seconds to listen.
+        #[arg(long, default_value_t = 1.0)]
+        wait: f64,
+    },
+    /// Print each message of a topic, decoded, one line per message.
+    Echo {
+        /// The graph file.
+        graph: PathBuf,
+        /// The topic (e.g. sensors, trial, clock/ack/learner).
+        topic: String,
+        /// Which machine of the graph to look from (default: the graph's first).
+        #[arg(long)]
+        machine: Option<String>,
+        /// One JSON object per line.
+        #[arg(long)]
+        json: bool,
+        /// Stop after this many messages.
+        #[arg(long)]
+        count: Option<u64>,
+    },
+    /// A topic's rate, jitter and gaps, per window.
+    Hz {
+        /// The graph file.
+        graph: PathBuf,
+        /// The topic.
+        topic: String,
+        /// Which machine of the graph to look from (default: the graph's first).
+        #[arg(long)]
+        machine: Option<String>,
+        /// Seconds per printed line.
+        #[arg(long, default_value_t = 1.0)]
+        window: f64,
+        /// Stop after this many messages.
+        #[arg(long)]
+        count: Option<u64>,
     },
 }
 
@@ -186,9 +254,42 @@ fn real_main() -> Result<()> {
             }
             Ok(())
         }
+        Cmd::Record { graph, machine, out, topics } => {
+            let stop = service::Shutdown::install()?;
+            let opts = rec::record::RecordOptions { graph, machine, out: out.clone(), topics };
+            let summary = rec::record::record(&opts, &stop, |topics| {
+                eprintln!("recording {} topics to {}", topics.len(), out.display());
+            })?;
+            let how = if summary.run_ended { "the run ended" } else { "stopped" };
+            eprintln!("{how}; wrote {}", out.display());
+            summary.write_table(&mut std::io::stdout().lock())?;
+            Ok(())
+        }
+        Cmd::Topic { cmd } => topic_cmd(cmd),
         Cmd::Calibrate { cmd: CalibrateCmd::Tiles { graph, process, samples, margin_a, loaded } } => {
             let opts = calibrate::Options { graph, process, samples, margin_a, loaded };
             calibrate::tiles(&opts, &mut std::io::stdin().lock(), &mut std::io::stdout().lock()).map(|_| ())
+        }
+    }
+}
+
+fn topic_cmd(cmd: TopicCmd) -> Result<()> {
+    let stop = service::Shutdown::install()?;
+    let out = &mut std::io::stdout().lock();
+    let secs = |s: f64, what: &str| -> Result<std::time::Duration> {
+        anyhow::ensure!(s.is_finite() && s > 0.0, "{what} must be a positive number of seconds");
+        Ok(std::time::Duration::from_secs_f64(s))
+    };
+    match cmd {
+        TopicCmd::List { graph, machine, wait } => {
+            rec::tools::list(&rec::tools::Target { graph, machine }, secs(wait, "--wait")?, &stop, out)
+        }
+        TopicCmd::Echo { graph, topic, machine, json, count } => {
+            rec::tools::echo(&rec::tools::Target { graph, machine }, &topic, json, count, &stop, out).map(|_| ())
+        }
+        TopicCmd::Hz { graph, topic, machine, window, count } => {
+            let w = secs(window, "--window")?;
+            rec::tools::hz(&rec::tools::Target { graph, machine }, &topic, w, count, &stop, out).map(|_| ())
         }
     }
 }

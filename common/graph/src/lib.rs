@@ -443,8 +443,8 @@ impl Graph {
                 }
             }
             let backends: &[&str] = match p.kind {
-                ProcessKind::Sensors => &["sim", "serial", "replay"],
-                ProcessKind::TileMonitor | ProcessKind::MotorDriver => &["sim", "serial"],
+                ProcessKind::Sensors | ProcessKind::TileMonitor => &["sim", "serial", "replay"],
+                ProcessKind::MotorDriver => &["sim", "serial"],
                 ProcessKind::Learner | ProcessKind::Arena | ProcessKind::Bridge => &["sim"],
             };
             if !backends.contains(&p.backend.as_str()) {

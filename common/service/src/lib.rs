@@ -144,11 +144,10 @@ impl Context {
             .process(&args.name)
             .with_context(|| format!("{}: no process named '{}'", path.display(), args.name))?
             .clone();
-        // The replay back-end has its seam in the graph but is not built yet: say so rather
-        // than run the simulation under its name. (`serial` runs in the services.)
-        if process.backend != "sim" && process.backend != "serial" {
+        // A back-end the services do not have is refused rather than run as the simulation.
+        if !["sim", "serial", "replay"].contains(&process.backend.as_str()) {
             anyhow::bail!(
-                "{}: process '{}': back-end '{}' is not available in this version (only 'sim' and 'serial')",
+                "{}: process '{}': back-end '{}' is not available in this version (only 'sim', 'serial' and 'replay')",
                 path.display(),
                 args.name,
                 process.backend
@@ -201,14 +200,19 @@ impl Context {
 /// per-topic transports of `[topics]`, the node name from the process and the iceoryx2 prefix
 /// and zenoh key prefix from the graph (so concurrent graphs never collide).
 pub fn bus_config(g: &Graph, p: &ProcessSpec) -> Result<BusConfig> {
-    let machine = g.machine_of(p).to_string();
-    let table = g.bus_on(&machine);
+    bus_config_on(g, g.machine_of(p), p.name.get_ref())
+}
+
+/// [`bus_config`] for a node on `machine` that is not one of the graph's processes (the
+/// recorder and the topic tools), named `node_name`.
+pub fn bus_config_on(g: &Graph, machine: &str, node_name: &str) -> Result<BusConfig> {
+    let table = g.bus_on(machine);
     let text = toml::to_string(&table).context("re-encoding [bus]")?;
     let mut cfg: BusConfig = toml::from_str(&text)?;
     if !table.contains_key("default_backend") {
         cfg.default_backend = Backend::Iceoryx2;
     }
-    for (topic, transport) in g.topics_on(&machine) {
+    for (topic, transport) in g.topics_on(machine) {
         let b = match transport {
             Transport::Iceoryx2 => Backend::Iceoryx2,
             Transport::Zenoh => Backend::Zenoh,
@@ -228,7 +232,7 @@ pub fn bus_config(g: &Graph, p: &ProcessSpec) -> Result<BusConfig> {
     if g.graph.clock == graph::ClockMode::Lockstep && !table.contains_key("when_full") {
         cfg.when_full = bus::WhenFull::Block;
     }
-    cfg.node_name = p.name.get_ref().clone();
+    cfg.node_name = node_name.to_string();
     if let Some(prefix) = &g.graph.iceoryx2_prefix {
         cfg.iceoryx2.prefix = prefix.clone();
     }

@@ -7,7 +7,11 @@
 //! Back-end `serial` ([`serial`]): the sensor board's framed lines over a serial port
 //! (docs/hardware.md), in real time; samples carry the same fields, stamped with the
 //! machine's monotonic clock.
+//!
+//! Back-end `replay` ([`replay`]): the samples of a recording (`lcsbot record`), in lockstep
+//! with the learner or at their recorded pace (`rec::replay`).
 
+pub mod replay;
 pub mod serial;
 
 use anyhow::Result;
@@ -22,6 +26,7 @@ use tracing::info;
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     match ctx.process.backend.as_str() {
         "serial" => serial::run(ctx, stop),
+        "replay" => replay::run(ctx, stop),
         _ => run_sim(ctx, stop),
     }
 }

@@ -8,7 +8,11 @@
 //!
 //! Back-end `serial` ([`serial`]): the real supplies over their serial ports with SCPI,
 //! in real time; reports carry the same fields, plus which supplies are stale.
+//!
+//! Back-end `replay` ([`replay`]): the reports of a recording (`lcsbot record`), following
+//! the graph's sensor samples (`rec::replay`).
 
+pub mod replay;
 pub mod serial;
 
 use anyhow::Result;
@@ -23,6 +27,7 @@ use tracing::{debug, info};
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     match ctx.process.backend.as_str() {
         "serial" => serial::run(ctx, stop),
+        "replay" => replay::run(ctx, stop),
         _ => run_sim(ctx, stop),
     }
 }

@@ -1,0 +1,197 @@
+//! Recordings of a live lcsbot graph, their replay, and the topic tools.
+//!
+//! A recording is an [MCAP](https://mcap.dev) file, the standard robotics log container (the
+//! `mcap` command-line tool, its Python reader and log viewers open it):
+//!
+//! - one **channel** per topic, named by the topic relative to the robot (`sensors`,
+//!   `clock/ack/learner`, ...), with message encoding [`MESSAGE_ENCODING`] (`postcard`: the
+//!   bytes `msgs::encode` gives, the same as on zenoh);
+//! - one **schema** per payload type, named by its type name (`lcsbot::SensorSample`), of
+//!   encoding [`SCHEMA_ENCODING`], whose data is a one-line description (the layout itself is
+//!   `common/msgs`, versioned by `msgs::PROTOCOL_VERSION`);
+//! - each message's `log_time` is when the recorder received it (wall clock, ns since the
+//!   Unix epoch), `publish_time` the message header's stamp (the graph's clock), `sequence`
+//!   the header's sequence number (low 32 bits);
+//! - one **metadata** record named [`METADATA_NAME`] with the graph file's text and path,
+//!   the machine recorded on, the robot, `protocol_version` and the lcsbot version.
+//!
+//! ```
+//! use msgs::{Header, SensorSample};
+//! let dir = std::env::temp_dir().join(format!("rec-doc-{}", std::process::id()));
+//! std::fs::create_dir_all(&dir).unwrap();
+//! let path = dir.join("a.mcap");
+//! let info = rec::RecordingInfo { graph_text: "[graph]\nname = \"g\"\n".into(), graph_file: "g.toml".into(),
+//!     machine: "local".into(), robot: "r1".into() };
+//! let mut w = rec::record::McapSink::create(&path, &info, &[("sensors".into(), "lcsbot::SensorSample")]).unwrap();
+//! let s = SensorSample { header: Header::new(0, 50_000_000), ldr_ohm: [1.0, 2.0, 3.0], ..Default::default() };
+//! w.write(0, &s, 1).unwrap();
+//! w.finish().unwrap();
+//! let r = rec::recording::Recording::open(&path).unwrap();
+//! assert_eq!(r.metadata()["protocol_version"], msgs::PROTOCOL_VERSION.to_string());
+//! assert_eq!(r.messages::<SensorSample>("sensors").unwrap(), vec![s]);
+//! # std::fs::remove_dir_all(&dir).unwrap();
+//! ```
+//!
+//! # Layout
+//! - [`live`]: the topics of a graph on a machine, and type-erased subscribers to them.
+//! - [`record`]: `lcsbot record` ([`record::record`]) and the MCAP writer ([`record::McapSink`]).
+//! - [`recording`]: reading a recording back, checked ([`recording::Recording`]).
+//! - [`replay`]: what the `replay` back-ends of the sensors and tile-monitor services share
+//!   (their parameters, pacing).
+//! - [`tools`]: `lcsbot topic list | echo | hz`.
+#![deny(missing_docs)]
+
+pub mod live;
+pub mod record;
+pub mod recording;
+pub mod replay;
+pub mod tools;
+
+/// The message encoding of every channel: postcard, as `msgs::encode` writes it.
+pub const MESSAGE_ENCODING: &str = "postcard";
+/// The encoding named by every schema record (a custom one: MCAP has no well-known postcard
+/// schema language; the data is a description, the layout is `common/msgs`).
+pub const SCHEMA_ENCODING: &str = "lcsbot-msgs";
+/// The name of the metadata record the recorder writes.
+pub const METADATA_NAME: &str = "lcsbot";
+
+/// What the recorder writes into a recording's metadata.
+#[derive(Debug, Clone)]
+pub struct RecordingInfo {
+    /// The graph file's text.
+    pub graph_text: String,
+    /// The graph file as given.
+    pub graph_file: String,
+    /// The machine of the graph the recording was made on.
+    pub machine: String,
+    /// The graph's robot (topics live under `lcsbot/<robot>/`).
+    pub robot: String,
+}
+
+/// Everything that can go wrong with a recording or a live topic, naming the file or topic.
+#[derive(Debug, thiserror::Error)]
+pub enum RecError {
+    /// The file could not be read or written.
+    #[error("{file}: {source}")]
+    Io {
+        /// The file.
+        file: String,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The file is not a readable MCAP recording (corrupt, truncated, not finalised).
+    #[error("{file}: not a readable MCAP recording: {reason}")]
+    Mcap {
+        /// The file.
+        file: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The recording was made by another version of the wire protocol, or lacks what lcsbot
+    /// writes.
+    #[error("{file}: {reason}")]
+    Foreign {
+        /// The file.
+        file: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A recorded message did not decode as its topic's type.
+    #[error("{file}: topic '{topic}', message {index}: {source}")]
+    Decode {
+        /// The file.
+        file: String,
+        /// The topic.
+        topic: String,
+        /// Its place among the topic's messages (from 0).
+        index: usize,
+        /// The decoder's error.
+        #[source]
+        source: msgs::DecodeError,
+    },
+    /// A topic name that the graph does not carry.
+    #[error("unknown topic '{topic}' (topics of this graph: {valid})")]
+    UnknownTopic {
+        /// The name given.
+        topic: String,
+        /// The valid names, comma-separated.
+        valid: String,
+    },
+    /// The bus failed.
+    #[error("topic '{topic}': {source}")]
+    Bus {
+        /// The topic.
+        topic: String,
+        /// The bus's error.
+        #[source]
+        source: bus::BusError,
+    },
+}
+
+/// Runs `$body` with the type alias `$m` set to the wire type whose `TYPE_NAME` is `$name`,
+/// or evaluates `$none` when no wire type has that name.
+#[macro_export]
+macro_rules! with_type {
+    ($name:expr, $m:ident => $body:expr, else $none:expr) => {
+        match $name {
+            "lcsbot::SensorSample" => {
+                type $m = ::msgs::SensorSample;
+                $body
+            }
+            "lcsbot::TileReport" => {
+                type $m = ::msgs::TileReport;
+                $body
+            }
+            "lcsbot::MotorCommand" => {
+                type $m = ::msgs::MotorCommand;
+                $body
+            }
+            "lcsbot::MotorState" => {
+                type $m = ::msgs::MotorState;
+                $body
+            }
+            "lcsbot::TrialEvent" => {
+                type $m = ::msgs::TrialEvent;
+                $body
+            }
+            "lcsbot::LearnerStats" => {
+                type $m = ::msgs::LearnerStats;
+                $body
+            }
+            "lcsbot::ClockTick" => {
+                type $m = ::msgs::ClockTick;
+                $body
+            }
+            "lcsbot::LockstepAck" => {
+                type $m = ::msgs::LockstepAck;
+                $body
+            }
+            "lcsbot::RobotPose" => {
+                type $m = ::msgs::RobotPose;
+                $body
+            }
+            "lcsbot::WorldState" => {
+                type $m = ::msgs::WorldState;
+                $body
+            }
+            "lcsbot::PeerStatus" => {
+                type $m = ::msgs::PeerStatus;
+                $body
+            }
+            _ => $none,
+        }
+    };
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn with_type_knows_every_carried_type() {
+        for (_, ty) in msgs::topics::ALL {
+            let name = with_type!(*ty, M => <M as msgs::Message>::TYPE_NAME, else "none");
+            assert_eq!(name, *ty);
+        }
+        assert_eq!(with_type!("lcsbot::Nope", M => <M as msgs::Message>::TYPE_NAME, else "none"), "none");
+    }
+}

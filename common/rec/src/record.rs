@@ -1,0 +1,227 @@
+//! `lcsbot record GRAPH [--machine M] --out FILE.mcap [--topics ...]`: every topic of a
+//! running graph, as this machine sees it, into an MCAP file (the format: the crate docs).
+//!
+//! The recorder opens a subscriber per topic before it says it is recording (start the graph
+//! after that line, or the first messages are missed), then writes each message as it comes.
+//! It stops on SIGINT/SIGTERM, or once the run has ended (a `RunFinished` trial event) and
+//! the topics have been quiet for [`QUIET_AFTER_END`]; either way the file is finalised (the
+//! summary section and its indexes written, then the file synced), and a count per topic is
+//! returned. A recorder killed outright leaves an MCAP file without its summary; the
+//! `mcap recover` tool reads what the completed chunks hold, and [`crate::recording`]
+//! refuses it.
+use crate::live::{self, AnyMessage, AnySubscriber, TopicInfo};
+use crate::{RecError, RecordingInfo, MESSAGE_ENCODING, METADATA_NAME, SCHEMA_ENCODING};
+use anyhow::Context as _;
+use std::collections::BTreeMap;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// How long the recorder keeps reading after the run's end, once no message comes.
+pub const QUIET_AFTER_END: Duration = Duration::from_millis(300);
+
+/// How long the recorder sleeps when no topic had anything (a poll over every subscriber;
+/// a lockstep graph's queues of 256 take well over a millisecond to fill).
+const IDLE: Duration = Duration::from_micros(500);
+
+/// An MCAP file being written: one channel per topic.
+pub struct McapSink {
+    file: String,
+    writer: mcap::Writer<BufWriter<std::fs::File>>,
+    channels: Vec<u16>,
+}
+
+impl std::fmt::Debug for McapSink {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("McapSink").field("file", &self.file).field("channels", &self.channels.len()).finish()
+    }
+}
+
+impl McapSink {
+    /// Creates `path` with the metadata of `info` and a channel per `(topic, type name)`;
+    /// [`McapSink::write`]'s index is the place in `channels`.
+    pub fn create(
+        path: &Path,
+        info: &RecordingInfo,
+        channels: &[(String, &'static str)],
+    ) -> Result<McapSink, RecError> {
+        let file = path.display().to_string();
+        let mcap_err = |e: mcap::McapError| RecError::Mcap { file: file.clone(), reason: e.to_string() };
+        let f = std::fs::File::create(path).map_err(|source| RecError::Io { file: file.clone(), source })?;
+        let opts = mcap::WriteOptions::new()
+            .compression(None)
+            .profile("")
+            .library(format!("lcsbot {} (mcap-rs)", env!("CARGO_PKG_VERSION")));
+        let mut writer = opts.create(BufWriter::new(f)).map_err(mcap_err)?;
+        let meta: BTreeMap<String, String> = [
+            ("graph", info.graph_text.clone()),
+            ("graph_file", info.graph_file.clone()),
+            ("machine", info.machine.clone()),
+            ("robot", info.robot.clone()),
+            ("protocol_version", msgs::PROTOCOL_VERSION.to_string()),
+            ("lcsbot_version", env!("CARGO_PKG_VERSION").to_string()),
+            ("message_encoding", MESSAGE_ENCODING.to_string()),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        writer
+            .write_metadata(&mcap::records::Metadata { name: METADATA_NAME.into(), metadata: meta })
+            .map_err(mcap_err)?;
+        let mut ids = Vec::with_capacity(channels.len());
+        for (topic, ty) in channels {
+            let desc = format!(
+                "{ty}: postcard of the fixed-size #[repr(C)] struct of lcsbot msgs, protocol version {}",
+                msgs::PROTOCOL_VERSION
+            );
+            let schema = writer.add_schema(ty, SCHEMA_ENCODING, desc.as_bytes()).map_err(mcap_err)?;
+            ids.push(writer.add_channel(schema, topic, MESSAGE_ENCODING, &BTreeMap::new()).map_err(mcap_err)?);
+        }
+        Ok(McapSink { file, writer, channels: ids })
+    }
+
+    /// Writes one message on the channel at `index` (of [`McapSink::create`]'s list),
+    /// received at `log_time_ns`.
+    pub fn write(&mut self, index: usize, m: &dyn AnyMessage, log_time_ns: u64) -> Result<(), RecError> {
+        let data = m
+            .postcard()
+            .map_err(|e| RecError::Mcap { file: self.file.clone(), reason: format!("encoding a message: {e}") })?;
+        let header = mcap::records::MessageHeader {
+            channel_id: self.channels[index],
+            sequence: m.header().seq as u32,
+            log_time: log_time_ns,
+            publish_time: m.header().stamp_ns,
+        };
+        self.writer
+            .write_to_known_channel(&header, &data)
+            .map_err(|e| RecError::Mcap { file: self.file.clone(), reason: e.to_string() })
+    }
+
+    /// Writes the summary section and syncs the file.
+    pub fn finish(mut self) -> Result<(), RecError> {
+        let file = self.file.clone();
+        self.writer.finish().map_err(|e| RecError::Mcap { file: file.clone(), reason: e.to_string() })?;
+        let f = self
+            .writer
+            .into_inner()
+            .into_inner()
+            .map_err(|e| RecError::Io { file: file.clone(), source: e.into_error() })?;
+        f.sync_all().map_err(|source| RecError::Io { file, source })
+    }
+}
+
+/// What to record.
+#[derive(Debug, Clone)]
+pub struct RecordOptions {
+    /// The graph file.
+    pub graph: PathBuf,
+    /// The machine of the graph to record on (default: the graph's first).
+    pub machine: Option<String>,
+    /// The MCAP file to write.
+    pub out: PathBuf,
+    /// Only these topics (default: all).
+    pub topics: Vec<String>,
+}
+
+/// What a recording holds: messages per topic.
+#[derive(Debug, Clone, Default)]
+pub struct RecordSummary {
+    /// Messages written, per topic.
+    pub counts: BTreeMap<String, u64>,
+    /// Whether the run's end was seen (the recorder stopped by itself).
+    pub run_ended: bool,
+}
+
+/// Records until `stop` is set or the run ends; `on_ready` is called once every subscriber is
+/// open (with the topics and the transport of each).
+pub fn record(
+    opts: &RecordOptions,
+    stop: &service::Shutdown,
+    on_ready: impl FnOnce(&[TopicInfo]),
+) -> anyhow::Result<RecordSummary> {
+    let graph_file = opts.graph.display().to_string();
+    let g = graph::Graph::load(&opts.graph)?;
+    let machine = live::machine_of(&g, &graph_file, opts.machine.as_deref())?;
+    let (bus, topics) = live::join(&g, &machine, "recorder", &opts.topics).with_context(|| graph_file.clone())?;
+    let mut subs: Vec<Box<dyn AnySubscriber>> = Vec::with_capacity(topics.len());
+    for t in &topics {
+        subs.push(live::subscribe(&bus, t)?);
+    }
+    let info = RecordingInfo {
+        graph_text: std::fs::read_to_string(&opts.graph).with_context(|| format!("reading {graph_file}"))?,
+        graph_file: graph_file.clone(),
+        machine: machine.clone(),
+        robot: g.graph.robot.clone(),
+    };
+    let chans: Vec<(String, &'static str)> = topics.iter().map(|t| (t.name.clone(), t.type_name)).collect();
+    let mut sink = McapSink::create(&opts.out, &info, &chans)?;
+    on_ready(&topics);
+    let trial = topics.iter().position(|t| t.name == msgs::topics::TRIAL);
+    let mut counts = vec![0u64; topics.len()];
+    let mut ended: Option<Instant> = None;
+    let mut last_msg = Instant::now();
+    let mut result = Ok(());
+    'run: loop {
+        let stopping = stop.requested();
+        let mut any = false;
+        for (i, sub) in subs.iter_mut().enumerate() {
+            // A bounded burst per topic, so one busy topic cannot starve the others' queues.
+            for _ in 0..256 {
+                let m = match sub.try_next() {
+                    Ok(Some(m)) => m,
+                    Ok(None) => break,
+                    Err(e) => {
+                        result = Err(e);
+                        break 'run;
+                    }
+                };
+                any = true;
+                if Some(i) == trial {
+                    let ev: Option<msgs::TrialEvent> = m.postcard().ok().and_then(|b| msgs::decode(&b).ok());
+                    if ev.is_some_and(|e| e.kind() == msgs::TrialEventKind::RunFinished) && ended.is_none() {
+                        tracing::info!("the run has ended; recording what is still in flight");
+                        ended = Some(Instant::now());
+                    }
+                }
+                if let Err(e) = sink.write(i, m.as_ref(), live::unix_ns()) {
+                    result = Err(e);
+                    break 'run;
+                }
+                counts[i] += 1;
+            }
+        }
+        if any {
+            last_msg = Instant::now();
+            continue;
+        }
+        if stopping || ended.is_some_and(|_| last_msg.elapsed() >= QUIET_AFTER_END) {
+            break;
+        }
+        std::thread::sleep(IDLE);
+    }
+    // Finalise whatever happened: a recording cut short by an error is still readable.
+    let fin = sink.finish();
+    result?;
+    fin?;
+    for (t, s) in topics.iter().zip(&subs) {
+        let st = s.stats();
+        if st.gaps + st.decode_errors > 0 {
+            tracing::warn!(topic = %t.name, gaps = st.gaps, decode_errors = st.decode_errors, "messages missed");
+        }
+    }
+    Ok(RecordSummary {
+        counts: topics.iter().map(|t| t.name.clone()).zip(counts).collect(),
+        run_ended: ended.is_some(),
+    })
+}
+
+impl RecordSummary {
+    /// One line per topic: `topic  N`.
+    pub fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
+        let w = self.counts.keys().map(String::len).max().unwrap_or(5);
+        for (t, n) in &self.counts {
+            writeln!(out, "{t:w$}  {n}")?;
+        }
+        out.flush()
+    }
+}
