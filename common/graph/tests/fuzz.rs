@@ -4,6 +4,7 @@
 //! within the text).
 use graph::{Graph, GraphError};
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 const SHIPPED: [&str; 4] = [
     include_str!("../../../launch/graphs/sim.toml"),
@@ -30,7 +31,7 @@ fn check(text: &str) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 1000, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 4000, failure_persistence: None, rng_seed: RngSeed::Fixed(13), ..ProptestConfig::default() })]
 
     #[test]
     fn arbitrary_text(text in "[\\[\\]a-z_.=\" \n0-9{}:,#/-]{0,200}") {

@@ -3,6 +3,7 @@
 //! panic; what is refused is a `ParseError`, what is accepted is a map of the text's size.
 use gridworld::map::Map;
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 fn check(text: &str) {
     // Either answer is fine; a panic is the failure.
@@ -12,7 +13,7 @@ fn check(text: &str) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2000, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 5000, failure_persistence: None, rng_seed: RngSeed::Fixed(13), ..ProptestConfig::default() })]
 
     #[test]
     fn arbitrary_text(text in "[.OFEMKTSD#*a-z: \n0-9=-]{0,160}") {

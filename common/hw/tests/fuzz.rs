@@ -6,6 +6,7 @@
 use hw::frame::{seal, unseal};
 use hw::port::{Line, LineReader, Port};
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 use std::io;
 use std::time::{Duration, Instant};
 
@@ -67,7 +68,7 @@ fn every_parser(line: &[u8]) -> Result<(), TestCaseError> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2000, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 5000, failure_persistence: None, rng_seed: RngSeed::Fixed(13), ..ProptestConfig::default() })]
 
     #[test]
     fn arbitrary_lines(line in proptest::collection::vec(any::<u8>(), 0..120)) {

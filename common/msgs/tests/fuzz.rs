@@ -4,6 +4,7 @@
 //! the type's own checks and encodes back to a message that decodes to itself.
 use msgs::*;
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 
 /// Decodes `bytes` as `M` and checks what the decoder answered.
 fn check<M: Message + PartialEq>(bytes: &[u8]) -> Result<(), TestCaseError> {
@@ -56,7 +57,7 @@ fn seeds() -> Vec<Vec<u8>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 2000, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 10_000, failure_persistence: None, rng_seed: RngSeed::Fixed(13), ..ProptestConfig::default() })]
 
     #[test]
     fn arbitrary_bytes(bytes in proptest::collection::vec(any::<u8>(), 0..96)) {
