@@ -2,8 +2,9 @@
 //! short lockstep run to MCAP; the sensors and tile reports of that recording, replayed into
 //! a fresh learner with the same seed, give the same motor commands, trial events, statistics
 //! and trial log; a truncated recording is refused naming the file; `lcsbot topic list | echo
-//! | hz` read a running graph over iceoryx2 on its machine and over zenoh from the other
-//! machine of the remote-learner graph.
+//! | hz` and the recorder read a running graph over iceoryx2 on its machine and over zenoh
+//! from the other machine of the remote-learner graph. The replay at the recorded pace (50x)
+//! gives the same trials too.
 use msgs::{LearnerStats, MotorCommand, TrialEvent};
 use rec::recording::Recording;
 use std::path::{Path, PathBuf};
@@ -31,12 +32,17 @@ fn start_recorder(graph: &Path, out: &Path, extra: &[&str]) -> Watched {
 
 /// A replay graph: the recording's sensors and tile reports into a fresh learner.
 fn replay_graph(dir: &Path, prefix: &str, recording: &Path) -> PathBuf {
+    replay_graph_clocked(dir, prefix, recording, "clock = \"lockstep\"")
+}
+
+/// [`replay_graph`] with another `clock = ...` line (and `speed = ...`).
+fn replay_graph_clocked(dir: &Path, prefix: &str, recording: &Path, clock: &str) -> PathBuf {
     let r = recording.display();
     let text = format!(
         r#"[graph]
 name = "replay"
 robot = "r1"
-clock = "lockstep"
+{clock}
 seed = 0
 iceoryx2_prefix = "{prefix}"
 
@@ -70,7 +76,7 @@ name = "learner"
 kind = "learner"
 "#
     );
-    let p = dir.join("replay.toml");
+    let p = dir.join(format!("{prefix}replay.toml"));
     std::fs::write(&p, text).expect("write the replay graph");
     p
 }
@@ -141,7 +147,19 @@ fn a_replayed_recording_gives_a_fresh_learner_the_same_decisions() {
     assert_eq!(ta.len(), TRIALS + 1);
     assert_eq!(ta, tb, "trial logs differ");
     assert_eq!(lockstep_skips(&replay_dir), Some(0), "the replay waited out a lockstep timeout");
-    for p in ["lcsbot_tr1_", "lcsbot_tr2_"] {
+
+    // At the recorded pace, 50 times faster: the same trials, and no sooner than the pace
+    // allows (a lower bound only: the machine may be slower).
+    let sg = replay_graph_clocked(&s.0, "lcsbot_tr7_", &file, "clock = \"speed\"\nspeed = 50.0");
+    let paced_dir = s.0.join("paced");
+    let t0 = std::time::Instant::now();
+    let out3 = run_lcsbot(&["run", sg.to_str().unwrap(), "--out", paced_dir.to_str().unwrap()], LIMIT);
+    let wall = t0.elapsed().as_secs_f64();
+    assert!(out3.status.success(), "paced replay failed\n{}", text(&out3));
+    let span_s = (samples.last().unwrap().header.stamp_ns - samples[0].header.stamp_ns) as f64 * 1e-9;
+    assert!(wall >= span_s / 50.0, "{wall} s for {span_s} s of recording at 50x");
+    assert_eq!(csv_rows(&paced_dir.join("trials.csv")), ta, "the paced replay's trial log differs");
+    for p in ["lcsbot_tr1_", "lcsbot_tr2_", "lcsbot_tr7_"] {
         assert!(shm_files(p).is_empty(), "stale shared memory: {:?}", shm_files(p));
     }
 }
@@ -270,6 +288,19 @@ fn topic_tools_read_a_running_graph_over_zenoh_from_the_other_machine() {
     let list = topic(&["list", gs, "--machine", "learner-pc", "--wait", "1"]);
     assert!(list.lines().any(|l| l.starts_with("sensors ") && l.contains(" zenoh ")), "{list}");
     check_tools(gs, "learner-pc");
+    // The recorder on the learner's machine records over zenoh too.
+    let file = s.0.join("learner-pc.mcap");
+    let rec = start_recorder(&g, &file, &["--machine", "learner-pc", "--topics", "sensors", "trial"]);
+    let w = topic(&["echo", gs, "sensors", "--machine", "learner-pc", "--count", "20"]);
+    assert_eq!(w.lines().count(), 20, "{w}");
+    signal(rec.id(), libc::SIGINT);
+    let out = rec.finish(Duration::from_secs(60), "recorder on learner-pc");
+    assert!(out.status.success(), "{}", text(&out));
+    let r = Recording::open(&file).expect("the zenoh recording opens");
+    assert_eq!(r.metadata()["machine"], "learner-pc");
+    // (Not necessarily all 20 the echo saw: zenoh declares a subscriber to its peers
+    // asynchronously.)
+    assert!(!r.messages::<msgs::SensorSample>("sensors").unwrap().is_empty(), "{}", text(&out));
     for w in [&mut learner, &mut robot] {
         signal(w.id(), libc::SIGINT);
     }
