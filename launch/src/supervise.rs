@@ -116,6 +116,12 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
         PathBuf::from("runs").join(format!("{}-{machine}-{secs}", g.graph.name))
     });
     std::fs::create_dir_all(&run_dir).with_context(|| format!("creating run folder {}", run_dir.display()))?;
+    // The learner's finished run, from which the run folder is written at the end: never a
+    // previous run's.
+    let finished = run_dir.join(lab::arena_exp::FinishedRun::FILE);
+    if finished.is_file() {
+        std::fs::remove_file(&finished).with_context(|| format!("removing {}", finished.display()))?;
+    }
     let graph_copy = run_dir.join("graph.toml");
     std::fs::write(&graph_copy, &text).with_context(|| format!("writing {}", graph_copy.display()))?;
     // The tile monitor's calibration lives beside its graph: it goes with the copy (and so
@@ -226,6 +232,12 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
         if n > 0 {
             eprintln!("lcsbot: removed {n} shared-memory file(s) of prefix {prefix}");
         }
+    }
+    // The learner (which does not depend on the lab) leaves its finished run; the run folder
+    // with its plots and summary is written here.
+    if code == 0 && finished.is_file() {
+        lab::arena_exp::write_finished_run(&run_dir)
+            .with_context(|| format!("writing the run folder {}", run_dir.display()))?;
     }
     let summary = run_dir.join("summary.md");
     if code == 0 {

@@ -97,15 +97,6 @@ pub const PRESETS: &[&str] = &[
     "qlearn-grid-9-two",
 ];
 
-fn first_middle_last(n: usize) -> Vec<u32> {
-    if n == 0 {
-        return Vec::new();
-    }
-    let mut v = vec![0, (n / 2) as u32, (n - 1) as u32];
-    v.dedup();
-    v
-}
-
 /// The experiment of experiments.md's arena table by name (see [`PRESETS`]).
 pub fn preset(name: &str) -> Option<RigExperiment> {
     let base = |task, system, trials: usize| RigExperiment {
@@ -113,7 +104,7 @@ pub fn preset(name: &str) -> Option<RigExperiment> {
         system,
         trials,
         teleport_home: false,
-        capture: first_middle_last(trials),
+        capture: crate::keys::first_middle_last(trials),
         tcs: TcsConfig::default(),
         xtcs: XtcsConfig::default(),
         qlearn: QConfig::default(),
@@ -183,6 +174,28 @@ pub struct RunResult {
     /// The computed optimal band of time to goal, s (one-objective geometry; see
     /// [`crate::optimal`]).
     pub optimal_band_s: [f64; 2],
+}
+
+/// A run of a process graph as its learner finished it: what the run folder is written from
+/// (`lcsbot run` writes the folder, with the plots, from the learner's `run.json`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FinishedRun {
+    /// The experiment's name (`[run] experiment`).
+    pub experiment: String,
+    /// The experiment with every override of `[run]` applied.
+    pub cfg: RigExperiment,
+    /// The run.
+    pub result: RunResult,
+    /// Wall time of the run, s.
+    pub wall_s: f64,
+    /// In lockstep, the rounds that went on without every answer (0: the trials are the ones
+    /// the in-process run gives); `None` outside lockstep.
+    pub lockstep_skips: Option<u64>,
+}
+
+impl FinishedRun {
+    /// The file in the run folder that holds it.
+    pub const FILE: &'static str = "run.json";
 }
 
 /// Why an experiment could not run.

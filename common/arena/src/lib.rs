@@ -44,6 +44,7 @@
 //! - [`rig`]: [`Rig`], everything in one deterministic loop; [`TrialRecord`], [`TrialLog`],
 //!   [`Trajectory`]; the message-order contract.
 //! - [`experiment`]: [`RigExperiment`] config, presets, [`run`] → [`RunResult`].
+//! - [`keys`]: `KEY=VALUE` overrides of an experiment (the lab's `--set`, a graph's `[run]`).
 //! - [`optimal`]: the optimal band of time to goal.
 //! - [`svg`]: [`pen_svg`], the pen with the robot's paths.
 //! - [`rng`]: seeded per-component streams.
@@ -53,6 +54,7 @@ pub mod agent;
 pub mod calib;
 pub mod experiment;
 pub mod geom;
+pub mod keys;
 pub mod lcs_agent;
 pub mod learner;
 pub mod monitor;
@@ -67,7 +69,7 @@ pub mod world;
 
 pub use agent::{AgentError, AgentStats, CycleAgent, Offer, QConfig, QLearner};
 pub use calib::{Calibration, CalibrationError};
-pub use experiment::{build_rig, preset, run, ExperimentError, RigExperiment, RunResult, System, PRESETS};
+pub use experiment::{build_rig, preset, run, ExperimentError, FinishedRun, RigExperiment, RunResult, System, PRESETS};
 pub use lcs_agent::LcsAgent;
 pub use learner::{Learner, LearnerError, ProtocolConfig, WanderConfig};
 pub use monitor::{latency_bounds, MonitorConfig, TileMonitorSim};

@@ -17,7 +17,7 @@
 //!
 //! # Layout
 //! - [`keys`]: `--set` overrides (the lcs parameter names of the system, plus experiment
-//!   keys and dotted paths into the rig configuration).
+//!   keys and dotted paths into the rig configuration), re-exported from `arena::keys`.
 //! - [`metrics`]: the series (all, explore, exploit), the figures of a window of trials,
 //!   curves averaged over runs.
 //! - [`folder`]: [`write_run_folder`], the run folder of an arena experiment.
@@ -30,13 +30,14 @@
 
 pub mod compare;
 pub mod folder;
-pub mod keys;
 pub mod metrics;
 pub mod report;
 pub mod sensitivity;
 
+pub use arena::keys;
+pub use arena::FinishedRun;
 pub use compare::{comparisons, CompareExperiment};
-pub use folder::{summary_markdown, write_run_folder};
+pub use folder::{summary_markdown, write_finished_run, write_run_folder};
 pub use report::{render, report_section, report_section_from_summaries, report_sections};
 pub use sensitivity::SensitivityExperiment;
 
@@ -81,7 +82,7 @@ impl ArenaExperiment {
     pub fn configured(&self, overrides: &[Override]) -> Result<RigExperiment, LabError> {
         let mut cfg = self.cfg.clone();
         for o in &crate::experiment::params_first(overrides) {
-            keys::apply(&self.name, &mut cfg, o)?;
+            keys::apply(&self.name, &mut cfg, &o.key, &o.value)?;
         }
         Ok(cfg)
     }

@@ -52,6 +52,17 @@ pub enum LabError {
     Other(String),
 }
 
+impl From<arena::keys::KeyError> for LabError {
+    fn from(e: arena::keys::KeyError) -> Self {
+        use arena::keys::KeyError as K;
+        match e {
+            K::UnknownKey { experiment, key, valid } => LabError::UnknownKey { experiment, key, valid },
+            K::BadValue { key, value, reason } => LabError::BadValue { key, value, reason },
+            K::BadOverride(s) => LabError::BadOverride(s),
+        }
+    }
+}
+
 /// One `--set KEY=VALUE` override, key lower-cased.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Override {
@@ -71,12 +82,8 @@ pub fn params_first(overrides: &[Override]) -> Vec<Override> {
 impl std::str::FromStr for Override {
     type Err = LabError;
     fn from_str(s: &str) -> Result<Self, LabError> {
-        let (k, v) = s.split_once('=').ok_or_else(|| LabError::BadOverride(s.to_string()))?;
-        let (k, v) = (k.trim(), v.trim());
-        if k.is_empty() || v.is_empty() {
-            return Err(LabError::BadOverride(s.to_string()));
-        }
-        Ok(Override { key: k.to_ascii_lowercase(), value: v.to_string() })
+        let (key, value) = arena::keys::parse_assignment(s)?;
+        Ok(Override { key, value })
     }
 }
 

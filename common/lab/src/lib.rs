@@ -17,7 +17,7 @@
 //! - [`curves`]: trailing-window means, averaging over runs.
 //! - [`runner`]: seeded jobs over all cores, results in seed order.
 //! - [`plot`]: SVG line plots with bands and optimum lines; heat-maps.
-//! - [`out`]: atomic file writes and CSV.
+//! - [`out`]: atomic file writes, CSV, the run-folder writer (re-exported from `runfolder`).
 //! - [`grid`]: the grid-world experiments (ZCS and XCS on gridworlds.md), by name.
 //! - [`arena_exp`]: the robot-arena experiments (TCS, X-TCS, Q-learning in the simulated pen), by name.
 //! - [`report`]: `docs/reproduction.md`: every experiment run and tabulated, by sections (the
@@ -28,11 +28,14 @@ pub mod arena_exp;
 pub mod curves;
 pub mod experiment;
 pub mod grid;
-pub mod out;
 pub mod plot;
 pub mod report;
 pub mod runner;
 pub mod stats;
 pub mod sweep;
+
+/// Atomic file writes, CSV and the run-folder writer (the `lcsbot-runfolder` crate, which the
+/// runtime uses without the lab).
+pub use runfolder as out;
 
 pub use experiment::{Experiment, LabError, Override, RunOptions, RunReport};

@@ -48,6 +48,12 @@ pub struct LockstepAck {
 }
 
 impl LockstepAck {
+    /// `participant`'s answer to `tick`, stamped `stamp_ns`, vouching for the messages below
+    /// `covers` on its data topic (the padding zero).
+    pub const fn new(participant: u32, tick: u64, stamp_ns: u64, covers: u64) -> Self {
+        Self { header: Header::new(0, stamp_ns), participant, _pad: 0, tick, covers }
+    }
+
     fn check(&self) -> Result<(), DecodeError> {
         Ok(())
     }

@@ -33,9 +33,10 @@
 //! `tick = READY` (a learner about to calibrate: [`READY_TO_CALIBRATE`]) until it hears from
 //! the arena; the arena starts once every participant of its graph is ready.
 
-use crate::Context;
+use crate::{Context, Shutdown};
 use anyhow::{bail, Context as _, Result};
 use arena::experiment::RigExperiment;
+use msgs::{ClockTick, LockstepAck};
 use serde::Deserialize;
 use std::time::Duration;
 
@@ -51,6 +52,32 @@ pub const READY_TO_CALIBRATE: u64 = u64::MAX - 1;
 /// Whether an acknowledgement's `tick` is a start-up announcement rather than an answer.
 pub fn is_ready(tick: u64) -> bool {
     tick >= READY_TO_CALIBRATE
+}
+
+/// Start-up of a participant: repeats its announcement `tick` ([`READY`] or
+/// [`READY_TO_CALIBRATE`]) on `acks`, waiting 50 ms on `clock` after each, until the arena's
+/// first tick arrives (returned, for the caller to handle as its first), `done` says to stop
+/// waiting (it is asked after every wait; the learner's first sample may come first), or a
+/// stop is requested (then `None`).
+///
+/// The caller keeps `clock` open and drained afterwards: dropping a subscriber while its
+/// publisher runs was measured to slow the publisher's other deliveries by milliseconds.
+pub fn announce<F: bus::Flavour>(
+    acks: &mut bus::Publisher<LockstepAck, F>,
+    clock: &mut bus::Subscriber<ClockTick, F>,
+    (participant, tick): (u32, u64),
+    stop: &Shutdown,
+    mut done: impl FnMut() -> Result<bool>,
+) -> Result<Option<ClockTick>> {
+    while !stop.requested() {
+        acks.send(&LockstepAck::new(participant, tick, 0, 0))?;
+        let first = crate::recv(clock, Duration::from_millis(50))?;
+        let done = done()?;
+        if first.is_some() || done {
+            return Ok(first);
+        }
+    }
+    Ok(None)
 }
 
 /// The graph's `[run]` section: which experiment the rig runs.
@@ -84,6 +111,43 @@ impl Default for RunSection {
     }
 }
 
+impl RunSection {
+    /// The experiment of `experiment` with `trials`, `teleport_home` and `set` applied, as
+    /// `lcsbot lab run --set` applies them, so a graph and the lab configure an experiment
+    /// identically: a named parameter set (`set = ["params=..."]`) first, then `trials` and
+    /// `teleport_home` (typed values, set directly), then the rest of `set` in order.
+    pub fn experiment_config(&self) -> Result<RigExperiment> {
+        let name = &self.experiment;
+        let mut cfg = arena::preset(name).with_context(|| {
+            format!(
+                "[run] experiment: unknown arena experiment '{name}' (valid: {})",
+                arena::experiment::PRESETS.join(", ")
+            )
+        })?;
+        let sets = self
+            .set
+            .iter()
+            .map(|s| arena::keys::parse_assignment(s))
+            .collect::<Result<Vec<_>, _>>()
+            .context("[run] set")?;
+        let (named, rest): (Vec<_>, Vec<_>) = sets.iter().partition(|(k, _)| k == "params");
+        let apply = |cfg: &mut RigExperiment, (k, v): &(String, String)| arena::keys::apply(name, cfg, k, v);
+        for kv in named {
+            apply(&mut cfg, kv).context("[run]")?;
+        }
+        if let Some(n) = self.trials {
+            arena::keys::set_trials(&mut cfg, n).context("[run] trials")?;
+        }
+        if let Some(t) = self.teleport_home {
+            cfg.teleport_home = t;
+        }
+        for kv in rest {
+            apply(&mut cfg, kv).context("[run]")?;
+        }
+        Ok(cfg)
+    }
+}
+
 /// Everything a simulated service needs to know about the run.
 #[derive(Debug, Clone)]
 pub struct RunSpec {
@@ -109,26 +173,7 @@ impl RunSpec {
     /// Reads `[run]` and the clock settings of the graph.
     pub fn load(ctx: &Context) -> Result<RunSpec> {
         let section: RunSection = ctx.run_params()?;
-        let exp = lab::arena_exp::ArenaExperiment::new(&section.experiment).with_context(|| {
-            format!(
-                "[run] experiment: unknown arena experiment '{}' (valid: {})",
-                section.experiment,
-                arena::experiment::PRESETS.join(", ")
-            )
-        })?;
-        // `trials`, `teleport_home` and `set` are the overrides of `lcsbot lab run --set`, in
-        // that order, so a graph and the lab configure an experiment identically.
-        let mut overrides = Vec::new();
-        if let Some(n) = section.trials {
-            overrides.push(lab::Override { key: "trials".into(), value: n.to_string() });
-        }
-        if let Some(t) = section.teleport_home {
-            overrides.push(lab::Override { key: "teleport_home".into(), value: t.to_string() });
-        }
-        for s in &section.set {
-            overrides.push(s.parse::<lab::Override>().context("[run] set")?);
-        }
-        let cfg = exp.configured(&overrides).context("[run]")?;
+        let cfg = section.experiment_config()?;
         let dt_ns = cfg.sim.physics.dt_ns;
         let period = cfg.sim.sensors.period_ns;
         if dt_ns == 0 || period == 0 || period % dt_ns != 0 {

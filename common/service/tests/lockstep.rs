@@ -169,7 +169,7 @@ impl Round {
     }
 
     fn ack(&self, name: &str, tick: u64, covers: u64) -> LockstepAck {
-        LockstepAck { header: Header::new(0, 0), participant: self.id(name), _pad: 0, tick, covers }
+        LockstepAck::new(self.id(name), tick, 0, covers)
     }
 
     fn fail(&self, what: &str) -> ! {

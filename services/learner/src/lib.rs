@@ -12,17 +12,19 @@
 //! atomically (population, RNG state, calibration, the trial records so far, the next trial);
 //! `--resume` continues from it: the trial in flight when the learner died is abandoned (a
 //! `TrialEvent` of kind `Abandoned`), the robot wanders home, and the run goes on. When the
-//! last trial is done it writes the run folder (per-trial CSV, plots, `summary.json`, as
-//! `lcsbot lab run` does) and exits.
+//! last trial is done it writes the run ([`arena::FinishedRun`], `run.json`) and exits;
+//! `lcsbot run` then writes the run folder from it (per-trial CSV, plots, `summary.json`, as
+//! `lcsbot lab run` does), so this service does not depend on the lab and its plotting.
 
 use anyhow::{bail, Context as _, Result};
 use arena::rig::{TrialLog, TrialRecord};
+use arena::FinishedRun;
 use msgs::{
     topics, ClockTick, Header, LearnerStats, LockstepAck, MotorCommand, SensorSample, TileReport, TrialEvent,
     TrialEventKind,
 };
 use serde::{Deserialize, Serialize};
-use service::lockstep::{is_ready, participant_id, process_of_kind, RunSpec, READY, READY_TO_CALIBRATE};
+use service::lockstep::{announce, is_ready, participant_id, process_of_kind, RunSpec, READY, READY_TO_CALIBRATE};
 use service::{Context, Shutdown};
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -51,7 +53,7 @@ pub struct Checkpoint {
 pub fn write_checkpoint(dir: &Path, c: &Checkpoint) -> Result<()> {
     let body = serde_json::to_string(c).context("encoding the checkpoint")?;
     let text = format!("{MAGIC}\nfnv1a64 {:016x}\n{body}", lcs::persist::fnv1a64(body.as_bytes()));
-    lab::out::write_durable(&dir.join(CHECKPOINT), text.as_bytes())?;
+    runfolder::write_durable(&dir.join(CHECKPOINT), text.as_bytes())?;
     Ok(())
 }
 
@@ -80,204 +82,55 @@ pub fn read_checkpoint(dir: &Path) -> Result<Checkpoint> {
     serde_json::from_str(body).with_context(|| format!("{}: decoding", path.display()))
 }
 
-/// Runs the learner until its trials are done (then writes the run folder) or a stop.
+/// Runs the learner until its trials are done (then leaves the run in `run.json`) or a stop.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
-    // One thread: the single-thread iceoryx2 port flavour (no lock per call).
-    let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
-    let name = spec.section.experiment.clone();
-    let mut log = TrialLog::new();
-    // Trials completed before a restart (from the checkpoint); `log` holds the ones since.
-    let mut earlier: Vec<TrialRecord> = Vec::new();
-    let mut learner = if ctx.resume && ctx.run_dir.join(CHECKPOINT).is_file() {
-        let c = read_checkpoint(&ctx.run_dir)?;
-        info!(next_trial = c.next_trial, done = c.records.len(), "resuming from the checkpoint");
-        earlier = c.records;
-        let mut l = arena::experiment::build_learner(&spec.cfg, spec.seed)?;
-        l.restore(c.next_trial, c.calibration, c.agent.as_bytes())?;
-        l
-    } else {
-        arena::experiment::build_learner(&spec.cfg, spec.seed)?
-    };
-    // On another machine than the motor driver, this process's zenoh liveliness token tells
-    // the robot side (its bridge, and from it the motor driver) that the learner is there.
-    let here = ctx.graph.machine_of(&ctx.process);
-    let remote = ctx
-        .graph
-        .processes
-        .iter()
-        .any(|p| p.kind == graph::ProcessKind::MotorDriver && ctx.graph.machine_of(p) != here);
-    let _alive = if remote { Some(ctx.bus.liveliness().context("declaring the learner's liveliness")?) } else { None };
-    let mut samples = local.subscriber::<SensorSample>(topics::SENSORS)?;
-    let mut tiles = local.subscriber::<TileReport>(topics::TILE)?;
-    let mut clock = local.subscriber::<ClockTick>(topics::CLOCK)?;
-    let mut cmds = local.publisher::<MotorCommand>(topics::MOTOR_CMD)?;
-    let mut events = local.publisher::<TrialEvent>(topics::TRIAL)?;
-    let mut stats = local.publisher::<LearnerStats>(topics::LEARNER_STATS)?;
-    let mut ack_pub = local.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
-    let me = participant_id(ctx, ctx.name());
-    let tile_monitor = process_of_kind(ctx, graph::ProcessKind::TileMonitor);
-    let monitor = tile_monitor.map(|(_, id)| id);
-    // The tile monitor's acknowledgements (it may run on another machine).
-    let mut acks = match tile_monitor {
-        Some((name, _)) => Some(local.subscriber::<LockstepAck>(&topics::ack(name))?),
-        None => None,
-    };
-    if ctx.resume {
-        // The trial in flight when we died is not counted.
-        let t = learner.trial_index() as u32;
-        events.send(&TrialEvent {
-            header: Header::new(0, 0),
-            trial: t,
-            kind: TrialEventKind::Abandoned as u8,
-            ..Default::default()
-        })?;
-    }
-    // Without a calibration to resume, the learner calibrates first and asks for the robot
-    // to be next to the lamp.
-    let ready = if learner.calibration().is_some() { READY } else { READY_TO_CALIBRATE };
-    // The arena's first tick, or the first sample if it comes first (a graph that does not
-    // bridge the clock to this machine): that sample is kept, it is the first to answer.
-    let mut heard = false;
-    let mut first_sample: Option<SensorSample> = None;
-    while !heard && first_sample.is_none() && !stop.requested() {
-        ack_pub.send(&LockstepAck { header: Header::new(0, 0), participant: me, _pad: 0, tick: ready, covers: 0 })?;
-        heard = service::recv(&mut clock, Duration::from_millis(50))?.is_some();
-        first_sample = samples.try_recv()?;
-    }
-    // Keep the handshake subscriber alive and drained: dropping a subscriber while its
-    // publisher runs was measured to slow the publisher's other deliveries by milliseconds.
-    let group_ns = spec.period_ticks * spec.dt_ns;
-    let trials = spec.cfg.trials;
-    let every = spec.section.checkpoint_every;
-    let mut monitor_acked: u64 = 0;
-    // The monitor's reports covered by its latest acknowledgement, and those seen (sequence
-    // numbers, so counts from 0).
-    let mut monitor_covers: u64 = 0;
-    let mut tiles_seen: u64 = 0;
-    let mut out_events = Vec::with_capacity(4);
+    let (mut learner, earlier) = start(ctx, &spec)?;
+    let _alive = declare_liveliness(ctx)?;
+    // One thread: the single-thread iceoryx2 port flavour (no lock per call).
+    let mut ports = Ports::open(ctx, &ctx.bus.local())?;
+    let mut book = Book { earlier, log: TrialLog::new() };
+    let mut first_sample = ports.announce(ctx, &learner, stop)?;
+    let mut round = Round::default();
     let wall0 = Instant::now();
-    let mut last_t = 0u64;
-    let mut checkpoints = true;
-    let mut finished_event: Option<TrialEvent> = None;
+    let mut checkpoints = spec.section.checkpoint_every > 0;
     let mut span = info_span!("trial", n = learner.trial_index()).entered();
-    // Rounds that went on without an answer: the arena's count (on its clock ticks) and the
-    // waits for the tile monitor that timed out here.
-    let (mut arena_skips, mut own_skips) = (0u64, 0u64);
     while !stop.requested() {
-        while let Some(c) = clock.try_recv()? {
-            arena_skips = arena_skips.max(c.skips);
-        }
+        round.note_clock(&mut ports.clock)?;
         let s = match first_sample.take() {
             Some(s) => s,
-            None => match service::recv(&mut samples, Duration::from_millis(200))? {
+            None => match service::recv(&mut ports.samples, Duration::from_millis(200))? {
                 Some(s) => s,
                 None => continue,
             },
         };
         let t = s.header.stamp_ns;
-        last_t = t;
-        let tick = t / group_ns.max(1);
-        // Every tile report stamped at or before t is out once the monitor has acked tick t,
-        // and it is in once every report the ack covers has arrived: the ack may overtake them
-        // on its own topic (a bridge forwards each topic on its own), so arrival order across
-        // the two topics does not matter.
-        take_tiles(&mut tiles, &mut learner, &mut tiles_seen)?;
-        if let (Some(m), Some(acks)) = (monitor, acks.as_mut()) {
-            let deadline = Instant::now() + spec.timeout;
-            while (monitor_acked < tick || tiles_seen < monitor_covers)
-                && Instant::now() < deadline
-                && !stop.requested()
-            {
-                if monitor_acked < tick {
-                    if let Some(a) = service::recv(acks, Duration::from_millis(20))? {
-                        if a.participant == m && !is_ready(a.tick) && a.tick >= monitor_acked {
-                            monitor_acked = a.tick;
-                            monitor_covers = monitor_covers.max(a.covers);
-                        }
-                    }
-                } else if let Some(r) = service::recv(&mut tiles, Duration::from_millis(20))? {
-                    // The ack is in; wait on the reports it covers.
-                    tiles_seen = tiles_seen.max(r.header.seq + 1);
-                    learner.on_tile_report(&r);
-                }
-                take_tiles(&mut tiles, &mut learner, &mut tiles_seen)?;
-            }
-            if monitor_acked < tick || tiles_seen < monitor_covers {
-                own_skips += 1;
-            }
-            if monitor_acked < tick {
-                warn!(tick, "tile monitor did not acknowledge in time; going on with the reports at hand");
-            } else if tiles_seen < monitor_covers {
-                warn!(
-                    tick,
-                    seen = tiles_seen,
-                    covered = monitor_covers,
-                    "tile reports the monitor acknowledged did not arrive in time"
-                );
-            }
-        }
-        out_events.clear();
+        round.last_t = t;
+        let tick = t / (spec.period_ticks * spec.dt_ns).max(1);
+        round.wait_for_monitor(&mut ports, &mut learner, tick, spec.timeout, stop)?;
+        let mut out_events = Vec::with_capacity(4);
         let cmd = learner.on_sample(&s, &mut out_events)?;
-        cmds.send(&cmd)?;
+        ports.cmds.send(&cmd)?;
         for e in &out_events {
-            events.send(e)?;
+            ports.events.send(e)?;
             if e.kind() == TrialEventKind::RunFinished {
-                finished_event = Some(*e);
+                round.finished_event = Some(*e);
             }
-            let done = log.push(e).cloned();
-            if let Some(r) = &done {
-                let recent: Vec<&TrialRecord> = earlier.iter().chain(log.records()).collect();
-                let w = recent.len().min(20);
-                let succ = recent[recent.len() - w..].iter().filter(|r| r.success).count();
-                info!(
-                    "trial {}/{} {} energy {:.2}: {}, {} actions; success over the last {w}: {:.0}%",
-                    r.trial + 1,
-                    trials,
-                    if r.explore { "explore" } else { "exploit" },
-                    r.energy,
-                    r.outcome(spec.cfg.protocol.timeout_s),
-                    r.actions,
-                    100.0 * succ as f64 / w.max(1) as f64
-                );
+            if let Some(r) = book.log.push(e).cloned() {
+                book.report(&r, &spec);
             }
             match e.kind() {
                 // A checkpoint right after calibration, so a learner restarted before the
                 // first checkpointed trial keeps the calibration (it could not calibrate
                 // again: the robot is no longer next to the lamp).
-                TrialEventKind::Calibrated if checkpoints && every > 0 => {
-                    if let Ok(bytes) = learner.save_agent() {
-                        let c = Checkpoint {
-                            next_trial: learner.trial_index(),
-                            calibration: learner.calibration().copied(),
-                            records: all_records(&earlier, &log),
-                            agent: String::from_utf8(bytes).context("agent state is not text")?,
-                            stamp_ns: t,
-                        };
-                        write_checkpoint(&ctx.run_dir, &c)?;
-                    }
+                TrialEventKind::Calibrated if checkpoints => {
+                    checkpoints = save_checkpoint(ctx, &learner, &book, learner.trial_index(), t)?;
                 }
                 TrialEventKind::Home => {
-                    stats.send(&learner.stats_msg(t))?;
+                    ports.stats.send(&learner.stats_msg(t))?;
                     let next = learner.trial_index();
-                    if every > 0 && next.is_multiple_of(every) && checkpoints {
-                        match learner.save_agent() {
-                            Ok(bytes) => {
-                                let agent = String::from_utf8(bytes).context("agent state is not text")?;
-                                let c = Checkpoint {
-                                    next_trial: next,
-                                    calibration: learner.calibration().copied(),
-                                    records: all_records(&earlier, &log),
-                                    agent,
-                                    stamp_ns: t,
-                                };
-                                write_checkpoint(&ctx.run_dir, &c)?;
-                            }
-                            Err(e) => {
-                                warn!("no checkpoints for this run: {e}");
-                                checkpoints = false;
-                            }
-                        }
+                    if checkpoints && next.is_multiple_of(spec.section.checkpoint_every) {
+                        checkpoints = save_checkpoint(ctx, &learner, &book, next, t)?;
                     }
                     drop(span);
                     span = info_span!("trial", n = next).entered();
@@ -285,30 +138,254 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                 _ => {}
             }
         }
-        ack_pub.send(&LockstepAck {
-            header: Header::new(0, t),
-            participant: me,
-            _pad: 0,
-            tick,
-            covers: events.next_seq(),
-        })?;
+        ports.ack.send(&LockstepAck::new(ports.me, tick, t, ports.events.next_seq()))?;
         if learner.finished() {
             break;
         }
     }
     drop(span);
     if !learner.finished() {
-        info!(trials_done = earlier.len() + log.records().len(), "learner stopped before the end of the run");
+        info!(trials_done = book.all().len(), "learner stopped before the end of the run");
         return Ok(());
     }
-    let wall_s = wall0.elapsed().as_secs_f64();
+    finish(ctx, &spec, &learner, &book, &mut ports, round, wall0.elapsed().as_secs_f64())
+}
+
+/// The learner of the run: resumed from the checkpoint (with the trials done before it) on
+/// `--resume` when there is one, else fresh.
+fn start(ctx: &Context, spec: &RunSpec) -> Result<(arena::Learner, Vec<TrialRecord>)> {
+    let mut learner = arena::experiment::build_learner(&spec.cfg, spec.seed)?;
+    if !(ctx.resume && ctx.run_dir.join(CHECKPOINT).is_file()) {
+        return Ok((learner, Vec::new()));
+    }
+    let c = read_checkpoint(&ctx.run_dir)?;
+    info!(next_trial = c.next_trial, done = c.records.len(), "resuming from the checkpoint");
+    learner.restore(c.next_trial, c.calibration, c.agent.as_bytes())?;
+    Ok((learner, c.records))
+}
+
+/// On another machine than the motor driver, this process's zenoh liveliness token tells the
+/// robot side (its bridge, and from it the motor driver) that the learner is there.
+fn declare_liveliness(ctx: &Context) -> Result<Option<bus::Liveliness>> {
+    let here = ctx.graph.machine_of(&ctx.process);
+    let remote = ctx
+        .graph
+        .processes
+        .iter()
+        .any(|p| p.kind == graph::ProcessKind::MotorDriver && ctx.graph.machine_of(p) != here);
+    if !remote {
+        return Ok(None);
+    }
+    Ok(Some(ctx.bus.liveliness().context("declaring the learner's liveliness")?))
+}
+
+/// The learner's ports.
+struct Ports {
+    samples: bus::Subscriber<SensorSample, bus::Local>,
+    tiles: bus::Subscriber<TileReport, bus::Local>,
+    clock: bus::Subscriber<ClockTick, bus::Local>,
+    cmds: bus::Publisher<MotorCommand, bus::Local>,
+    events: bus::Publisher<TrialEvent, bus::Local>,
+    stats: bus::Publisher<LearnerStats, bus::Local>,
+    ack: bus::Publisher<LockstepAck, bus::Local>,
+    me: u32,
+    /// The tile monitor's participant id and its acknowledgements (it may run on another
+    /// machine).
+    monitor: Option<(u32, bus::Subscriber<LockstepAck, bus::Local>)>,
+}
+
+impl Ports {
+    fn open(ctx: &Context, local: &bus::LocalBus) -> Result<Ports> {
+        let samples = local.subscriber(topics::SENSORS)?;
+        let tiles = local.subscriber(topics::TILE)?;
+        let clock = local.subscriber(topics::CLOCK)?;
+        let cmds = local.publisher(topics::MOTOR_CMD)?;
+        let events = local.publisher(topics::TRIAL)?;
+        let stats = local.publisher(topics::LEARNER_STATS)?;
+        let ack = local.publisher(&topics::ack(ctx.name()))?;
+        let me = participant_id(ctx, ctx.name());
+        let monitor = match process_of_kind(ctx, graph::ProcessKind::TileMonitor) {
+            Some((name, id)) => Some((id, local.subscriber::<LockstepAck>(&topics::ack(name))?)),
+            None => None,
+        };
+        Ok(Ports { samples, tiles, clock, cmds, events, stats, ack, me, monitor })
+    }
+
+    /// Start-up: a resumed learner abandons the trial in flight when it died; then it
+    /// announces itself until the arena's first tick, or the first sample if it comes first
+    /// (a graph that does not bridge the clock to this machine): that sample is returned, it
+    /// is the first to answer.
+    fn announce(&mut self, ctx: &Context, learner: &arena::Learner, stop: &Shutdown) -> Result<Option<SensorSample>> {
+        if ctx.resume {
+            self.events.send(&TrialEvent {
+                header: Header::new(0, 0),
+                trial: learner.trial_index() as u32,
+                kind: TrialEventKind::Abandoned as u8,
+                ..Default::default()
+            })?;
+        }
+        // Without a calibration to resume, the learner calibrates first and asks for the
+        // robot to be next to the lamp.
+        let ready = if learner.calibration().is_some() { READY } else { READY_TO_CALIBRATE };
+        let mut first_sample = None;
+        let samples = &mut self.samples;
+        announce(&mut self.ack, &mut self.clock, (self.me, ready), stop, || {
+            first_sample = samples.try_recv()?;
+            Ok(first_sample.is_some())
+        })?;
+        Ok(first_sample)
+    }
+}
+
+/// The lockstep bookkeeping of the learner's rounds.
+#[derive(Default)]
+struct Round {
+    /// The tile monitor's latest acknowledged tick, and the reports it covers (sequence
+    /// numbers, so counts from 0).
+    monitor_acked: u64,
+    monitor_covers: u64,
+    /// One past the highest tile report sequence number seen.
+    tiles_seen: u64,
+    /// The newest sample's stamp.
+    last_t: u64,
+    /// The run's end, to repeat before leaving.
+    finished_event: Option<TrialEvent>,
+    /// Rounds that went on without an answer: the arena's count (on its clock ticks) and the
+    /// waits for the tile monitor that timed out here.
+    arena_skips: u64,
+    own_skips: u64,
+}
+
+impl Round {
+    fn note_clock(&mut self, clock: &mut bus::Subscriber<ClockTick, bus::Local>) -> Result<()> {
+        while let Some(c) = clock.try_recv()? {
+            self.arena_skips = self.arena_skips.max(c.skips);
+        }
+        Ok(())
+    }
+
+    /// Every tile report stamped at or before the sample of `tick` is out once the monitor has
+    /// acked `tick`, and it is in once every report the ack covers has arrived: the ack may
+    /// overtake them on its own topic (a bridge forwards each topic on its own), so arrival
+    /// order across the two topics does not matter. Waits (up to `timeout`) for both.
+    fn wait_for_monitor(
+        &mut self,
+        ports: &mut Ports,
+        learner: &mut arena::Learner,
+        tick: u64,
+        timeout: Duration,
+        stop: &Shutdown,
+    ) -> Result<()> {
+        take_tiles(&mut ports.tiles, learner, &mut self.tiles_seen)?;
+        let Some((m, acks)) = ports.monitor.as_mut() else { return Ok(()) };
+        let deadline = Instant::now() + timeout;
+        while (self.monitor_acked < tick || self.tiles_seen < self.monitor_covers)
+            && Instant::now() < deadline
+            && !stop.requested()
+        {
+            if self.monitor_acked < tick {
+                if let Some(a) = service::recv(acks, Duration::from_millis(20))? {
+                    if a.participant == *m && !is_ready(a.tick) && a.tick >= self.monitor_acked {
+                        self.monitor_acked = a.tick;
+                        self.monitor_covers = self.monitor_covers.max(a.covers);
+                    }
+                }
+            } else if let Some(r) = service::recv(&mut ports.tiles, Duration::from_millis(20))? {
+                // The ack is in; wait on the reports it covers.
+                self.tiles_seen = self.tiles_seen.max(r.header.seq + 1);
+                learner.on_tile_report(&r);
+            }
+            take_tiles(&mut ports.tiles, learner, &mut self.tiles_seen)?;
+        }
+        if self.monitor_acked < tick || self.tiles_seen < self.monitor_covers {
+            self.own_skips += 1;
+        }
+        if self.monitor_acked < tick {
+            warn!(tick, "tile monitor did not acknowledge in time; going on with the reports at hand");
+        } else if self.tiles_seen < self.monitor_covers {
+            warn!(
+                tick,
+                seen = self.tiles_seen,
+                covered = self.monitor_covers,
+                "tile reports the monitor acknowledged did not arrive in time"
+            );
+        }
+        Ok(())
+    }
+}
+
+/// The trials of the run: those completed before a restart (from the checkpoint) and those
+/// since.
+struct Book {
+    earlier: Vec<TrialRecord>,
+    log: TrialLog,
+}
+
+impl Book {
+    fn all(&self) -> Vec<TrialRecord> {
+        self.earlier.iter().chain(self.log.records()).cloned().collect()
+    }
+
+    /// One line per trial, with the success over the last 20.
+    fn report(&self, r: &TrialRecord, spec: &RunSpec) {
+        let recent: Vec<&TrialRecord> = self.earlier.iter().chain(self.log.records()).collect();
+        let w = recent.len().min(20);
+        let succ = recent[recent.len() - w..].iter().filter(|r| r.success).count();
+        info!(
+            "trial {}/{} {} energy {:.2}: {}, {} actions; success over the last {w}: {:.0}%",
+            r.trial + 1,
+            spec.cfg.trials,
+            if r.explore { "explore" } else { "exploit" },
+            r.energy,
+            r.outcome(spec.cfg.protocol.timeout_s),
+            r.actions,
+            100.0 * succ as f64 / w.max(1) as f64
+        );
+    }
+}
+
+/// The one place a checkpoint is taken: the learner as it stands, `next_trial` to run next.
+/// `Ok(false)` when its system cannot save its state: the run goes on without checkpoints.
+fn save_checkpoint(ctx: &Context, learner: &arena::Learner, book: &Book, next_trial: usize, t: u64) -> Result<bool> {
+    let bytes = match learner.save_agent() {
+        Ok(b) => b,
+        Err(e) => {
+            warn!("no checkpoints for this run: {e}");
+            return Ok(false);
+        }
+    };
+    let c = Checkpoint {
+        next_trial,
+        calibration: learner.calibration().copied(),
+        records: book.all(),
+        agent: String::from_utf8(bytes).context("agent state is not text")?,
+        stamp_ns: t,
+    };
+    write_checkpoint(&ctx.run_dir, &c)?;
+    Ok(true)
+}
+
+/// The end of a finished run: the run in `run.json` (from which `lcsbot run` writes the run
+/// folder), a warning if lockstep rounds went on without an answer, and the end said a few
+/// more times.
+fn finish(
+    ctx: &Context,
+    spec: &RunSpec,
+    learner: &arena::Learner,
+    book: &Book,
+    ports: &mut Ports,
+    mut round: Round,
+    wall_s: f64,
+) -> Result<()> {
+    round.note_clock(&mut ports.clock)?;
+    let skips = round.arena_skips + round.own_skips;
     let result = arena::experiment::RunResult {
         seed: spec.seed,
         system: spec.cfg.system,
         task: spec.cfg.task,
-        trials: all_records(&earlier, &log),
+        trials: book.all(),
         trajectories: Vec::new(),
-        sim_time_s: last_t as f64 * 1e-9,
+        sim_time_s: round.last_t as f64 * 1e-9,
         calibration: learner.calibration().copied(),
         stats: learner.agent().stats(),
         optimal_band_s: {
@@ -316,50 +393,33 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
             [lo, hi]
         },
     };
-    lab::arena_exp::write_run_folder(&ctx.run_dir, &name, &spec.cfg, std::slice::from_ref(&result), wall_s)?;
-    while let Some(c) = clock.try_recv()? {
-        arena_skips = arena_skips.max(c.skips);
-    }
-    if spec.lockstep {
-        note_lockstep_skips(&ctx.run_dir, arena_skips + own_skips)?;
-        if arena_skips + own_skips > 0 {
-            warn!(
-                arena = arena_skips,
-                learner = own_skips,
-                "lockstep rounds went on without an answer: this run is not comparable with the in-process one"
-            );
-        }
+    let n = result.trials.len();
+    let run = FinishedRun {
+        experiment: spec.section.experiment.clone(),
+        cfg: spec.cfg.clone(),
+        result,
+        wall_s,
+        lockstep_skips: spec.lockstep.then_some(skips),
+    };
+    let text = serde_json::to_string(&run).context("encoding the finished run")?;
+    runfolder::write_durable(&ctx.run_dir.join(FinishedRun::FILE), text.as_bytes())?;
+    if spec.lockstep && skips > 0 {
+        warn!(
+            arena = round.arena_skips,
+            learner = round.own_skips,
+            "lockstep rounds went on without an answer: this run is not comparable with the in-process one"
+        );
     }
     // Say that the run is over a few more times before leaving: a process on another machine
     // hears it through two bridges, and the launcher stops the bridges as soon as we exit.
-    if let Some(fin) = finished_event {
+    if let Some(fin) = round.finished_event {
         for _ in 0..10 {
-            events.send(&fin)?;
+            ports.events.send(&fin)?;
             std::thread::sleep(Duration::from_millis(100));
         }
     }
-    info!(trials = result.trials.len(), wall_s, dir = %ctx.run_dir.display(), "run finished; run folder written");
+    info!(trials = n, wall_s, dir = %ctx.run_dir.display(), "run finished; run written");
     Ok(())
-}
-
-/// Adds `lockstep_skips` to the run folder's `summary.json`: the rounds of a lockstep run that
-/// went on without every answer (the arena stepping on without the learner or the motor
-/// driver, the learner without the tile monitor). 0 means the run's trials are the ones the
-/// in-process run gives; anything else means they are not.
-fn note_lockstep_skips(dir: &Path, skips: u64) -> Result<()> {
-    let path = dir.join("summary.json");
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let mut v: serde_json::Value =
-        serde_json::from_str(&text).with_context(|| format!("{}: decoding", path.display()))?;
-    let Some(map) = v.as_object_mut() else { bail!("{}: not a JSON object", path.display()) };
-    map.insert("lockstep_skips".into(), skips.into());
-    let out = serde_json::to_string_pretty(&v).context("encoding summary.json")?;
-    lab::out::write_durable(&path, format!("{out}\n").as_bytes())?;
-    Ok(())
-}
-
-fn all_records(earlier: &[TrialRecord], log: &TrialLog) -> Vec<TrialRecord> {
-    earlier.iter().chain(log.records()).cloned().collect()
 }
 
 /// Hands every tile report that has arrived to the learner (held back there until its stamp

@@ -19,7 +19,7 @@ pub mod serial;
 use anyhow::Result;
 use arena::MotorDriver;
 use msgs::{topics, ClockTick, Header, LockstepAck, MotorCommand, MotorState, PeerStatus, StopReason};
-use service::lockstep::{participant_id, process_of_kind, RunSpec, READY};
+use service::lockstep::{announce, participant_id, process_of_kind, RunSpec, READY};
 use service::{Context, Shutdown};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -47,11 +47,7 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut peers = local.subscriber::<PeerStatus>(topics::PEERS)?;
     let learner_id = process_of_kind(ctx, graph::ProcessKind::Learner).map(|(_, id)| id);
     let me = participant_id(ctx, ctx.name());
-    let mut pending: Option<ClockTick> = None;
-    while pending.is_none() && !stop.requested() {
-        acks.send(&LockstepAck { header: Header::new(0, 0), participant: me, _pad: 0, tick: READY, covers: 0 })?;
-        pending = service::recv(&mut clock, Duration::from_millis(50))?;
-    }
+    let mut pending = announce(&mut acks, &mut clock, (me, READY), stop, || Ok(false))?;
     let (p, dt) = (spec.period_ticks, spec.dt_ns);
     let mut last_cmd: Option<MotorCommand> = None;
     let mut reported_stop = false;

@@ -12,8 +12,8 @@ pub mod serial;
 
 use anyhow::Result;
 use arena::SensorSim;
-use msgs::{topics, Header, LockstepAck, SensorSample, WorldState};
-use service::lockstep::{participant_id, RunSpec, READY};
+use msgs::{topics, LockstepAck, SensorSample, WorldState};
+use service::lockstep::{announce, participant_id, RunSpec, READY};
 use service::{Context, Shutdown};
 use std::time::Duration;
 use tracing::info;
@@ -37,13 +37,7 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut samples = local.publisher::<SensorSample>(topics::SENSORS)?;
     let mut acks = local.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
     let me = participant_id(ctx, ctx.name());
-    let mut heard = false;
-    while !heard && !stop.requested() {
-        acks.send(&LockstepAck { header: Header::new(0, 0), participant: me, _pad: 0, tick: READY, covers: 0 })?;
-        heard = service::recv(&mut clock, Duration::from_millis(50))?.is_some();
-    }
-    // Keep the handshake subscriber alive and drained: dropping a subscriber while its
-    // publisher runs was measured to slow the publisher's other deliveries by milliseconds.
+    announce(&mut acks, &mut clock, (me, READY), stop, || Ok(false))?;
     let mut n = 0u64;
     while !stop.requested() {
         while clock.try_recv()?.is_some() {}

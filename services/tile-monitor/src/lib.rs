@@ -13,8 +13,8 @@ pub mod serial;
 
 use anyhow::Result;
 use arena::TileMonitorSim;
-use msgs::{topics, ClockTick, Header, LockstepAck, RobotPose, TileReport};
-use service::lockstep::{participant_id, RunSpec, READY};
+use msgs::{topics, ClockTick, LockstepAck, RobotPose, TileReport};
+use service::lockstep::{announce, participant_id, RunSpec, READY};
 use service::{Context, Shutdown};
 use std::time::Duration;
 use tracing::{debug, info};
@@ -40,19 +40,9 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut trial = local.subscriber::<msgs::TrialEvent>(topics::TRIAL)?;
     let mut acks = local.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
     let me = participant_id(ctx, ctx.name());
-    let ack = |tick: u64, stamp: u64, covers: u64| LockstepAck {
-        header: Header::new(0, stamp),
-        participant: me,
-        _pad: 0,
-        tick,
-        covers,
-    };
+    let ack = |tick: u64, stamp: u64, covers: u64| LockstepAck::new(me, tick, stamp, covers);
     // Ready until the arena speaks.
-    let mut first: Option<ClockTick> = None;
-    while first.is_none() && !stop.requested() {
-        acks.send(&ack(READY, 0, 0))?;
-        first = service::recv(&mut clock, Duration::from_millis(50))?;
-    }
+    let first = announce(&mut acks, &mut clock, (me, READY), stop, || Ok(false))?;
     let mut last_pose_ns: u64 = 0;
     let mut sent = 0u64;
     let mut pending_tick = first;

@@ -180,9 +180,9 @@ impl Experiment for CompareExperiment {
         for o in &crate::experiment::params_first(&opts.overrides) {
             // A named parameter set is X-TCS's (TCS has none): it applies to that side alone.
             if o.key != "params" {
-                keys::apply(self.name(), &mut tcs, o)?;
+                keys::apply(self.name(), &mut tcs, &o.key, &o.value)?;
             }
-            keys::apply(self.name(), &mut xtcs, o)?;
+            keys::apply(self.name(), &mut xtcs, &o.key, &o.value)?;
         }
         let runs = check_runs(opts.runs.unwrap_or(self.xtcs.default_runs()))?;
         let t0 = std::time::Instant::now();

@@ -1,7 +1,9 @@
 //! The run folder of an arena experiment, written from the results alone.
 //!
-//! [`write_run_folder`] depends only on its arguments, so the in-process lab and the
-//! process-graph learner service (at the end of a multi-process run) write the same folder:
+//! [`write_run_folder`] depends only on its arguments, so the in-process lab and a process
+//! graph's run write the same folder: the learner service, which does not depend on the lab,
+//! ends its run with an [`arena::FinishedRun`] in `run.json`, and `lcsbot run` writes the
+//! folder from it ([`write_finished_run`]), adding `lockstep_skips` to `summary.json`:
 //!
 //! | file | content |
 //! |---|---|
@@ -27,7 +29,7 @@ use super::{system_label, task_name};
 use crate::experiment::LabError;
 use crate::out::{Csv, RunFolder};
 use crate::plot::{line_plot, HLine, Series};
-use arena::{RigExperiment, RunResult, Task, TrialRecord};
+use arena::{FinishedRun, RigExperiment, RunResult, Task, TrialRecord};
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -130,6 +132,34 @@ pub fn write_run_folder(
     cfg: &RigExperiment,
     results: &[RunResult],
     wall_s: f64,
+) -> Result<Value, LabError> {
+    write_folder(out_dir, experiment_name, cfg, results, wall_s, None)
+}
+
+/// Writes the run folder of a process graph's run into `dir` from the learner's
+/// [`FinishedRun`] there (`run.json`), `lockstep_skips` included, and returns the
+/// `summary.json` document.
+pub fn write_finished_run(dir: &Path) -> Result<Value, LabError> {
+    let path = dir.join(FinishedRun::FILE);
+    let text =
+        std::fs::read_to_string(&path).map_err(|e| LabError::Other(format!("reading {}: {e}", path.display())))?;
+    let run: FinishedRun =
+        serde_json::from_str(&text).map_err(|e| LabError::Other(format!("{}: decoding: {e}", path.display())))?;
+    let results = std::slice::from_ref(&run.result);
+    write_folder(dir, &run.experiment, &run.cfg, results, run.wall_s, run.lockstep_skips)
+}
+
+/// `lockstep_skips`: the rounds of a lockstep run that went on without every answer (the
+/// arena stepping on without the learner or the motor driver, the learner without the tile
+/// monitor). 0 means the run's trials are the ones the in-process run gives; anything else
+/// means they are not. `None` (the lab's runs, and graphs outside lockstep) leaves it out.
+fn write_folder(
+    out_dir: &Path,
+    experiment_name: &str,
+    cfg: &RigExperiment,
+    results: &[RunResult],
+    wall_s: f64,
+    lockstep_skips: Option<u64>,
 ) -> Result<Value, LabError> {
     let mut folder = RunFolder::new(out_dir);
     let params = serde_json::to_value(cfg).map_err(|e| LabError::Other(format!("params to JSON: {e}")))?;
@@ -271,6 +301,9 @@ pub fn write_run_folder(
             "sample_hz": 1e9 / cfg.sim.sensors.period_ns.max(1) as f64,
         },
     });
+    if let Some(n) = lockstep_skips {
+        summary["lockstep_skips"] = n.into();
+    }
     folder.finish(&mut summary, summary_markdown)?;
     Ok(summary)
 }

@@ -1,5 +1,27 @@
-//! Writing a run folder: the [`RunFolder`] writer grid and arena experiments share, atomic
-//! file writes and a small CSV writer.
+//! Writing a run folder: the [`RunFolder`] writer that grid and arena experiments share (in
+//! the lab, and in the launcher for a process graph's run), atomic and durable file writes
+//! (the learner service's checkpoints) and a small CSV writer.
+//!
+//! It knows nothing of experiments, plots or the bus, so the runtime can write files without
+//! depending on the lab.
+//!
+//! ```
+//! let dir = std::env::temp_dir().join(format!("runfolder-doc-{}", std::process::id()));
+//! let mut f = runfolder::RunFolder::new(&dir);
+//! let mut csv = runfolder::Csv::new(&["trial", "success"]);
+//! csv.row(["0", "1"]);
+//! f.put("trials.csv", csv.as_str()).unwrap();
+//! let mut summary = serde_json::json!({ "runs": 1 });
+//! f.finish(&mut summary, |_| "# run\n".to_string()).unwrap();
+//! assert_eq!(summary["files"][0], "trials.csv");
+//! # std::fs::remove_dir_all(&dir).unwrap();
+//! ```
+//!
+//! # Layout
+//! - [`write_atomic`], [`write_durable`]: whole-file writes that never leave a torn file.
+//! - [`RunFolder`]: the files of a run folder and its `summary.json` / `summary.md`.
+//! - [`Csv`]: a header and rows, quoted where needed.
+#![deny(missing_docs)]
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

@@ -1,6 +1,14 @@
-//! `--set KEY=VALUE` overrides of an arena experiment.
+//! `KEY=VALUE` overrides of an arena experiment (`lcsbot lab run --set`, a graph's
+//! `[run] set`), and the typed `trials` of a graph's `[run]`.
 //!
-//! Keys, matched in this order (the lab lower-cases them):
+//! ```
+//! let mut cfg = arena::preset("xtcs-two").unwrap();
+//! arena::keys::apply("xtcs-two", &mut cfg, "n", "500").unwrap();
+//! arena::keys::set_trials(&mut cfg, 8).unwrap();
+//! assert_eq!((cfg.xtcs.n, cfg.trials), (500, 8));
+//! ```
+//!
+//! Keys, matched in this order (the callers lower-case them):
 //! 1. the lcs parameter names of the experiment's system (lcs.md "Parameter names"): every
 //!    field of `TcsConfig` for TCS, of `XtcsConfig` for X-TCS, set through the config's own
 //!    `set` and checked with its `validate`; for Q-learning the fields of `arena::QConfig`
@@ -35,11 +43,48 @@
 //! sim.physics.ambient_lux=20`: every per-trial record is then byte-identical to the code
 //! before the change.
 //!
-//! A key that is none of these is [`LabError::UnknownKey`] with the full list; a value that
-//! does not parse or is out of range is [`LabError::BadValue`] naming what is allowed.
-use crate::experiment::{LabError, Override};
-use arena::{RigExperiment, System};
+//! A key that is none of these is [`KeyError::UnknownKey`] with the full list; a value that
+//! does not parse or is out of range is [`KeyError::BadValue`] naming what is allowed.
+use crate::{RigExperiment, System};
 use serde_json::Value;
+
+/// Why an override could not be applied.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum KeyError {
+    /// The key names no parameter of the experiment.
+    #[error("unknown parameter '{key}' for {experiment}; valid keys: {}", valid.join(", "))]
+    UnknownKey {
+        /// Experiment name.
+        experiment: String,
+        /// The key given.
+        key: String,
+        /// Keys this experiment accepts.
+        valid: Vec<String>,
+    },
+    /// The value is malformed or out of range.
+    #[error("bad value '{value}' for '{key}': {reason}")]
+    BadValue {
+        /// The key.
+        key: String,
+        /// The value given.
+        value: String,
+        /// What is allowed.
+        reason: String,
+    },
+    /// The text is not of the form KEY=VALUE.
+    #[error("override '{0}' is not of the form KEY=VALUE")]
+    BadOverride(String),
+}
+
+/// Splits `KEY=VALUE` (both trimmed and non-empty), the key lower-cased.
+pub fn parse_assignment(s: &str) -> Result<(String, String), KeyError> {
+    let (k, v) = s.split_once('=').ok_or_else(|| KeyError::BadOverride(s.to_string()))?;
+    let (k, v) = (k.trim(), v.trim());
+    if k.is_empty() || v.is_empty() {
+        return Err(KeyError::BadOverride(s.to_string()));
+    }
+    Ok((k.to_ascii_lowercase(), v.to_string()))
+}
 
 /// The experiment keys (beside the system's parameters and the dotted paths).
 pub const EXPERIMENT_KEYS: &[&str] =
@@ -59,8 +104,8 @@ const DERIVED: &[&str] = &[
 
 const MAX_TRIALS: usize = 100_000;
 
-fn bad(key: &str, value: &str, reason: impl Into<String>) -> LabError {
-    LabError::BadValue { key: key.to_string(), value: value.to_string(), reason: reason.into() }
+fn bad(key: &str, value: &str, reason: impl Into<String>) -> KeyError {
+    KeyError::BadValue { key: key.to_string(), value: value.to_string(), reason: reason.into() }
 }
 
 fn object_keys(v: Value) -> Vec<String> {
@@ -118,7 +163,7 @@ pub fn valid_keys(cfg: &RigExperiment) -> Vec<String> {
     v
 }
 
-fn parse_bool(key: &str, value: &str) -> Result<bool, LabError> {
+fn parse_bool(key: &str, value: &str) -> Result<bool, KeyError> {
     match value.trim().to_ascii_lowercase().as_str() {
         "true" | "on" | "yes" | "1" => Ok(true),
         "false" | "off" | "no" | "0" => Ok(false),
@@ -126,9 +171,9 @@ fn parse_bool(key: &str, value: &str) -> Result<bool, LabError> {
     }
 }
 
-/// Applies one override to `cfg` (`experiment` names it in errors).
-pub fn apply(experiment: &str, cfg: &mut RigExperiment, o: &Override) -> Result<(), LabError> {
-    let (key, value) = (o.key.as_str(), o.value.as_str());
+/// Applies one override, `key` (lower case) set to `value`, to `cfg` (`experiment` names it
+/// in errors).
+pub fn apply(experiment: &str, cfg: &mut RigExperiment, key: &str, value: &str) -> Result<(), KeyError> {
     if set_system_key(cfg, key, value)? {
         return Ok(());
     }
@@ -138,8 +183,8 @@ pub fn apply(experiment: &str, cfg: &mut RigExperiment, o: &Override) -> Result<
                 .parse()
                 .ok()
                 .filter(|n| (1..=MAX_TRIALS).contains(n))
-                .ok_or_else(|| bad(key, value, format!("must be an integer in 1..={MAX_TRIALS}")))?;
-            set_trials(cfg, n);
+                .ok_or_else(|| bad(key, value, trials_range()))?;
+            resize(cfg, n);
         }
         "scale" => {
             let f: f64 = value
@@ -149,7 +194,7 @@ pub fn apply(experiment: &str, cfg: &mut RigExperiment, o: &Override) -> Result<
                 .ok_or_else(|| bad(key, value, "must be a factor in (0, 100]"))?;
             let block = block_len(cfg) as f64;
             let blocks = (cfg.trials as f64 * f / block).round().max(1.0);
-            set_trials(cfg, ((blocks * block) as usize).min(MAX_TRIALS));
+            resize(cfg, ((blocks * block) as usize).min(MAX_TRIALS));
         }
         "teleport_home" => cfg.teleport_home = parse_bool(key, value)?,
         "timeout_s" => {
@@ -191,7 +236,7 @@ pub fn apply(experiment: &str, cfg: &mut RigExperiment, o: &Override) -> Result<
             }
             let mut next = cfg.clone();
             next.sim.sensors.period_ns = whole as u64;
-            arena::build_rig(&next, 0).map_err(|e| bad(key, value, e.to_string()))?;
+            crate::build_rig(&next, 0).map_err(|e| bad(key, value, e.to_string()))?;
             *cfg = next;
         }
         "lamp_ratio" => {
@@ -202,12 +247,12 @@ pub fn apply(experiment: &str, cfg: &mut RigExperiment, o: &Override) -> Result<
                 .ok_or_else(|| bad(key, value, "must be a lamp-to-ambient ratio in [0.01, 1000]"))?;
             let mut next = cfg.clone();
             next.sim.physics.set_lamp_ratio_at_home(r);
-            arena::build_rig(&next, 0).map_err(|e| bad(key, value, e.to_string()))?;
+            crate::build_rig(&next, 0).map_err(|e| bad(key, value, e.to_string()))?;
             *cfg = next;
         }
         k if dotted_keys(cfg).iter().any(|d| d == k) => set_dotted(cfg, k, value)?,
         _ => {
-            return Err(LabError::UnknownKey {
+            return Err(KeyError::UnknownKey {
                 experiment: experiment.to_string(),
                 key: key.to_string(),
                 valid: valid_keys(cfg),
@@ -231,12 +276,26 @@ pub fn first_middle_last(n: usize) -> Vec<u32> {
 fn block_len(cfg: &RigExperiment) -> usize {
     match (cfg.system, cfg.task) {
         (System::Tcs, _) => 1,
-        (_, arena::Task::One) => 2,
-        (_, arena::Task::Two) => 4,
+        (_, crate::Task::One) => 2,
+        (_, crate::Task::Two) => 4,
     }
 }
 
-fn set_trials(cfg: &mut RigExperiment, n: usize) {
+fn trials_range() -> String {
+    format!("must be an integer in 1..={MAX_TRIALS}")
+}
+
+/// Sets the number of trials (1..=100000); captured trials that are the first, middle and
+/// last follow the new length.
+pub fn set_trials(cfg: &mut RigExperiment, n: usize) -> Result<(), KeyError> {
+    if !(1..=MAX_TRIALS).contains(&n) {
+        return Err(bad("trials", &n.to_string(), trials_range()));
+    }
+    resize(cfg, n);
+    Ok(())
+}
+
+fn resize(cfg: &mut RigExperiment, n: usize) {
     if cfg.capture == first_middle_last(cfg.trials) {
         cfg.capture = first_middle_last(n);
     }
@@ -244,7 +303,7 @@ fn set_trials(cfg: &mut RigExperiment, n: usize) {
 }
 
 /// Sets a parameter of the system; `Ok(false)` when `key` is not one of its names.
-fn set_system_key(cfg: &mut RigExperiment, key: &str, value: &str) -> Result<bool, LabError> {
+fn set_system_key(cfg: &mut RigExperiment, key: &str, value: &str) -> Result<bool, KeyError> {
     let msg = |e: &dyn std::fmt::Display| bad(key, value, e.to_string());
     match cfg.system {
         System::Tcs => {
@@ -267,7 +326,7 @@ fn set_system_key(cfg: &mut RigExperiment, key: &str, value: &str) -> Result<boo
         }
         System::Qlearn => {
             let q = &mut cfg.qlearn;
-            let num = |range: &str| -> Result<f64, LabError> {
+            let num = |range: &str| -> Result<f64, KeyError> {
                 value.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| bad(key, value, range.to_string()))
             };
             match key {
@@ -308,8 +367,8 @@ fn leaf_mut<'a>(v: &'a mut Value, path: &str) -> Option<&'a mut Value> {
 
 /// Sets a leaf of the rig configuration by dotted path, parsed as the leaf's current type,
 /// then checks the result by building the rig of seed 0.
-fn set_dotted(cfg: &mut RigExperiment, key: &str, value: &str) -> Result<(), LabError> {
-    let mut doc = serde_json::to_value(&*cfg).map_err(|e| LabError::Other(format!("config to JSON: {e}")))?;
+fn set_dotted(cfg: &mut RigExperiment, key: &str, value: &str) -> Result<(), KeyError> {
+    let mut doc = serde_json::to_value(&*cfg).map_err(|e| bad(key, value, format!("config to JSON: {e}")))?;
     let leaf = leaf_mut(&mut doc, key).ok_or_else(|| bad(key, value, "no such field"))?;
     let new = match leaf {
         Value::Bool(_) => Value::Bool(parse_bool(key, value)?),
@@ -327,7 +386,7 @@ fn set_dotted(cfg: &mut RigExperiment, key: &str, value: &str) -> Result<(), Lab
     *leaf = new;
     let next: RigExperiment = serde_json::from_value(doc).map_err(|e| bad(key, value, e.to_string()))?;
     // Building the rig runs every range check of the arena and the learning system.
-    arena::build_rig(&next, 0).map_err(|e| bad(key, value, e.to_string()))?;
+    crate::build_rig(&next, 0).map_err(|e| bad(key, value, e.to_string()))?;
     *cfg = next;
     Ok(())
 }
