@@ -77,7 +77,57 @@ fn signal(child: &Child, sig: i32) {
 pub fn run(opts: LaunchOptions) -> Result<i32> {
     let g = Graph::load(&opts.graph)?;
     let machine = opts.machine.clone().unwrap_or_else(|| g.graph.machines[0].clone());
-    if !g.graph.machines.contains(&machine) {
+    let mut procs = processes(&opts, &g, &machine)?;
+    let (run_dir, graph_copy, finished) = prepare_run_dir(&opts, &g, &machine)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst)).context("installing the Ctrl-C handler")?;
+    }
+    eprintln!("lcsbot: graph '{}' on machine '{machine}', run folder {}", g.graph.name, run_dir.display());
+    for p in procs.iter_mut() {
+        spawn(p, &graph_copy, &run_dir, &opts.pass, false)?;
+    }
+
+    let code = supervise(&mut procs, &opts, &graph_copy, &run_dir, &stop)?;
+    // The children's last lines (every child has exited; a pipe still open after 2 s belongs
+    // to a process of theirs, whose output is then left behind).
+    let deadline = Instant::now() + Duration::from_secs(2);
+    for h in procs.iter_mut().flat_map(|p| p.output.drain(..)) {
+        while !h.is_finished() && Instant::now() < deadline {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        if h.is_finished() {
+            let _ = h.join();
+        }
+    }
+    if g.graph.iceoryx2_prefix.is_some() {
+        // Each machine of a multi-machine graph has its own prefix: clean only this machine's.
+        let prefix = g.iceoryx2_prefix_on(&machine, "");
+        let n = remove_shared_memory(&prefix);
+        if n > 0 {
+            eprintln!("lcsbot: removed {n} shared-memory file(s) of prefix {prefix}");
+        }
+    }
+    // The learner (which does not depend on the lab) leaves its finished run; the run folder
+    // with its plots and summary is written here.
+    if code == 0 && finished.is_file() {
+        lab::arena_exp::write_finished_run(&run_dir)
+            .with_context(|| format!("writing the run folder {}", run_dir.display()))?;
+    }
+    let summary = run_dir.join("summary.md");
+    if code == 0 {
+        if let Ok(s) = std::fs::read_to_string(&summary) {
+            println!("{s}");
+        }
+    }
+    eprintln!("lcsbot: run folder {}", run_dir.display());
+    Ok(code)
+}
+
+/// The processes of `machine`, each with its binary (which must exist).
+fn processes<'g>(opts: &LaunchOptions, g: &'g Graph, machine: &str) -> Result<Vec<Proc<'g>>> {
+    if !g.graph.machines.iter().any(|m| m == machine) {
         bail!(
             "{}: machine '{machine}' is not one of graph.machines ({})",
             opts.graph.display(),
@@ -94,7 +144,7 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
     };
     let text = std::fs::read_to_string(&opts.graph).with_context(|| format!("reading {}", opts.graph.display()))?;
     let mut procs = Vec::new();
-    for spec in g.processes_on(&machine) {
+    for spec in g.processes_on(machine) {
         let path = bin_dir.join(spec.bin_name());
         if !path.is_file() {
             let line = text[..spec.name.span().start].bytes().filter(|&b| b == b'\n').count() + 1;
@@ -111,6 +161,13 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
     if procs.is_empty() {
         bail!("{}: no process belongs to machine '{machine}'", opts.graph.display());
     }
+    Ok(procs)
+}
+
+/// Creates the run folder with the graph's copy (and its calibration) in it, and clears a
+/// previous run's `run.json` there; returns the folder, the copy and where `run.json` goes.
+fn prepare_run_dir(opts: &LaunchOptions, g: &Graph, machine: &str) -> Result<(PathBuf, PathBuf, PathBuf)> {
+    let text = std::fs::read_to_string(&opts.graph).with_context(|| format!("reading {}", opts.graph.display()))?;
     let run_dir = opts.out.clone().unwrap_or_else(|| {
         let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
         PathBuf::from("runs").join(format!("{}-{machine}-{secs}", g.graph.name))
@@ -132,21 +189,22 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
         std::fs::copy(&calibration, &to)
             .with_context(|| format!("copying {} to {}", calibration.display(), to.display()))?;
     }
+    Ok((run_dir, graph_copy, finished))
+}
 
-    let stop = Arc::new(AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst)).context("installing the Ctrl-C handler")?;
-    }
-    eprintln!("lcsbot: graph '{}' on machine '{machine}', run folder {}", g.graph.name, run_dir.display());
-    for p in procs.iter_mut() {
-        spawn(p, &graph_copy, &run_dir, &opts.pass, false)?;
-    }
-
+/// Supervises the started processes until the learner finishes, a process fails beyond its
+/// restart policy, everything of this machine is done, or a stop; returns the exit code.
+fn supervise(
+    procs: &mut [Proc<'_>],
+    opts: &LaunchOptions,
+    graph_copy: &Path,
+    run_dir: &Path,
+    stop: &AtomicBool,
+) -> Result<i32> {
     let code = loop {
         if stop.load(Ordering::SeqCst) {
             eprintln!("lcsbot: stop requested; stopping every process");
-            stop_all(&mut procs, opts.grace);
+            stop_all(procs, opts.grace);
             break 130;
         }
         let mut outcome: Option<i32> = None;
@@ -188,7 +246,7 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
             }
         }
         if let Some(c) = outcome {
-            stop_all(&mut procs, opts.grace);
+            stop_all(procs, opts.grace);
             break c;
         }
         // Nothing ticks without the arena: once it has finished, this machine's sensors, tile
@@ -198,7 +256,7 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
         if procs.iter().any(|p| p.spec.kind == ProcessKind::Arena && p.done) {
             let idle = |p: &Proc<'_>| p.child.is_some() && follows_the_clock(p.spec.kind);
             if procs.iter().any(idle) {
-                stop_where(&mut procs, opts.grace, idle);
+                stop_where(procs, opts.grace, idle);
                 for p in procs.iter_mut().filter(|p| p.child.is_none() && !p.done && follows_the_clock(p.spec.kind)) {
                     eprintln!("lcsbot: {} stopped (the arena has finished)", p.spec.name.get_ref());
                     p.done = true;
@@ -208,44 +266,11 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
         // Bridges serve the others and never finish by themselves: once every other process
         // of this machine is done, stop them and finish.
         if procs.iter().filter(|p| p.spec.kind != ProcessKind::Bridge).all(|p| p.done) {
-            stop_all(&mut procs, opts.grace);
+            stop_all(procs, opts.grace);
             break 0;
         }
         std::thread::sleep(Duration::from_millis(20));
     };
-    // The children's last lines (every child has exited; a pipe still open after 2 s belongs
-    // to a process of theirs, whose output is then left behind).
-    let deadline = Instant::now() + Duration::from_secs(2);
-    for h in procs.iter_mut().flat_map(|p| p.output.drain(..)) {
-        while !h.is_finished() && Instant::now() < deadline {
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        if h.is_finished() {
-            let _ = h.join();
-        }
-    }
-    if let Some(prefix) = &g.graph.iceoryx2_prefix {
-        // Each machine of a multi-machine graph has its own prefix (see service::bus_config):
-        // clean only this machine's.
-        let prefix = if g.graph.machines.len() > 1 { format!("{prefix}{machine}_") } else { prefix.clone() };
-        let n = remove_shared_memory(&prefix);
-        if n > 0 {
-            eprintln!("lcsbot: removed {n} shared-memory file(s) of prefix {prefix}");
-        }
-    }
-    // The learner (which does not depend on the lab) leaves its finished run; the run folder
-    // with its plots and summary is written here.
-    if code == 0 && finished.is_file() {
-        lab::arena_exp::write_finished_run(&run_dir)
-            .with_context(|| format!("writing the run folder {}", run_dir.display()))?;
-    }
-    let summary = run_dir.join("summary.md");
-    if code == 0 {
-        if let Ok(s) = std::fs::read_to_string(&summary) {
-            println!("{s}");
-        }
-    }
-    eprintln!("lcsbot: run folder {}", run_dir.display());
     Ok(code)
 }
 

@@ -38,49 +38,7 @@ pub fn pen_svg(title: &str, trajectories: &[Trajectory], labels: &[String]) -> S
     );
     let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
     let _ = writeln!(s, r#"<text x="{MARGIN}" y="18" font-size="14">{}</text>"#, escape(title));
-    for c in 0..TILES_PER_SIDE {
-        for r in 0..TILES_PER_SIDE {
-            let t = tile_rect(c, r);
-            let fill = [(Tile::Home, "#b0b0b0"), (Tile::Black, "#202020"), (Tile::White, "#ffffff")]
-                .iter()
-                .find(|(tile, _)| monitored_cell(*tile) == Some((c, r)))
-                .map(|(_, f)| *f)
-                .unwrap_or("#f3efe4");
-            let _ = writeln!(
-                s,
-                r##"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{fill}" stroke="#c8c0b0" stroke-width="1"/>"##,
-                px(t.x0),
-                py(t.y1),
-                (t.x1 - t.x0) * PX_PER_M,
-                (t.y1 - t.y0) * PX_PER_M
-            );
-        }
-    }
-    for (tile, name, colour) in
-        [(Tile::Home, "home", "#000"), (Tile::Black, "black", "#fff"), (Tile::White, "white", "#000")]
-    {
-        if let Some((c, r)) = monitored_cell(tile) {
-            let (cx, cy) = tile_rect(c, r).centre();
-            let _ = writeln!(
-                s,
-                r#"<text x="{:.1}" y="{:.1}" fill="{colour}" text-anchor="middle">{name}</text>"#,
-                px(cx),
-                py(cy) + 4.0
-            );
-        }
-    }
-    let _ = writeln!(
-        s,
-        r##"<rect x="{MARGIN}" y="{MARGIN}" width="{side:.1}" height="{side:.1}" fill="none" stroke="#404040" stroke-width="4"/>"##
-    );
-    let _ = writeln!(
-        s,
-        r##"<circle cx="{:.1}" cy="{:.1}" r="9" fill="#ffd700" stroke="#a08000" stroke-width="2"/><text x="{:.1}" y="{:.1}" text-anchor="middle">lamp</text>"##,
-        px(LAMP_XY.0),
-        py(LAMP_XY.1),
-        px(LAMP_XY.0),
-        py(LAMP_XY.1) - 12.0
-    );
+    draw_pen(&mut s, side);
     for (i, tr) in trajectories.iter().enumerate() {
         let col = COLOURS[i % COLOURS.len()];
         if tr.points.is_empty() {
@@ -133,6 +91,53 @@ pub fn pen_svg(title: &str, trajectories: &[Trajectory], labels: &[String]) -> S
     );
     s.push_str("</svg>\n");
     s
+}
+
+/// The tiles (the monitored three named), the walls and the lamp.
+fn draw_pen(s: &mut String, side: f64) {
+    for c in 0..TILES_PER_SIDE {
+        for r in 0..TILES_PER_SIDE {
+            let t = tile_rect(c, r);
+            let fill = [(Tile::Home, "#b0b0b0"), (Tile::Black, "#202020"), (Tile::White, "#ffffff")]
+                .iter()
+                .find(|(tile, _)| monitored_cell(*tile) == Some((c, r)))
+                .map(|(_, f)| *f)
+                .unwrap_or("#f3efe4");
+            let _ = writeln!(
+                s,
+                r##"<rect x="{:.1}" y="{:.1}" width="{:.1}" height="{:.1}" fill="{fill}" stroke="#c8c0b0" stroke-width="1"/>"##,
+                px(t.x0),
+                py(t.y1),
+                (t.x1 - t.x0) * PX_PER_M,
+                (t.y1 - t.y0) * PX_PER_M
+            );
+        }
+    }
+    for (tile, name, colour) in
+        [(Tile::Home, "home", "#000"), (Tile::Black, "black", "#fff"), (Tile::White, "white", "#000")]
+    {
+        if let Some((c, r)) = monitored_cell(tile) {
+            let (cx, cy) = tile_rect(c, r).centre();
+            let _ = writeln!(
+                s,
+                r#"<text x="{:.1}" y="{:.1}" fill="{colour}" text-anchor="middle">{name}</text>"#,
+                px(cx),
+                py(cy) + 4.0
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        r##"<rect x="{MARGIN}" y="{MARGIN}" width="{side:.1}" height="{side:.1}" fill="none" stroke="#404040" stroke-width="4"/>"##
+    );
+    let _ = writeln!(
+        s,
+        r##"<circle cx="{:.1}" cy="{:.1}" r="9" fill="#ffd700" stroke="#a08000" stroke-width="2"/><text x="{:.1}" y="{:.1}" text-anchor="middle">lamp</text>"##,
+        px(LAMP_XY.0),
+        py(LAMP_XY.1),
+        px(LAMP_XY.0),
+        py(LAMP_XY.1) - 12.0
+    );
 }
 
 #[cfg(test)]

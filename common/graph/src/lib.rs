@@ -486,6 +486,21 @@ impl Graph {
         out
     }
 
+    /// The iceoryx2 prefix of `machine`'s processes: `graph.iceoryx2_prefix`, or `base` (the
+    /// bus's own, from `[bus.iceoryx2]` or its default) when the graph sets none, and on a
+    /// graph over several machines the machine's name and `_` after it: each machine has its
+    /// own shared memory (on one test host the two "machines" must not see each other's
+    /// iceoryx2 services: only the bridges connect them, over zenoh). The one home of this
+    /// rule: the services' bus and the launcher's clean-up both read it.
+    pub fn iceoryx2_prefix_on(&self, machine: &str, base: &str) -> String {
+        let prefix = self.graph.iceoryx2_prefix.as_deref().unwrap_or(base);
+        if self.graph.machines.len() > 1 {
+            format!("{prefix}{machine}_")
+        } else {
+            prefix.to_string()
+        }
+    }
+
     /// `[bus]` with the machine's overlay merged in.
     pub fn bus_on(&self, machine: &str) -> toml::Table {
         let mut b = self.bus.clone();

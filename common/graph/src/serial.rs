@@ -209,6 +209,16 @@ pub(crate) fn check<E>(
             }
         }
     }
+    check_values(p, s, invalid)
+}
+
+/// Checks the values of a `[process.serial]` table the process may have: the port(s), the
+/// baud rate and the ranges of the timings and limits.
+fn check_values<E>(
+    p: &ProcessSpec,
+    s: &SerialSection,
+    invalid: &dyn Fn(Range<usize>, String, String) -> E,
+) -> Result<(), E> {
     let key = |k: &str| format!("serial.{k}");
     match (&s.port, &s.ports) {
         (None, None) => {

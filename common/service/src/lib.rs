@@ -16,11 +16,9 @@
 //! - [`Args`]: the command line every service accepts (`--graph --name --run-dir --resume`).
 //! - [`Context`]: the graph, this process's spec, and the [`bus::Bus`] built from the graph.
 //! - [`Shutdown`]: SIGINT/SIGTERM as a flag.
-//! - [`clock`]: the clocks services read instead of the wall clock.
 //! - [`lockstep`]: the cross-process lockstep protocol and the `[run]` settings.
 #![deny(missing_docs)]
 
-pub mod clock;
 pub mod lockstep;
 
 use anyhow::{Context as _, Result};
@@ -71,19 +69,32 @@ pub fn init_tracing(name: &str) {
 /// map the outcome to an exit code. An error that comes from the stop itself (a wait
 /// interrupted by SIGTERM) is a clean stop, not a failure.
 pub fn main(run: impl FnOnce(&Context, &Shutdown) -> Result<()>) -> std::process::ExitCode {
-    use clap::Parser;
-    let args = Args::parse();
-    init_tracing(&args.name);
-    if args.print_default_config {
-        print!("{}", default_run_section());
-        return std::process::ExitCode::SUCCESS;
-    }
+    main_with(
+        |a: &Args| a.name.clone(),
+        |args, stop| {
+            if args.print_default_config {
+                print!("{}", default_run_section());
+                return Ok(());
+            }
+            run(&Context::load(&args)?, stop)
+        },
+    )
+}
+
+/// [`main`] for a service with a command line of its own (the bridge, which also runs
+/// outside a graph): parse `A`, set up tracing under the name `name` gives, install the
+/// [`Shutdown`], call `run`, and map the outcome to an exit code as [`main`] does.
+pub fn main_with<A: clap::Parser>(
+    name: impl FnOnce(&A) -> String,
+    run: impl FnOnce(A, &Shutdown) -> Result<()>,
+) -> std::process::ExitCode {
+    let args = A::parse();
+    init_tracing(&name(&args));
     let stop = match Shutdown::install() {
         Ok(s) => s,
         Err(e) => return exit(Err(e)),
     };
-    let r = Context::load(&args).and_then(|ctx| run(&ctx, &stop));
-    match r {
+    match run(args, &stop) {
         Err(e) if stop.requested() => {
             tracing::info!("stopped ({e:#})");
             std::process::ExitCode::SUCCESS
@@ -229,15 +240,7 @@ pub fn bus_config(g: &Graph, p: &ProcessSpec) -> Result<BusConfig> {
         cfg.when_full = bus::WhenFull::Block;
     }
     cfg.node_name = p.name.get_ref().clone();
-    if let Some(prefix) = &g.graph.iceoryx2_prefix {
-        cfg.iceoryx2.prefix = prefix.clone();
-    }
-    // Each machine of a multi-machine graph has its own shared memory (on one test host the
-    // two "machines" must not see each other's iceoryx2 services: only the bridges connect
-    // them, over zenoh).
-    if g.graph.machines.len() > 1 {
-        cfg.iceoryx2.prefix = format!("{}{}_", cfg.iceoryx2.prefix, machine);
-    }
+    cfg.iceoryx2.prefix = g.iceoryx2_prefix_on(&machine, &cfg.iceoryx2.prefix);
     if table.get("zenoh").and_then(|z| z.get("key_prefix")).is_none() {
         cfg.zenoh.key_prefix = format!("{}/{}", msgs::topics::ROOT, g.graph.robot);
     }

@@ -6,7 +6,8 @@
 //! lcsbot-bridge --config bridge.toml
 //! lcsbot-bridge --print-default-config
 //! ```
-//! Stops cleanly (threads joined, ports closed) on SIGINT or SIGTERM.
+//! Stops cleanly (threads joined, ports closed) on SIGINT or SIGTERM. Runs on
+//! [`service::main_with`], as every service runs on `service::main`.
 //!
 //! Run from a graph (`--graph`), it also watches the zenoh liveliness of the graph's other
 //! machines' processes and republishes each appearance and disappearance on this machine's
@@ -19,7 +20,6 @@ use bus::{Bus, BusConfig, PeerEvent};
 use clap::Parser;
 use msgs::{Header, PeerStatus};
 use serde::{Deserialize, Serialize};
-use std::sync::mpsc;
 use std::time::Duration;
 
 /// The bridge's configuration file.
@@ -170,20 +170,7 @@ impl PeerWatch {
 }
 
 fn main() -> std::process::ExitCode {
-    tracing_subscriber::fmt()
-        .with_env_filter(
-            tracing_subscriber::EnvFilter::try_from_default_env()
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
-        )
-        .with_writer(std::io::stderr)
-        .init();
-    match run(Args::parse()) {
-        Ok(()) => std::process::ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("lcsbot-bridge: {e:#}");
-            std::process::ExitCode::FAILURE
-        }
-    }
+    service::main_with(|a: &Args| a.name.clone(), run)
 }
 
 fn load(args: &Args) -> Result<BridgeConfig> {
@@ -223,7 +210,7 @@ fn load(args: &Args) -> Result<BridgeConfig> {
     Ok(cfg)
 }
 
-fn run(args: Args) -> Result<()> {
+fn run(args: Args, stop: &service::Shutdown) -> Result<()> {
     if args.print_default_config {
         print!("{}", toml::to_string(&BridgeConfig::default())?);
         return Ok(());
@@ -235,22 +222,13 @@ fn run(args: Args) -> Result<()> {
             (Bus::new(cfg.bus.clone()).context("opening the bus")?, cfg.topics, Vec::new())
         }
     };
-    let (tx, rx) = mpsc::channel();
-    ctrlc::set_handler(move || {
-        let _ = tx.send(());
-    })
-    .context("installing the SIGINT/SIGTERM handler")?;
     // From a graph the spin is the graph's (long in lockstep: see `service::recv`).
     let spin = if args.graph.is_some() { service::spin() } else { Duration::ZERO };
     let bridge = Bridge::spinning(&bus, &topics, spin).context("starting the bridge")?;
     let z = &bus.config().zenoh;
     tracing::info!(prefix = %z.key_prefix, topics = topics.len(), listen = ?z.listen, connect = ?z.connect, "bridge running");
     let mut watch = if remote.is_empty() { None } else { Some(PeerWatch::new(&bus, remote)?) };
-    loop {
-        match rx.try_recv() {
-            Ok(()) | Err(mpsc::TryRecvError::Disconnected) => break,
-            Err(mpsc::TryRecvError::Empty) => {}
-        }
+    while !stop.requested() {
         match watch.as_mut() {
             Some(w) => w.pump(Duration::from_millis(50))?,
             None => std::thread::sleep(Duration::from_millis(50)),

@@ -164,9 +164,26 @@ fn write_folder(
     let mut folder = RunFolder::new(out_dir);
     let params = serde_json::to_value(cfg).map_err(|e| LabError::Other(format!("params to JSON: {e}")))?;
     folder.put_json("params.json", &params)?;
-    let mut put = |name: &str, text: &str| folder.put(name, text);
-    put("trials.csv", &trials_csv(results))?;
+    folder.put("trials.csv", &trials_csv(results))?;
+    put_curves(&mut folder, experiment_name, cfg, results)?;
+    put_paths(&mut folder, experiment_name, results)?;
+    let mut summary = summary_doc(experiment_name, cfg, results, params, wall_s);
+    if let Some(n) = lockstep_skips {
+        summary["lockstep_skips"] = n.into();
+    }
+    folder.finish(&mut summary, summary_markdown)?;
+    Ok(summary)
+}
 
+/// The plots of the windowed curves: success, failure-to-success ratio, actions, time to
+/// goal by goal for each series present.
+fn put_curves(
+    folder: &mut RunFolder,
+    experiment_name: &str,
+    cfg: &RigExperiment,
+    results: &[RunResult],
+) -> Result<(), LabError> {
+    let mut put = |name: &str, text: &str| folder.put(name, text);
     let band = {
         let (lo, hi) = arena::optimal_band(&cfg.sim);
         [lo, hi]
@@ -218,6 +235,12 @@ fn write_folder(
         )?;
     }
 
+    Ok(())
+}
+
+/// The pen with the captured paths of each run, and the learned path of every run.
+fn put_paths(folder: &mut RunFolder, experiment_name: &str, results: &[RunResult]) -> Result<(), LabError> {
+    let mut put = |name: &str, text: &str| folder.put(name, text);
     let mut last_paths = Vec::new();
     let mut last_labels = Vec::new();
     for res in results {
@@ -240,6 +263,16 @@ fn write_folder(
         put("learned_path.svg", &arena::pen_svg(&title, &last_paths, &last_labels))?;
     }
 
+    Ok(())
+}
+
+/// The `summary.json` document (without `files`, which the folder adds).
+fn summary_doc(experiment_name: &str, cfg: &RigExperiment, results: &[RunResult], params: Value, wall_s: f64) -> Value {
+    let band = {
+        let (lo, hi) = arena::optimal_band(&cfg.sim);
+        [lo, hi]
+    };
+    let w = metrics::success_window(cfg.system);
     let finals: Vec<SeriesFigures> = results.iter().map(|r| metrics::series_figures(&r.trials, FINAL_WINDOW)).collect();
     let run_ratios: Vec<Option<f64>> = results.iter().map(|r| metrics::run_ratio(&r.trials)).collect();
     let per_run: Vec<Value> = results
@@ -278,7 +311,7 @@ fn write_folder(
         })
         .collect();
     let sim_time_s: f64 = results.iter().map(|r| r.sim_time_s).sum();
-    let mut summary = json!({
+    json!({
         "experiment": experiment_name,
         "system": cfg.system.name(),
         "task": cfg.task,
@@ -300,12 +333,7 @@ fn write_folder(
             "turn": cfg.sim.physics.turn.name(),
             "sample_hz": 1e9 / cfg.sim.sensors.period_ns.max(1) as f64,
         },
-    });
-    if let Some(n) = lockstep_skips {
-        summary["lockstep_skips"] = n.into();
-    }
-    folder.finish(&mut summary, summary_markdown)?;
-    Ok(summary)
+    })
 }
 
 /// Formats an optional number of a JSON document (`—` for null).

@@ -1,0 +1,86 @@
+//! Golden test of the motor driver over the in-process bus: it announces itself; on each
+//! tick, once the learner's command for it is in (from the second group on), it publishes
+//! the group's `P` wheel states, exactly those of the in-process driver
+//! ([`arena::MotorDriver`]) given the same commands; and on a stop it publishes the
+//! fail-safe stopped state. No process is started.
+
+use bus::{Bus, BusConfig, Subscriber};
+use msgs::{topics, Action, ClockTick, Header, LockstepAck, MotorCommand, MotorState, StopReason};
+use service::lockstep::{RunSpec, READY};
+use service::{Context, Shutdown};
+use std::time::Duration;
+
+const GRAPH: &str = r#"
+[graph]
+name = "golden-motor"
+clock = "lockstep"
+seed = 3
+
+[run]
+experiment = "xtcs-two"
+
+[[process]]
+name = "arena"
+kind = "arena"
+
+[[process]]
+name = "motor"
+kind = "motor-driver"
+
+[[process]]
+name = "learner"
+kind = "learner"
+"#;
+
+fn next<M: bus::Payload>(sub: &mut Subscriber<M>) -> M {
+    sub.recv_timeout(Duration::from_secs(30)).expect("bus").expect("a message within 30 s")
+}
+
+#[test]
+fn each_tick_gives_the_wheel_states_of_the_in_process_driver() {
+    let bus = Bus::new(BusConfig::default()).expect("in-process bus");
+    let graph = graph::Graph::parse(GRAPH, "golden.toml").expect("graph");
+    let ctx =
+        Context::with_bus(graph, "motor", "golden.toml".into(), std::env::temp_dir(), bus.clone()).expect("context");
+    let spec = RunSpec::load(&ctx).expect("run spec");
+    let mut acks = bus.subscriber::<LockstepAck>(&topics::ack("motor")).unwrap();
+    let mut states = bus.subscriber::<MotorState>(topics::MOTOR_STATE).unwrap();
+    let mut clock = bus.publisher::<ClockTick>(topics::CLOCK).unwrap();
+    let mut cmds = bus.publisher::<MotorCommand>(topics::MOTOR_CMD).unwrap();
+    let stop = Shutdown::never();
+    let svc = {
+        let stop = stop.clone();
+        std::thread::spawn(move || svc_motor_driver::run(&ctx, &stop))
+    };
+    assert_eq!(next(&mut acks), LockstepAck::new(1, READY, 0, 0), "the start-up announcement");
+    let mut reference = arena::MotorDriver::new(spec.cfg.sim.motor.clone());
+    let actions = [Action::Forward, Action::Left, Action::Left, Action::Right, Action::Forward, Action::Stop];
+    let mut seq = 0u64;
+    for g in 0..=actions.len() as u64 {
+        let t = spec.group_start_ns(g);
+        if g > 0 {
+            let a = actions[g as usize - 1];
+            let (l, r) = match a {
+                Action::Forward => (0.2, 0.2),
+                Action::Left => (0.1, 0.3),
+                Action::Right => (0.3, 0.1),
+                _ => (0.0, 0.0),
+            };
+            let c = MotorCommand::new(Header::new(g - 1, t), a, l, r);
+            cmds.send(&c).unwrap();
+            reference.on_command(&c);
+        }
+        clock.send(&ClockTick { header: Header::new(0, t), tick: g, skips: 0 }).unwrap();
+        for k in 0..spec.period_ticks {
+            let (_, mut want) = reference.update(t + k * spec.dt_ns);
+            want.header.seq = seq;
+            seq += 1;
+            assert_eq!(next(&mut states), want, "group {g}, tick {k}");
+        }
+    }
+    stop.request();
+    svc.join().expect("motor driver thread").expect("motor driver service");
+    let last = next(&mut states);
+    assert_eq!(last.stop_reason(), StopReason::Shutdown, "the fail-safe state on the way out: {last:?}");
+    assert_eq!((last.header.seq, last.header.stamp_ns), (seq, spec.group_start_ns(actions.len() as u64)));
+}
