@@ -126,7 +126,7 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
 }
 
 /// The processes of `machine`, each with its binary (which must exist).
-fn processes<'g>(opts: &LaunchOptions, g: &'g Graph, machine: &str) -> Result<Vec<Proc<'g>>> {
+fn processes<'g>(opts: &LaunchOptions, g: &'g Graph, machine: &'g str) -> Result<Vec<Proc<'g>>> {
     if !g.graph.machines.iter().any(|m| m == machine) {
         bail!(
             "{}: machine '{machine}' is not one of graph.machines ({})",

@@ -2,7 +2,7 @@
 //! preset: N = 2000, sigma = 0.05, eta = 0.1, faithful wander home), one run per seed,
 //! single-threaded. Prints wall time, simulated time and their ratio per run.
 //!
-//! `cargo bench -p lcsbot-arena --bench rig [-- RUNS]` (default 5 runs, seeds 1..=RUNS).
+//! `cargo bench -p lcsbot-arena-sim --bench rig [-- RUNS]` (default 5 runs, seeds 1..=RUNS).
 use std::time::Instant;
 
 fn main() {

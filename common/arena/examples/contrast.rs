@@ -2,7 +2,7 @@
 //! ends, and the scaled LDR inputs at the home tile's centre facing the lamp and facing
 //! away, for the default pen, the old pen (100 lx·m² against 20 lx) and a range of ratios.
 //!
-//! `cargo run --release -p lcsbot-arena --example contrast -- [SEED]`
+//! `cargo run --release -p lcsbot-arena-sim --example contrast -- [SEED]`
 use arena::world::HOME_CENTRE_XY;
 use arena::{PhysicsConfig, Pose, World};
 

@@ -1,6 +1,6 @@
 //! Draws the pen with the robot's path for the first, middle and last trial of a preset.
 //!
-//! `cargo run --release -p lcsbot-arena --example pen -- PRESET SEED OUT.svg [TRIALS]`
+//! `cargo run --release -p lcsbot-arena-sim --example pen -- PRESET SEED OUT.svg [TRIALS]`
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let name = args.first().map(String::as_str).unwrap_or("xtcs-two");

@@ -1,7 +1,7 @@
 //! A quick look at the rig experiments: success rates over the last trials, time to goal,
 //! actions and return-home time, per preset and seed.
 //!
-//! `cargo run --release -p lcsbot-arena --example quick -- [TRIALS] [SEEDS] [PRESET...] [--timeout-zero] [--lamp=LX_M2]`
+//! `cargo run --release -p lcsbot-arena-sim --example quick -- [TRIALS] [SEEDS] [PRESET...] [--timeout-zero] [--lamp=LX_M2]`
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
     let timeout_zero = args.iter().any(|a| a == "--timeout-zero");
@@ -37,7 +37,7 @@ fn main() {
             };
             let n = r.trials.len();
             let last = &r.trials[n.saturating_sub(40)..];
-            let pct = |v: &[&arena::TrialRecord]| {
+            let pct = |v: &[&arena::ArenaTrial]| {
                 if v.is_empty() {
                     f64::NAN
                 } else {

@@ -1,7 +1,7 @@
 //! Dumps every per-trial record of a few short runs (Debug), for byte-for-byte comparisons
 //! of behaviour across code changes.
 //!
-//! `cargo run --release -p lcsbot-arena --example records -- [TRIALS] [SEEDS] [PRESET...] [--old]`
+//! `cargo run --release -p lcsbot-arena-sim --example records -- [TRIALS] [SEEDS] [PRESET...] [--old]`
 //!
 //! `--old` restores the pen of before arc turns and the stated lamp: turns on the spot, a
 //! lamp of 100 lx·m² against 20 lx ambient (the lab's `--set sim.physics.turn=spin

@@ -1,6 +1,6 @@
 //! What the trial protocol needs from a learning system: the drop-decision cycle.
 //!
-//! [`CycleAgent`] is the step API the [`crate::Learner`] drives once per sensor sample while
+//! [`CycleAgent`] is the step API the [`crate::TrialProtocol`] drives once per sensor sample while
 //! it is in control. An *action* (a cycle) starts with [`CycleAgent::start_action`]; every
 //! later sample is offered with [`CycleAgent::offer`] until the agent says the action ends
 //! (then the learner starts the next one on the same sample), a bumper fires

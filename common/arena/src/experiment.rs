@@ -10,7 +10,7 @@ use crate::calib::Calibration;
 use crate::lcs_agent::LcsAgent;
 use crate::learner::ProtocolConfig;
 use crate::optimal::optimal_band;
-use crate::rig::{Rig, RigError, SimConfig, Trajectory, TrialRecord};
+use crate::rig::{ArenaTrial, Rig, RigError, SimConfig, Trajectory};
 use crate::rng::stream_seed;
 use crate::schedule::{plan, Alternation, Task};
 use lcs::{Tcs, TcsConfig, Xtcs, XtcsConfig};
@@ -19,7 +19,7 @@ use serde::{Deserialize, Serialize};
 /// The learning system of a rig experiment.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
-pub enum System {
+pub enum ArenaSystem {
     /// TCS (strength-based, on-line trials only).
     Tcs,
     /// X-TCS (accuracy-based, explore/exploit alternation).
@@ -28,13 +28,13 @@ pub enum System {
     Qlearn,
 }
 
-impl System {
+impl ArenaSystem {
     /// Lower-case name.
     pub fn name(self) -> &'static str {
         match self {
-            System::Tcs => "tcs",
-            System::Xtcs => "xtcs",
-            System::Qlearn => "qlearn",
+            ArenaSystem::Tcs => "tcs",
+            ArenaSystem::Xtcs => "xtcs",
+            ArenaSystem::Qlearn => "qlearn",
         }
     }
 }
@@ -46,7 +46,7 @@ pub struct RigExperiment {
     /// One or two objectives.
     pub task: Task,
     /// Learning system.
-    pub system: System,
+    pub system: ArenaSystem,
     /// Number of trials (X-TCS and Q-learning: explore + exploit together).
     pub trials: usize,
     /// Teleport the robot home after a trial instead of the wander (simulation only).
@@ -69,7 +69,7 @@ impl Default for RigExperiment {
     fn default() -> Self {
         preset("xtcs-two").unwrap_or_else(|| RigExperiment {
             task: Task::Two,
-            system: System::Xtcs,
+            system: ArenaSystem::Xtcs,
             trials: 200,
             teleport_home: false,
             capture: Vec::new(),
@@ -123,19 +123,19 @@ pub fn preset(name: &str) -> Option<RigExperiment> {
         ..TcsConfig::default()
     };
     let e = match name {
-        "tcs-one" => RigExperiment { tcs: tcs_one, ..base(Task::One, System::Tcs, 200) },
-        "tcs-two" => RigExperiment { tcs: TcsConfig { n: 1200, ..tcs_one }, ..base(Task::Two, System::Tcs, 200) },
+        "tcs-one" => RigExperiment { tcs: tcs_one, ..base(Task::One, ArenaSystem::Tcs, 200) },
+        "tcs-two" => RigExperiment { tcs: TcsConfig { n: 1200, ..tcs_one }, ..base(Task::Two, ArenaSystem::Tcs, 200) },
         "tcs-two-long" => RigExperiment {
             tcs: TcsConfig { n: 2000, sigma: 0.05, eta: 0.1, ..tcs_one },
-            ..base(Task::Two, System::Tcs, 1000)
+            ..base(Task::Two, ArenaSystem::Tcs, 1000)
         },
         "xtcs-one" => RigExperiment {
             xtcs: XtcsConfig { n: 600, sigma: 0.1, eta: 0.7, ..XtcsConfig::for_reward_range(1000.0) },
-            ..base(Task::One, System::Xtcs, 200)
+            ..base(Task::One, ArenaSystem::Xtcs, 200)
         },
         "xtcs-two" => RigExperiment {
             xtcs: XtcsConfig { n: 2000, sigma: 0.05, eta: 0.1, ..XtcsConfig::for_reward_range(10000.0) },
-            ..base(Task::Two, System::Xtcs, 200)
+            ..base(Task::Two, ArenaSystem::Xtcs, 200)
         },
         _ => {
             let rest = name.strip_prefix("qlearn-grid-")?;
@@ -146,7 +146,10 @@ pub fn preset(name: &str) -> Option<RigExperiment> {
                 "two" => (Task::Two, 0.05, 0.1),
                 _ => return None,
             };
-            RigExperiment { qlearn: QConfig { k, sigma, eta, ..QConfig::default() }, ..base(task, System::Qlearn, 200) }
+            RigExperiment {
+                qlearn: QConfig { k, sigma, eta, ..QConfig::default() },
+                ..base(task, ArenaSystem::Qlearn, 200)
+            }
         }
     };
     Some(e)
@@ -158,11 +161,11 @@ pub struct RunResult {
     /// The run's seed.
     pub seed: u64,
     /// Experiment name of the system (`tcs`, `xtcs`, `qlearn`).
-    pub system: System,
+    pub system: ArenaSystem,
     /// Task.
     pub task: Task,
     /// Every trial's record, in order.
-    pub trials: Vec<TrialRecord>,
+    pub trials: Vec<ArenaTrial>,
     /// Paths of the captured trials.
     pub trajectories: Vec<Trajectory>,
     /// Simulated time of the whole run, s.
@@ -223,15 +226,15 @@ pub fn build_agent(cfg: &RigExperiment, seed: u64) -> Result<Box<dyn CycleAgent>
     let agent_seed = stream_seed(seed, "agent");
     let bad = |system, e: String| ExperimentError::Config { system, reason: e };
     Ok(match cfg.system {
-        System::Tcs => {
+        ArenaSystem::Tcs => {
             let sys = Tcs::new(cfg.tcs.clone(), 3, dims, agent_seed).map_err(|e| bad("tcs", e.to_string()))?;
             Box::new(LcsAgent::new(sys, cfg.tcs.sigma))
         }
-        System::Xtcs => {
+        ArenaSystem::Xtcs => {
             let sys = Xtcs::new(cfg.xtcs.clone(), 3, dims, agent_seed).map_err(|e| bad("xtcs", e.to_string()))?;
             Box::new(LcsAgent::new(sys, cfg.xtcs.sigma))
         }
-        System::Qlearn => Box::new(
+        ArenaSystem::Qlearn => Box::new(
             QLearner::new(cfg.qlearn.clone(), dims, crate::rng::stream(seed, "agent"))
                 .map_err(|e| bad("qlearn", e.0))?,
         ),
@@ -241,8 +244,8 @@ pub fn build_agent(cfg: &RigExperiment, seed: u64) -> Result<Box<dyn CycleAgent>
 /// The trial schedule of `cfg` for `seed`.
 pub fn build_plan(cfg: &RigExperiment, seed: u64) -> Vec<crate::schedule::TrialPlan> {
     let alternation = match cfg.system {
-        System::Tcs => Alternation::OnlineOnly,
-        System::Xtcs | System::Qlearn => Alternation::Alternate,
+        ArenaSystem::Tcs => Alternation::OnlineOnly,
+        ArenaSystem::Xtcs | ArenaSystem::Qlearn => Alternation::Alternate,
     };
     plan(cfg.task, alternation, cfg.trials, &mut crate::rng::stream(seed, "schedule"))
 }
@@ -253,9 +256,9 @@ fn protocol_of(cfg: &RigExperiment) -> ProtocolConfig {
 
 /// The learner (trial protocol + learning system) of `cfg` for `seed`, exactly as the
 /// in-process rig builds it: the learner service runs this one.
-pub fn build_learner(cfg: &RigExperiment, seed: u64) -> Result<crate::learner::Learner, ExperimentError> {
+pub fn build_learner(cfg: &RigExperiment, seed: u64) -> Result<crate::learner::TrialProtocol, ExperimentError> {
     let protocol = crate::rig::learner_protocol(&cfg.sim, protocol_of(cfg));
-    let learner = crate::learner::Learner::new(
+    let learner = crate::learner::TrialProtocol::new(
         protocol,
         build_agent(cfg, seed)?,
         build_plan(cfg, seed),
@@ -307,14 +310,14 @@ mod tests {
         let t = preset("tcs-two-long").unwrap();
         assert_eq!(
             (t.system, t.task, t.trials, t.tcs.n, t.tcs.sigma, t.tcs.eta),
-            (System::Tcs, Task::Two, 1000, 2000, 0.05, 0.1)
+            (ArenaSystem::Tcs, Task::Two, 1000, 2000, 0.05, 0.1)
         );
         let x = preset("xtcs-two").unwrap();
         assert_eq!((x.xtcs.n, x.xtcs.sigma, x.xtcs.eta, x.xtcs.eps0, x.trials), (2000, 0.05, 0.1, 100.0, 200));
         let x1 = preset("xtcs-one").unwrap();
         assert_eq!((x1.task, x1.xtcs.n, x1.xtcs.sigma, x1.xtcs.eta, x1.xtcs.eps0), (Task::One, 600, 0.1, 0.7, 10.0));
         let q = preset("qlearn-grid-9-two").unwrap();
-        assert_eq!((q.system, q.qlearn.k, q.task), (System::Qlearn, 9, Task::Two));
+        assert_eq!((q.system, q.qlearn.k, q.task), (ArenaSystem::Qlearn, 9, Task::Two));
         assert!(preset("qlearn-grid-x-two").is_none() && preset("nope").is_none());
     }
 
@@ -326,7 +329,7 @@ mod tests {
         assert_eq!(back, cfg);
         let partial: RigExperiment =
             serde_json::from_str(r#"{"system": "qlearn", "trials": 3, "qlearn": {"k": 3}}"#).unwrap();
-        assert_eq!((partial.system, partial.trials, partial.qlearn.k), (System::Qlearn, 3, 3));
+        assert_eq!((partial.system, partial.trials, partial.qlearn.k), (ArenaSystem::Qlearn, 3, 3));
         assert!(serde_json::from_str::<RigExperiment>(r#"{"trails": 3}"#).is_err());
     }
 

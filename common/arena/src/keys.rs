@@ -45,7 +45,7 @@
 //!
 //! A key that is none of these is [`KeyError::UnknownKey`] with the full list; a value that
 //! does not parse or is out of range is [`KeyError::BadValue`] naming what is allowed.
-use crate::{RigExperiment, System};
+use crate::{ArenaSystem, RigExperiment};
 use serde_json::Value;
 
 /// Why an override could not be applied.
@@ -120,9 +120,9 @@ pub fn system_keys(cfg: &RigExperiment) -> Vec<String> {
     // The keys come from the configs' own serialisation, so they cannot drift from the
     // structs.
     let v = match cfg.system {
-        System::Tcs => serde_json::to_value(&cfg.tcs),
-        System::Xtcs => serde_json::to_value(&cfg.xtcs),
-        System::Qlearn => serde_json::to_value(&cfg.qlearn),
+        ArenaSystem::Tcs => serde_json::to_value(&cfg.tcs),
+        ArenaSystem::Xtcs => serde_json::to_value(&cfg.xtcs),
+        ArenaSystem::Qlearn => serde_json::to_value(&cfg.qlearn),
     };
     v.map(object_keys).unwrap_or_default()
 }
@@ -275,7 +275,7 @@ pub fn first_middle_last(n: usize) -> Vec<u32> {
 /// Trials per block of the schedule (see the module docs on `scale`).
 fn block_len(cfg: &RigExperiment) -> usize {
     match (cfg.system, cfg.task) {
-        (System::Tcs, _) => 1,
+        (ArenaSystem::Tcs, _) => 1,
         (_, crate::Task::One) => 2,
         (_, crate::Task::Two) => 4,
     }
@@ -306,7 +306,7 @@ fn resize(cfg: &mut RigExperiment, n: usize) {
 fn set_system_key(cfg: &mut RigExperiment, key: &str, value: &str) -> Result<bool, KeyError> {
     let msg = |e: &dyn std::fmt::Display| bad(key, value, e.to_string());
     match cfg.system {
-        System::Tcs => {
+        ArenaSystem::Tcs => {
             if cfg.tcs.get(key).is_none() {
                 return Ok(false);
             }
@@ -315,7 +315,7 @@ fn set_system_key(cfg: &mut RigExperiment, key: &str, value: &str) -> Result<boo
             c.validate().map_err(|e| msg(&e))?;
             cfg.tcs = c;
         }
-        System::Xtcs => {
+        ArenaSystem::Xtcs => {
             if cfg.xtcs.get(key).is_none() {
                 return Ok(false);
             }
@@ -324,7 +324,7 @@ fn set_system_key(cfg: &mut RigExperiment, key: &str, value: &str) -> Result<boo
             c.validate().map_err(|e| msg(&e))?;
             cfg.xtcs = c;
         }
-        System::Qlearn => {
+        ArenaSystem::Qlearn => {
             let q = &mut cfg.qlearn;
             let num = |range: &str| -> Result<f64, KeyError> {
                 value.parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| bad(key, value, range.to_string()))

@@ -1,10 +1,10 @@
 //! The learner service's logic: the trial protocol of arena.md around a [`CycleAgent`].
 //!
-//! [`Learner`] consumes [`SensorSample`]s and [`TileReport`]s and produces one
+//! [`TrialProtocol`] consumes [`SensorSample`]s and [`TileReport`]s and produces one
 //! [`MotorCommand`] per sample (so the motor watchdog never starves) and [`TrialEvent`]s.
 //! Its only clock is the stamps of the messages it receives.
 //!
-//! Message handling: [`Learner::on_tile_report`] only queues a report. [`Learner::on_sample`]
+//! Message handling: [`TrialProtocol::on_tile_report`] only queues a report. [`TrialProtocol::on_sample`]
 //! first handles, in sequence order, every queued report stamped at or before the sample,
 //! then the sample. The learner's behaviour therefore depends only on the stamps and the
 //! order of each topic, not on how the two topics interleave on arrival, provided every
@@ -176,7 +176,7 @@ struct InFlight {
 }
 
 /// The learner's trial protocol around a learning system.
-pub struct Learner {
+pub struct TrialProtocol {
     cfg: ProtocolConfig,
     agent: Box<dyn CycleAgent>,
     plan: Vec<TrialPlan>,
@@ -201,9 +201,9 @@ pub struct Learner {
     span: tracing::Span,
 }
 
-impl std::fmt::Debug for Learner {
+impl std::fmt::Debug for TrialProtocol {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Learner")
+        f.debug_struct("TrialProtocol")
             .field("phase", &self.phase)
             .field("trial", &self.trial)
             .field("trials", &self.plan.len())
@@ -211,7 +211,7 @@ impl std::fmt::Debug for Learner {
     }
 }
 
-impl Learner {
+impl TrialProtocol {
     /// A learner that will run the trials of `plan` with `agent`, wandering with
     /// `wander_rng`. It starts calibrating on the first sample.
     pub fn new(
@@ -319,7 +319,7 @@ impl Learner {
         m
     }
 
-    /// Queues a tile report (handled by the next [`Learner::on_sample`] stamped at or after it).
+    /// Queues a tile report (handled by the next [`TrialProtocol::on_sample`] stamped at or after it).
     pub fn on_tile_report(&mut self, report: &TileReport) {
         self.pending.push_back(*report);
     }

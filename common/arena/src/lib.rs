@@ -5,8 +5,8 @@
 //! LDRs, three IR beams and two bumpers), simulated on fixed steps of simulated time, plus
 //! the learner's trial protocol driving TCS, X-TCS or a tabular Q-learning baseline through
 //! the drop-decision cycle. Every service of services.md is a plain type that consumes and
-//! produces `msgs` types ([`World`] → [`SensorSim`] → [`Learner`] → [`MotorDriver`] →
-//! [`World`], and [`World`] → [`TileMonitorSim`] → [`Learner`]), so the same logic runs in
+//! produces `msgs` types ([`World`] → [`SensorSim`] → [`TrialProtocol`] → [`MotorDriver`] →
+//! [`World`], and [`World`] → [`TileMonitorSim`] → [`TrialProtocol`]), so the same logic runs in
 //! one process ([`Rig`]) or as separate processes; [`rig`] documents the message order a
 //! lockstep graph must keep to reproduce a run exactly.
 //!
@@ -39,9 +39,9 @@
 //! - [`schedule`]: explore/exploit and energy of every trial.
 //! - [`agent`]: the [`CycleAgent`] step API and the [`QLearner`] baseline.
 //! - [`lcs_agent`]: TCS and X-TCS of `lcs` as [`CycleAgent`]s.
-//! - [`learner`]: [`Learner`], the trial protocol (calibration, orient, trials, rewards,
+//! - [`learner`]: [`TrialProtocol`], the trial protocol (calibration, orient, trials, rewards,
 //!   timeout, wander home).
-//! - [`rig`]: [`Rig`], everything in one deterministic loop; [`TrialRecord`], [`TrialLog`],
+//! - [`rig`]: [`Rig`], everything in one deterministic loop; [`ArenaTrial`], [`TrialLog`],
 //!   [`Trajectory`]; the message-order contract.
 //! - [`experiment`]: [`RigExperiment`] config, presets, [`run`] → [`RunResult`].
 //! - [`keys`]: `KEY=VALUE` overrides of an experiment (the lab's `--set`, a graph's `[run]`).
@@ -69,13 +69,15 @@ pub mod world;
 
 pub use agent::{AgentError, AgentStats, CycleAgent, Offer, QConfig, QLearner};
 pub use calib::{Calibration, CalibrationError};
-pub use experiment::{build_rig, preset, run, ExperimentError, FinishedRun, RigExperiment, RunResult, System, PRESETS};
+pub use experiment::{
+    build_rig, preset, run, ArenaSystem, ExperimentError, FinishedRun, RigExperiment, RunResult, PRESETS,
+};
 pub use lcs_agent::LcsAgent;
-pub use learner::{Learner, LearnerError, ProtocolConfig, WanderConfig};
+pub use learner::{LearnerError, ProtocolConfig, TrialProtocol, WanderConfig};
 pub use monitor::{latency_bounds, MonitorConfig, TileMonitorSim};
 pub use motor::{MotorConfig, MotorDriver, WheelTargets};
 pub use optimal::{optimal_band, optimal_band_for};
-pub use rig::{Rig, RigError, SimConfig, Trajectory, TrialLog, TrialRecord};
+pub use rig::{ArenaTrial, Rig, RigError, SimConfig, Trajectory, TrialLog};
 pub use schedule::{plan, Alternation, Task, TrialPlan};
 pub use sensors::{SensorConfig, SensorSim};
 pub use svg::pen_svg;

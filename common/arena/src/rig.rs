@@ -43,7 +43,7 @@
 //! first pose (t_1).
 use crate::agent::CycleAgent;
 use crate::geom::{reachable_rect, LAMP_XY, ROBOT_RADIUS_M};
-use crate::learner::{Learner, LearnerError, ProtocolConfig};
+use crate::learner::{LearnerError, ProtocolConfig, TrialProtocol};
 use crate::monitor::{MonitorConfig, TileMonitorSim};
 use crate::motor::{MotorConfig, MotorDriver};
 use crate::rng::{stream, StreamRng};
@@ -56,7 +56,7 @@ use serde::{Deserialize, Serialize};
 
 /// The record of one trial, built from the learner's [`TrialEvent`]s.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrialRecord {
+pub struct ArenaTrial {
     /// Trial index, from 0.
     pub trial: u32,
     /// Explore (true) or exploit trial.
@@ -79,8 +79,8 @@ pub struct TrialRecord {
     pub start_s: f64,
 }
 
-impl TrialRecord {
-    /// Column names of [`TrialRecord::csv_row`].
+impl ArenaTrial {
+    /// Column names of [`ArenaTrial::csv_row`].
     pub const CSV_HEADER: &'static str =
         "trial,explore,energy,goal,success,time_to_goal_s,actions,return_home_s,reward,start_s";
 
@@ -115,12 +115,12 @@ impl TrialRecord {
     }
 }
 
-/// Builds [`TrialRecord`]s from a stream of [`TrialEvent`]s (the same in one process or
+/// Builds [`ArenaTrial`]s from a stream of [`TrialEvent`]s (the same in one process or
 /// from the `trial` topic of a process graph).
 #[derive(Debug, Clone, Default)]
 pub struct TrialLog {
-    records: Vec<TrialRecord>,
-    open: Option<TrialRecord>,
+    records: Vec<ArenaTrial>,
+    open: Option<ArenaTrial>,
     started_s: f64,
 }
 
@@ -130,12 +130,12 @@ impl TrialLog {
         Self::default()
     }
     /// Takes one event; returns the record completed by it (on `Home`).
-    pub fn push(&mut self, e: &TrialEvent) -> Option<&TrialRecord> {
+    pub fn push(&mut self, e: &TrialEvent) -> Option<&ArenaTrial> {
         match e.kind() {
             TrialEventKind::Started => self.started_s = e.header.stamp_s(),
             TrialEventKind::Ended => {
                 let goal = Tile::from_code(e.goal).filter(|&t| t != Tile::None);
-                self.open = Some(TrialRecord {
+                self.open = Some(ArenaTrial {
                     trial: e.trial,
                     explore: e.explore != 0,
                     energy: f64::from(e.energy),
@@ -160,11 +160,11 @@ impl TrialLog {
         None
     }
     /// The completed records.
-    pub fn records(&self) -> &[TrialRecord] {
+    pub fn records(&self) -> &[ArenaTrial] {
         &self.records
     }
     /// Takes the completed records out.
-    pub fn into_records(self) -> Vec<TrialRecord> {
+    pub fn into_records(self) -> Vec<ArenaTrial> {
         self.records
     }
 }
@@ -214,7 +214,7 @@ pub enum RigError {
     Physics(#[from] PhysicsError),
     /// The learner failed.
     #[error(transparent)]
-    Learner(#[from] LearnerError),
+    TrialProtocol(#[from] LearnerError),
     /// The sensor period is not a positive multiple of the physics step.
     #[error(
         "sensor period sim.sensors.period_ns = {period_ns} ns is not a positive whole number of physics steps (sim.physics.dt_ns = {dt_ns} ns)"
@@ -252,7 +252,7 @@ pub struct Rig {
     sensors: SensorSim,
     monitor: TileMonitorSim,
     driver: MotorDriver,
-    learner: Learner,
+    learner: TrialProtocol,
     teleport: bool,
     teleport_pending: bool,
     teleport_rng: StreamRng,
@@ -322,7 +322,7 @@ impl Rig {
         let teleport = protocol.teleport_home;
         let stall_limit_ns = ((protocol.timeout_s + 3600.0) * 1e9) as u64;
         let world = World::new(sim.physics, run_seed, calibration_pose())?;
-        let learner = Learner::new(protocol, agent, plan, stream(run_seed, "learner.wander"))?;
+        let learner = TrialProtocol::new(protocol, agent, plan, stream(run_seed, "learner.wander"))?;
         Ok(Self {
             world,
             sensors: SensorSim::new(sim.sensors, run_seed),
@@ -351,7 +351,7 @@ impl Rig {
         &self.world
     }
     /// The learner (read-only).
-    pub fn learner(&self) -> &Learner {
+    pub fn learner(&self) -> &TrialProtocol {
         &self.learner
     }
     /// Every trial event so far, in order.
@@ -359,7 +359,7 @@ impl Rig {
         &self.all_events
     }
     /// Completed trial records so far.
-    pub fn records(&self) -> &[TrialRecord] {
+    pub fn records(&self) -> &[ArenaTrial] {
         self.log.records()
     }
     /// Captured trajectories so far.
@@ -430,7 +430,7 @@ impl Rig {
     }
 
     /// Runs until `n` more trials have completed (robot back home) or the run is finished.
-    pub fn run_trials(&mut self, n: usize) -> Result<Vec<TrialRecord>, RigError> {
+    pub fn run_trials(&mut self, n: usize) -> Result<Vec<ArenaTrial>, RigError> {
         let first = self.log.records().len();
         let target = first + n;
         let mut last_progress = self.world.time_ns();

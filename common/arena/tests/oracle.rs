@@ -74,7 +74,7 @@ impl CycleAgent for Oracle {
     }
 }
 
-fn run(task: Task, n: usize, seed: u64) -> Vec<arena::TrialRecord> {
+fn run(task: Task, n: usize, seed: u64) -> Vec<arena::ArenaTrial> {
     let agent = Oracle { phase: 0, turn_until: 0.0, current: 1 };
     let proto = ProtocolConfig { task, teleport_home: true, ..ProtocolConfig::default() };
     let trials = plan(task, Alternation::Alternate, n, &mut stream(seed, "schedule"));

@@ -1,7 +1,7 @@
 //! Golden input → output tests of the learner's trial protocol, on hand-made messages.
 use arena::agent::{AgentError, AgentStats, CycleAgent, Offer};
 use arena::rng::stream;
-use arena::{CalibrationError, Learner, LearnerError, ProtocolConfig, Task, TrialPlan, Turn};
+use arena::{CalibrationError, LearnerError, ProtocolConfig, Task, TrialPlan, TrialProtocol, Turn};
 use msgs::{Action, Header, MotorCommand, SensorSample, Tile, TileReport, TrialEvent, TrialEventKind};
 use std::sync::{Arc, Mutex};
 
@@ -64,7 +64,7 @@ impl CycleAgent for Scripted {
 const PERIOD: u64 = 50_000_000;
 
 struct Bench {
-    learner: Learner,
+    learner: TrialProtocol,
     calls: Arc<Mutex<Vec<Call>>>,
     k: u64,
     events: Vec<TrialEvent>,
@@ -79,7 +79,7 @@ impl Bench {
     fn with(cfg: ProtocolConfig, action: usize, plan: Vec<TrialPlan>) -> Self {
         let calls = Arc::new(Mutex::new(Vec::new()));
         let agent = Scripted { calls: calls.clone(), action };
-        let learner = Learner::new(cfg, Box::new(agent), plan, stream(1, "w")).unwrap();
+        let learner = TrialProtocol::new(cfg, Box::new(agent), plan, stream(1, "w")).unwrap();
         Self { learner, calls, k: 0, events: Vec::new(), action }
     }
     fn now(&self) -> u64 {

@@ -4,7 +4,8 @@ use arena::geom::monitored_tile_at;
 use arena::rig::{calibration_pose, random_home_pose, TrialLog};
 use arena::rng::stream;
 use arena::{
-    build_rig, plan, preset, run, Alternation, Learner, MotorDriver, ProtocolConfig, SensorSim, TileMonitorSim, World,
+    build_rig, plan, preset, run, Alternation, MotorDriver, ProtocolConfig, SensorSim, TileMonitorSim, TrialProtocol,
+    World,
 };
 use msgs::{decode, encode, MotorCommand, RobotPose, SensorSample, Tile, TileReport, TrialEvent, TrialEventKind};
 
@@ -103,7 +104,7 @@ fn services_wired_by_hand_in_the_documented_order_reproduce_the_rig() {
         turn_inner_mps: p.turn_inner_mps as f32,
         ..cfg.protocol.clone()
     };
-    let mut learner = Learner::new(protocol, agent, trials, stream(seed, "learner.wander")).unwrap();
+    let mut learner = TrialProtocol::new(protocol, agent, trials, stream(seed, "learner.wander")).unwrap();
     let mut teleport_rng = stream(seed, "rig.teleport");
     let teleport = cfg.teleport_home;
     let mut pending_cmd: Option<Vec<u8>> = None;
@@ -155,7 +156,7 @@ fn services_wired_by_hand_in_the_documented_order_reproduce_the_rig() {
 #[test]
 fn csv_rows_have_one_field_per_header_column() {
     let r = run(&small("qlearn-grid-3-one", 3), 2).unwrap();
-    let cols = arena::TrialRecord::CSV_HEADER.split(',').count();
+    let cols = arena::ArenaTrial::CSV_HEADER.split(',').count();
     assert_eq!(cols, 10);
     for t in &r.trials {
         let row = t.csv_row();
@@ -166,7 +167,7 @@ fn csv_rows_have_one_field_per_header_column() {
 
 #[test]
 fn a_trial_outcome_names_the_timeout_or_the_goal() {
-    let r = |goal, success, t| arena::TrialRecord {
+    let r = |goal, success, t| arena::ArenaTrial {
         trial: 0,
         explore: true,
         energy: 0.3,

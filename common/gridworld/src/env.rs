@@ -55,7 +55,7 @@ pub struct StepOutcome {
 
 /// The record of one trial (the current one while it runs).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct TrialRecord {
+pub struct GridTrial {
     /// 0-based index of the trial since the environment was made.
     pub trial: u64,
     /// Start cell.
@@ -136,7 +136,7 @@ pub struct Environment {
     trials: u64,
     block: [u8; 4],
     block_next: usize,
-    record: TrialRecord,
+    record: GridTrial,
 }
 
 impl Environment {
@@ -160,7 +160,7 @@ impl Environment {
             trials: 0,
             block: [0, 1, 2, 3],
             block_next: 4,
-            record: TrialRecord {
+            record: GridTrial {
                 trial: 0,
                 start,
                 goal: None,
@@ -236,7 +236,7 @@ impl Environment {
         self.charges = 0;
         self.steps = 0;
         self.started = true;
-        self.record = TrialRecord {
+        self.record = GridTrial {
             trial: self.trials,
             start: self.world.pos(cell),
             goal: None,
@@ -330,7 +330,7 @@ impl Environment {
     }
 
     /// The record of the current (or last) trial.
-    pub fn record(&self) -> TrialRecord {
+    pub fn record(&self) -> GridTrial {
         self.record
     }
 

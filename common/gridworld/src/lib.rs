@@ -14,7 +14,7 @@
 //! - [`encoding`]: 2- and 3-bit cell codes, the packed [`Perception`].
 //! - [`problem`]: [`ProblemKind`] (the ten problems), [`Problem`] (kind + map
 //!   + parameters), the reward rules.
-//! - [`mod@env`]: [`Environment`]: `reset` / `step`, [`StepOutcome`], [`TrialRecord`].
+//! - [`mod@env`]: [`Environment`]: `reset` / `step`, [`StepOutcome`], [`GridTrial`].
 //! - [`mod@optimum`]: [`optimum()`](optimum::optimum): optimal steps per goal and
 //!   for the trial mix, optimal mean reward, the performance score.
 //!
@@ -58,7 +58,7 @@ pub mod problem;
 mod world;
 
 pub use encoding::{CellWidth, Perception};
-pub use env::{EnvError, Environment, StepOutcome, TrialRecord, TrialSetup, ACTIONS};
+pub use env::{EnvError, Environment, GridTrial, StepOutcome, TrialSetup, ACTIONS};
 pub use map::{Map, MapError, ParseError, ParseErrorKind, Pos, Tile, Topology};
 pub use optimum::{optimum, performance, GoalOptimum, Optimum, RewardBound, StartOptimum};
 pub use problem::{ChargeOrder, Goal, Problem, ProblemError, ProblemKind, ProblemParams, UnknownProblem};

@@ -260,7 +260,7 @@ fn misuse_is_an_error_not_a_panic() {
     assert!(matches!(e.reset_with(bad(0, 0, 0.0, f64::NAN)), Err(EnvError::BadLevel { name: "need", .. })));
 }
 
-fn run_trials(kind: ProblemKind, seed: u64, trials: usize) -> Vec<gridworld::TrialRecord> {
+fn run_trials(kind: ProblemKind, seed: u64, trials: usize) -> Vec<gridworld::GridTrial> {
     let mut e = env(kind);
     let mut rng = Pcg64Mcg::seed_from_u64(seed);
     let mut out = Vec::new();

@@ -42,7 +42,7 @@ pub use report::{render, report_section, report_section_from_summaries, report_s
 pub use sensitivity::SensitivityExperiment;
 
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
-use arena::{RigExperiment, RunResult, System, Task};
+use arena::{ArenaSystem, RigExperiment, RunResult, Task};
 
 /// The default number of runs of an arena preset (experiments.md's arena table).
 pub fn default_runs(name: &str) -> usize {
@@ -112,31 +112,31 @@ pub fn task_name(t: Task) -> &'static str {
 }
 
 /// Human name of a system.
-pub fn system_label(s: System) -> &'static str {
+pub fn system_label(s: ArenaSystem) -> &'static str {
     match s {
-        System::Tcs => "TCS",
-        System::Xtcs => "X-TCS",
-        System::Qlearn => "Q-learning",
+        ArenaSystem::Tcs => "TCS",
+        ArenaSystem::Xtcs => "X-TCS",
+        ArenaSystem::Qlearn => "Q-learning",
     }
 }
 
 /// One line describing a configuration: system, task, main parameters, length, wander.
 pub fn describe_config(cfg: &RigExperiment, runs: usize) -> String {
     let params = match cfg.system {
-        System::Tcs => format!(
+        ArenaSystem::Tcs => format!(
             "N={}, S0={}, beta={}, sigma={}, eta={}, tau={}, chi={}, mu={}",
             cfg.tcs.n, cfg.tcs.s0, cfg.tcs.beta, cfg.tcs.sigma, cfg.tcs.eta, cfg.tcs.tau, cfg.tcs.chi, cfg.tcs.mu
         ),
-        System::Xtcs => {
+        ArenaSystem::Xtcs => {
             format!("N={}, sigma={}, eta={}, eps0={}", cfg.xtcs.n, cfg.xtcs.sigma, cfg.xtcs.eta, cfg.xtcs.eps0)
         }
-        System::Qlearn => format!(
+        ArenaSystem::Qlearn => format!(
             "k={} bins per LDR, alpha={}, epsilon={}, sigma={}, eta={}",
             cfg.qlearn.k, cfg.qlearn.alpha, cfg.qlearn.epsilon, cfg.qlearn.sigma, cfg.qlearn.eta
         ),
     };
     let trials = match cfg.system {
-        System::Tcs => format!("{} on-line trials", cfg.trials),
+        ArenaSystem::Tcs => format!("{} on-line trials", cfg.trials),
         _ => format!("{} trials (explore/exploit alternating)", cfg.trials),
     };
     let home = if cfg.teleport_home { "teleport home" } else { "faithful wander home" };

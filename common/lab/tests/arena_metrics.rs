@@ -12,7 +12,7 @@ fn rec(
     success: bool,
     t: Option<f64>,
     actions: u32,
-) -> arena::TrialRecord {
+) -> arena::ArenaTrial {
     serde_json::from_value(json!({
         "trial": trial, "explore": explore, "energy": 0.3, "goal": goal, "success": success,
         "time_to_goal_s": t, "actions": actions, "return_home_s": 1.0, "reward": 0.0, "start_s": 0.0
@@ -27,7 +27,7 @@ fn figures_of_a_window_by_hand() {
         rec(1, false, Some("White"), false, Some(5.0), 2),
         rec(2, true, None, false, None, 9),
     ];
-    let refs: Vec<&arena::TrialRecord> = w.iter().collect();
+    let refs: Vec<&arena::ArenaTrial> = w.iter().collect();
     let f = metrics::figures(&refs);
     assert_eq!(f.trials, 3);
     assert!((f.success_pct.unwrap() - 100.0 / 3.0).abs() < 1e-12);
@@ -44,8 +44,8 @@ fn figures_of_a_window_by_hand() {
     assert_eq!(metrics::tail_figures(&w, Kind::Explore, 1).success_pct, Some(0.0));
     assert_eq!(metrics::tail_figures(&w, Kind::Explore, 2).success_pct, Some(50.0));
     assert_eq!(metrics::tail_figures(&w, Kind::Exploit, 20).trials, 1);
-    assert_eq!(metrics::success_window(arena::System::Tcs), 50);
-    assert_eq!(metrics::success_window(arena::System::Xtcs), 20);
+    assert_eq!(metrics::success_window(arena::ArenaSystem::Tcs), 50);
+    assert_eq!(metrics::success_window(arena::ArenaSystem::Xtcs), 20);
 }
 
 #[test]
@@ -83,7 +83,7 @@ fn actions_to_goal_and_the_run_ratio_by_hand() {
         rec(4, true, None, false, None, 50),
         rec(5, false, None, false, None, 60),
     ];
-    let refs: Vec<&arena::TrialRecord> = r1.iter().collect();
+    let refs: Vec<&arena::ArenaTrial> = r1.iter().collect();
     let f = metrics::figures(&refs);
     // Over all trials: (4+40+10+6+50+60)/6; over the goal-reaching ones (wrong goal
     // included): (4+10+6)/3.
@@ -122,7 +122,7 @@ fn actions_to_goal_and_the_run_ratio_by_hand() {
 fn curves_average_over_runs_and_skip_undefined_points() {
     let run = |succ: [bool; 3]| arena::RunResult {
         seed: 0,
-        system: arena::System::Tcs,
+        system: arena::ArenaSystem::Tcs,
         task: arena::Task::One,
         trials: (0..3)
             .map(|i| {

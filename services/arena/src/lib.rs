@@ -157,8 +157,7 @@ struct Pen {
 
 impl Pen {
     fn new(spec: &RunSpec) -> Result<Pen> {
-        let world =
-            World::new(spec.cfg.sim.physics.clone(), spec.seed, calibration_pose()).context("arena physics")?;
+        let world = World::new(spec.cfg.sim.physics.clone(), spec.seed, calibration_pose()).context("arena physics")?;
         Ok(Pen {
             world,
             teleport_rng: arena::rng::stream(spec.seed, "rig.teleport"),
@@ -367,4 +366,3 @@ fn drain_motor(sub: &mut Subscriber<MotorState, Local>, q: &mut VecDeque<MotorSt
     }
     Ok(())
 }
-

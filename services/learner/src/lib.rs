@@ -1,6 +1,6 @@
 //! The learner service: the trial protocol and the classifier system.
 //!
-//! [`arena::Learner`] runs calibration, orientation, the learner in control (X-TCS by
+//! [`arena::TrialProtocol`] runs calibration, orientation, the learner in control (X-TCS by
 //! default; TCS or the Q-learning baseline by `[run] experiment`), rewards from the tile
 //! monitor discounted by elapsed time, the 30 s timeout and the wander home. This crate wires
 //! it to the bus: one `MotorCommand` per `SensorSample`, `TrialEvent`s, `LearnerStats` after
@@ -17,7 +17,7 @@
 //! `lcsbot lab run` does), so this service does not depend on the lab and its plotting.
 
 use anyhow::{bail, Context as _, Result};
-use arena::rig::{TrialLog, TrialRecord};
+use arena::rig::{ArenaTrial, TrialLog};
 use arena::FinishedRun;
 use msgs::{
     topics, ClockTick, Header, LearnerStats, LockstepAck, MotorCommand, SensorSample, TileReport, TrialEvent,
@@ -42,7 +42,7 @@ pub struct Checkpoint {
     /// The calibration.
     pub calibration: Option<arena::Calibration>,
     /// Completed trials.
-    pub records: Vec<TrialRecord>,
+    pub records: Vec<ArenaTrial>,
     /// The learning system's exact state (lcs state format).
     pub agent: String,
     /// Simulated time of the checkpoint, ns.
@@ -153,7 +153,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
 
 /// The learner of the run: resumed from the checkpoint (with the trials done before it) on
 /// `--resume` when there is one, else fresh.
-fn start(ctx: &Context, spec: &RunSpec) -> Result<(arena::Learner, Vec<TrialRecord>)> {
+fn start(ctx: &Context, spec: &RunSpec) -> Result<(arena::TrialProtocol, Vec<ArenaTrial>)> {
     let mut learner = arena::experiment::build_learner(&spec.cfg, spec.seed)?;
     if !(ctx.resume && ctx.run_dir.join(CHECKPOINT).is_file()) {
         return Ok((learner, Vec::new()));
@@ -215,7 +215,12 @@ impl Ports {
     /// announces itself until the arena's first tick, or the first sample if it comes first
     /// (a graph that does not bridge the clock to this machine): that sample is returned, it
     /// is the first to answer.
-    fn announce(&mut self, ctx: &Context, learner: &arena::Learner, stop: &Shutdown) -> Result<Option<SensorSample>> {
+    fn announce(
+        &mut self,
+        ctx: &Context,
+        learner: &arena::TrialProtocol,
+        stop: &Shutdown,
+    ) -> Result<Option<SensorSample>> {
         if ctx.resume {
             self.events.send(&TrialEvent {
                 header: Header::new(0, 0),
@@ -271,7 +276,7 @@ impl Round {
     fn wait_for_monitor(
         &mut self,
         ports: &mut Ports,
-        learner: &mut arena::Learner,
+        learner: &mut arena::TrialProtocol,
         tick: u64,
         timeout: Duration,
         stop: &Shutdown,
@@ -317,18 +322,18 @@ impl Round {
 /// The trials of the run: those completed before a restart (from the checkpoint) and those
 /// since.
 struct Book {
-    earlier: Vec<TrialRecord>,
+    earlier: Vec<ArenaTrial>,
     log: TrialLog,
 }
 
 impl Book {
-    fn all(&self) -> Vec<TrialRecord> {
+    fn all(&self) -> Vec<ArenaTrial> {
         self.earlier.iter().chain(self.log.records()).cloned().collect()
     }
 
     /// One line per trial, with the success over the last 20.
-    fn report(&self, r: &TrialRecord, spec: &RunSpec) {
-        let recent: Vec<&TrialRecord> = self.earlier.iter().chain(self.log.records()).collect();
+    fn report(&self, r: &ArenaTrial, spec: &RunSpec) {
+        let recent: Vec<&ArenaTrial> = self.earlier.iter().chain(self.log.records()).collect();
         let w = recent.len().min(20);
         let succ = recent[recent.len() - w..].iter().filter(|r| r.success).count();
         info!(
@@ -346,7 +351,13 @@ impl Book {
 
 /// The one place a checkpoint is taken: the learner as it stands, `next_trial` to run next.
 /// `Ok(false)` when its system cannot save its state: the run goes on without checkpoints.
-fn save_checkpoint(ctx: &Context, learner: &arena::Learner, book: &Book, next_trial: usize, t: u64) -> Result<bool> {
+fn save_checkpoint(
+    ctx: &Context,
+    learner: &arena::TrialProtocol,
+    book: &Book,
+    next_trial: usize,
+    t: u64,
+) -> Result<bool> {
     let bytes = match learner.save_agent() {
         Ok(b) => b,
         Err(e) => {
@@ -371,7 +382,7 @@ fn save_checkpoint(ctx: &Context, learner: &arena::Learner, book: &Book, next_tr
 fn finish(
     ctx: &Context,
     spec: &RunSpec,
-    learner: &arena::Learner,
+    learner: &arena::TrialProtocol,
     book: &Book,
     ports: &mut Ports,
     mut round: Round,
@@ -426,7 +437,7 @@ fn finish(
 /// is reached) and raises `seen` to one past the highest sequence number among them.
 fn take_tiles<F: bus::Flavour>(
     tiles: &mut bus::Subscriber<TileReport, F>,
-    learner: &mut arena::Learner,
+    learner: &mut arena::TrialProtocol,
     seen: &mut u64,
 ) -> Result<()> {
     while let Some(r) = tiles.try_recv()? {

@@ -1,6 +1,6 @@
 //! Golden test of the learner service over the in-process bus: it announces that it will
 //! calibrate; then each `SensorSample` gives exactly the `MotorCommand` and `TrialEvent`s of
-//! the in-process learner ([`arena::Learner`], same experiment and seed) given the same
+//! the in-process learner ([`arena::TrialProtocol`], same experiment and seed) given the same
 //! samples, followed by its acknowledgement of the sample's group, vouching for its events so
 //! far. No process is started.
 

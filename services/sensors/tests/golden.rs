@@ -34,8 +34,8 @@ fn next<M: bus::Payload>(sub: &mut Subscriber<M>) -> M {
 fn each_world_state_gives_the_sample_of_the_in_process_sampler() {
     let bus = Bus::new(BusConfig::default()).expect("in-process bus");
     let graph = graph::Graph::parse(GRAPH, "golden.toml").expect("graph");
-    let ctx = Context::with_bus(graph, "sensors", "golden.toml".into(), std::env::temp_dir(), bus.clone())
-        .expect("context");
+    let ctx =
+        Context::with_bus(graph, "sensors", "golden.toml".into(), std::env::temp_dir(), bus.clone()).expect("context");
     let spec = RunSpec::load(&ctx).expect("run spec");
     let mut acks = bus.subscriber::<LockstepAck>(&topics::ack("sensors")).unwrap();
     let mut samples = bus.subscriber::<SensorSample>(topics::SENSORS).unwrap();

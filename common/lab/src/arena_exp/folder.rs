@@ -29,7 +29,7 @@ use super::{system_label, task_name};
 use crate::experiment::LabError;
 use crate::out::{Csv, RunFolder};
 use crate::plot::{line_plot, HLine, Series};
-use arena::{FinishedRun, RigExperiment, RunResult, Task, TrialRecord};
+use arena::{ArenaTrial, FinishedRun, RigExperiment, RunResult, Task};
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -49,7 +49,7 @@ pub const CSV_HEADER: &[&str] = &[
     "start_s",
 ];
 
-fn trial_row(run: usize, seed: u64, r: &TrialRecord) -> Vec<String> {
+fn trial_row(run: usize, seed: u64, r: &ArenaTrial) -> Vec<String> {
     vec![
         run.to_string(),
         seed.to_string(),
@@ -193,7 +193,7 @@ fn put_curves(
     let who =
         format!("{experiment_name}: {}, {}, {} runs", system_label(cfg.system), task_name(cfg.task), results.len());
 
-    let curves_of = |f: &dyn Fn(&[&TrialRecord]) -> f64| -> Vec<(String, Curve)> {
+    let curves_of = |f: &dyn Fn(&[&ArenaTrial]) -> f64| -> Vec<(String, Curve)> {
         kinds.iter().map(|&k| (series_label(k, w), metrics::curve(results, k, w, f))).collect()
     };
     put(

@@ -31,17 +31,17 @@
 //!   X-TCS and Q-learning, 50 for TCS, arena.md), averaged over runs point by point; x is
 //!   the trial number (from 1) within the whole run, so the series line up.
 use crate::curves::Band;
-use arena::{RunResult, System, TrialRecord};
+use arena::{ArenaSystem, ArenaTrial, RunResult};
 use serde::Serialize;
 
 /// Trials per window of the final figures.
 pub const FINAL_WINDOW: usize = 20;
 
 /// Window of the success and ratio curves for a system: 50 trials for TCS, 20 otherwise.
-pub fn success_window(system: System) -> usize {
+pub fn success_window(system: ArenaSystem) -> usize {
     match system {
-        System::Tcs => 50,
-        System::Xtcs | System::Qlearn => 20,
+        ArenaSystem::Tcs => 50,
+        ArenaSystem::Xtcs | ArenaSystem::Qlearn => 20,
     }
 }
 
@@ -70,7 +70,7 @@ impl Kind {
     }
 
     /// Whether `r` belongs to the series.
-    pub fn includes(self, r: &TrialRecord) -> bool {
+    pub fn includes(self, r: &ArenaTrial) -> bool {
         match self {
             Kind::All => true,
             Kind::Explore => r.explore,
@@ -79,7 +79,7 @@ impl Kind {
     }
 
     /// The trials of the series, in order.
-    pub fn select(self, trials: &[TrialRecord]) -> Vec<&TrialRecord> {
+    pub fn select(self, trials: &[ArenaTrial]) -> Vec<&ArenaTrial> {
         trials.iter().filter(|r| self.includes(r)).collect()
     }
 }
@@ -113,7 +113,7 @@ pub fn failure_success_ratio(successes: usize, failures: usize) -> f64 {
 }
 
 /// The figures of `window`.
-pub fn figures(window: &[&TrialRecord]) -> Figures {
+pub fn figures(window: &[&ArenaTrial]) -> Figures {
     let n = window.len();
     let s = window.iter().filter(|r| r.success).count();
     Figures {
@@ -128,7 +128,7 @@ pub fn figures(window: &[&TrialRecord]) -> Figures {
 
 /// The failure-to-success ratio of a whole run: failures (wrong goal or timeout) over
 /// successes across every trial; `None` when the run has no success (see the module docs).
-pub fn run_ratio(trials: &[TrialRecord]) -> Option<f64> {
+pub fn run_ratio(trials: &[ArenaTrial]) -> Option<f64> {
     let s = trials.iter().filter(|r| r.success).count();
     (s > 0).then(|| (trials.len() - s) as f64 / s as f64)
 }
@@ -159,7 +159,7 @@ pub fn run_ratios(per_run: &[Option<f64>]) -> RunRatios {
 }
 
 /// The figures of the last `w` trials of series `kind`.
-pub fn tail_figures(trials: &[TrialRecord], kind: Kind, w: usize) -> Figures {
+pub fn tail_figures(trials: &[ArenaTrial], kind: Kind, w: usize) -> Figures {
     let s = kind.select(trials);
     figures(&s[s.len().saturating_sub(w)..])
 }
@@ -188,7 +188,7 @@ impl SeriesFigures {
 
 /// The per-series figures of a run over the last `w` trials of each series (`usize::MAX`
 /// for the whole run).
-pub fn series_figures(trials: &[TrialRecord], w: usize) -> SeriesFigures {
+pub fn series_figures(trials: &[ArenaTrial], w: usize) -> SeriesFigures {
     SeriesFigures {
         all: tail_figures(trials, Kind::All, w),
         explore: tail_figures(trials, Kind::Explore, w),
@@ -271,7 +271,7 @@ impl Curve {
 
 /// Trailing-window values of `f` over a series: element `i` is `f` of the series' trials
 /// `i+1-w ..= i` (fewer at the start).
-fn trailing(series: &[&TrialRecord], w: usize, f: &dyn Fn(&[&TrialRecord]) -> f64) -> Vec<f64> {
+fn trailing(series: &[&ArenaTrial], w: usize, f: &dyn Fn(&[&ArenaTrial]) -> f64) -> Vec<f64> {
     let w = w.max(1);
     (0..series.len()).map(|i| f(&series[(i + 1).saturating_sub(w)..=i])).collect()
 }
@@ -279,8 +279,8 @@ fn trailing(series: &[&TrialRecord], w: usize, f: &dyn Fn(&[&TrialRecord]) -> f6
 /// The curve of `f` over trailing windows of `w` trials of series `kind`, averaged over
 /// runs. `f` may return NaN for "undefined here": such points are left out of the mean, and
 /// points undefined in every run are dropped.
-pub fn curve(results: &[RunResult], kind: Kind, w: usize, f: &dyn Fn(&[&TrialRecord]) -> f64) -> Curve {
-    let series: Vec<Vec<&TrialRecord>> = results.iter().map(|r| kind.select(&r.trials)).collect();
+pub fn curve(results: &[RunResult], kind: Kind, w: usize, f: &dyn Fn(&[&ArenaTrial]) -> f64) -> Curve {
+    let series: Vec<Vec<&ArenaTrial>> = results.iter().map(|r| kind.select(&r.trials)).collect();
     let len = series.iter().map(Vec::len).min().unwrap_or(0);
     let per_run: Vec<Vec<f64>> = series.iter().map(|s| trailing(&s[..len], w, f)).collect();
     let xs: Vec<f64> =
@@ -299,29 +299,29 @@ pub fn curve(results: &[RunResult], kind: Kind, w: usize, f: &dyn Fn(&[&TrialRec
 }
 
 /// Success % of a window.
-pub fn success_pct(w: &[&TrialRecord]) -> f64 {
+pub fn success_pct(w: &[&ArenaTrial]) -> f64 {
     figures(w).success_pct.unwrap_or(f64::NAN)
 }
 
 /// Failure-to-success ratio of a window.
-pub fn ratio(w: &[&TrialRecord]) -> f64 {
+pub fn ratio(w: &[&ArenaTrial]) -> f64 {
     figures(w).failure_success_ratio.unwrap_or(f64::NAN)
 }
 
 /// Mean actions of a window.
-pub fn actions(w: &[&TrialRecord]) -> f64 {
+pub fn actions(w: &[&ArenaTrial]) -> f64 {
     figures(w).actions_mean.unwrap_or(f64::NAN)
 }
 
 /// Mean actions of a window's trials that reached a goal (NaN if none did).
-pub fn actions_to_goal(w: &[&TrialRecord]) -> f64 {
+pub fn actions_to_goal(w: &[&ArenaTrial]) -> f64 {
     figures(w).actions_to_goal_mean.unwrap_or(f64::NAN)
 }
 
 /// Mean time to goal of the window's trials that reached the goal tile named `goal`
 /// (`"black"` or `"white"`; NaN if none did).
-pub fn time_to(goal: &'static str) -> impl Fn(&[&TrialRecord]) -> f64 {
-    move |w: &[&TrialRecord]| {
+pub fn time_to(goal: &'static str) -> impl Fn(&[&ArenaTrial]) -> f64 {
+    move |w: &[&ArenaTrial]| {
         mean(w.iter().filter(|r| r.goal.map(|g| g.name()) == Some(goal)).filter_map(|r| r.time_to_goal_s))
             .unwrap_or(f64::NAN)
     }

@@ -20,7 +20,7 @@ use lcs::{BitInput, Learner, Mode, StepLearner, Xcs, Zcs};
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 
-use super::settings::{Settings, System};
+use super::settings::{GridSystem, Settings};
 
 /// One trial of a run, as kept for the per-trial CSV and the curves.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -141,13 +141,13 @@ pub fn run(settings: &Settings, problem: &Problem, seed: u64) -> Result<RunOutpu
     let len = problem.perception_len();
     let n_actions = gridworld::ACTIONS;
     match settings.system {
-        System::Zcs => {
+        GridSystem::Zcs => {
             let mut l: Zcs = Zcs::new(settings.zcs.clone(), n_actions, len, learner_seed)?;
             let online = settings.scaled_trials();
             let schedule = |t: usize| if t < online { Mode::Explore } else { Mode::Deterministic };
             drive(&mut l, problem, settings.total_trials(), schedule, &mut rng, seed, |l| l.population().len())
         }
-        System::Xcs => {
+        GridSystem::Xcs => {
             let mut l: Xcs = Xcs::new(settings.xcs.clone(), n_actions, len, learner_seed)?;
             let schedule = |t: usize| if t.is_multiple_of(2) { Mode::Explore } else { Mode::Exploit };
             drive(&mut l, problem, settings.total_trials(), schedule, &mut rng, seed, |l| l.population().len())

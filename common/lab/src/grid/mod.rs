@@ -53,7 +53,7 @@ use crate::stats::{mean, sd, welch};
 use crate::sweep::Axis;
 use engine::{RunOutput, TrialRow};
 pub use report::report_sections;
-pub use settings::{Settings, System};
+pub use settings::{GridSystem, Settings};
 use summary::{
     finite, Figures, FinalFigures, GoalSteps, OptimumFigures, RewardMax, RunFigures, Specificity, StateSpecificity,
     Summary,
@@ -357,8 +357,8 @@ fn write_run_folder(
             .iter()
             .map(|r| {
                 let xs: Vec<f64> = match s.system {
-                    System::Xcs => r.reported().map(f).collect(),
-                    System::Zcs => r.trials.iter().map(f).collect(),
+                    GridSystem::Xcs => r.reported().map(f).collect(),
+                    GridSystem::Zcs => r.trials.iter().map(f).collect(),
                 };
                 windowed(&xs, s.window)
             })
@@ -387,8 +387,8 @@ fn write_run_folder(
     }
     folder.put("specificity.csv", spec.as_str())?;
     let (x_label, what) = match s.system {
-        System::Xcs => ("exploit trial".to_string(), "exploit trials".to_string()),
-        System::Zcs => ("trial".to_string(), format!("deterministic phase after trial {}", s.scaled_trials())),
+        GridSystem::Xcs => ("exploit trial".to_string(), "exploit trials".to_string()),
+        GridSystem::Zcs => ("trial".to_string(), format!("deterministic phase after trial {}", s.scaled_trials())),
     };
     let title = |fig: &str| {
         format!(

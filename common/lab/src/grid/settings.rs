@@ -48,19 +48,19 @@ pub const XCS_STEP_LIMIT: u32 = 50;
 
 /// The classifier system of a grid experiment.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum System {
+pub enum GridSystem {
     /// Wilson's ZCS: on-line trials, then a deterministic phase.
     Zcs,
     /// Wilson's XCS: explore and exploit trials alternate.
     Xcs,
 }
 
-impl System {
+impl GridSystem {
     /// `zcs` or `xcs`.
     pub fn name(self) -> &'static str {
         match self {
-            System::Zcs => "zcs",
-            System::Xcs => "xcs",
+            GridSystem::Zcs => "zcs",
+            GridSystem::Xcs => "xcs",
         }
     }
 }
@@ -85,7 +85,7 @@ pub const EXPERIMENT_KEYS: &[&str] = &[
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
     /// Which system runs.
-    pub system: System,
+    pub system: GridSystem,
     /// The problem.
     pub problem: ProblemKind,
     /// The map given to `map`: the value as given (a built-in map's name or a file's path)
@@ -124,18 +124,18 @@ impl Settings {
     /// A ZCS treatment with Wilson's defaults and the spec's protocol (2000 on-line trials +
     /// 20% deterministic, 10 runs, window 50).
     pub fn zcs(problem: ProblemKind) -> Settings {
-        Settings { system: System::Zcs, trials: 2000, ..Settings::base(problem) }
+        Settings { system: GridSystem::Zcs, trials: 2000, ..Settings::base(problem) }
     }
 
     /// An XCS treatment with the lcs.md defaults, random explore, 10 runs, window 50,
     /// 2000 exploit trials, trials cut off at 50 steps (the XCS code's limit).
     pub fn xcs(problem: ProblemKind) -> Settings {
-        Settings { system: System::Xcs, trials: 2000, step_limit: Some(XCS_STEP_LIMIT), ..Settings::base(problem) }
+        Settings { system: GridSystem::Xcs, trials: 2000, step_limit: Some(XCS_STEP_LIMIT), ..Settings::base(problem) }
     }
 
     fn base(problem: ProblemKind) -> Settings {
         Settings {
-            system: System::Xcs,
+            system: GridSystem::Xcs,
             problem,
             map: None,
             zcs: ZcsConfig::default(),
@@ -168,8 +168,8 @@ impl Settings {
     /// The lcs parameter keys of the system.
     pub fn lcs_keys(&self) -> &'static [&'static str] {
         match self.system {
-            System::Zcs => ZcsConfig::KEYS,
-            System::Xcs => XcsConfig::KEYS,
+            GridSystem::Zcs => ZcsConfig::KEYS,
+            GridSystem::Xcs => XcsConfig::KEYS,
         }
     }
 
@@ -217,7 +217,7 @@ impl Settings {
             }
             "step_limit" if v.eq_ignore_ascii_case("problem") => self.step_limit = None,
             "step_limit" => self.step_limit = Some(int(1, u64::from(gridworld::problem::MAX_STEP_LIMIT))? as u32),
-            "params" if self.system == System::Xcs => {
+            "params" if self.system == GridSystem::Xcs => {
                 self.xcs.set("params", v).map_err(|e| match e {
                     ConfigError::UnknownParamSet { known, .. } => bad(&format!("one of: {known}")),
                     other => config_error(other),
@@ -248,8 +248,8 @@ impl Settings {
             }
             k if self.lcs_keys().contains(&k) => {
                 let r = match self.system {
-                    System::Zcs => self.zcs.set(k, v),
-                    System::Xcs => self.xcs.set(k, v),
+                    GridSystem::Zcs => self.zcs.set(k, v),
+                    GridSystem::Xcs => self.xcs.set(k, v),
                 };
                 r.map_err(config_error)?;
             }
@@ -263,8 +263,8 @@ impl Settings {
     /// Checks the whole treatment: the system's config ranges and the problem's parameters.
     pub fn check(&self) -> Result<Problem, LabError> {
         match self.system {
-            System::Zcs => self.zcs.validate(),
-            System::Xcs => self.xcs.validate(),
+            GridSystem::Zcs => self.zcs.validate(),
+            GridSystem::Xcs => self.xcs.validate(),
         }
         .map_err(config_error)?;
         self.problem()
@@ -285,8 +285,8 @@ impl Settings {
             .with_charge_order(self.charge_order);
         p = match (self.cell_bits, self.system) {
             (Some(2), _) => p.with_cell_width(CellWidth::Two).map_err(perr("cell_bits", "2".into()))?,
-            (Some(_), _) | (None, System::Xcs) => p,
-            (None, System::Zcs) => p.with_narrowest_cell_width(),
+            (Some(_), _) | (None, GridSystem::Xcs) => p,
+            (None, GridSystem::Zcs) => p.with_narrowest_cell_width(),
         };
         if let Some(l) = self.step_limit {
             p = p.with_step_limit(l).map_err(perr("step_limit", l.to_string()))?;
@@ -311,7 +311,7 @@ impl Settings {
     /// trials when the phase is empty) or the exploit trials (XCS).
     pub fn reported_trials(&self) -> usize {
         match self.system {
-            System::Zcs if self.deterministic_trials() > 0 => self.deterministic_trials(),
+            GridSystem::Zcs if self.deterministic_trials() > 0 => self.deterministic_trials(),
             _ => self.scaled_trials(),
         }
     }
@@ -324,16 +324,16 @@ impl Settings {
     /// Every trial of a run.
     pub fn total_trials(&self) -> usize {
         match self.system {
-            System::Zcs => self.scaled_trials() + self.deterministic_trials(),
-            System::Xcs => 2 * self.scaled_trials(),
+            GridSystem::Zcs => self.scaled_trials() + self.deterministic_trials(),
+            GridSystem::Xcs => 2 * self.scaled_trials(),
         }
     }
 
     /// Every parameter actually used, as JSON (the `params` of `summary.json`).
     pub fn params_json(&self, problem: &Problem) -> Value {
         let lcs: Value = match self.system {
-            System::Zcs => serde_json::to_value(&self.zcs),
-            System::Xcs => serde_json::to_value(&self.xcs),
+            GridSystem::Zcs => serde_json::to_value(&self.zcs),
+            GridSystem::Xcs => serde_json::to_value(&self.xcs),
         }
         .unwrap_or(Value::Null);
         let mut problem_json = serde_json::to_value(problem.params()).unwrap_or(Value::Null);
@@ -349,7 +349,7 @@ impl Settings {
                 "trials": self.trials,
                 "scale": self.scale,
                 "scaled_trials": self.scaled_trials(),
-                "deterministic_trials": if self.system == System::Zcs { self.deterministic_trials() } else { 0 },
+                "deterministic_trials": if self.system == GridSystem::Zcs { self.deterministic_trials() } else { 0 },
                 "total_trials": self.total_trials(),
                 "reported_trials": self.reported_trials(),
                 "window": self.window,
