@@ -17,7 +17,7 @@
 //!
 //! # Layout
 //! - [`keys`]: `--set` overrides (the lcs parameter names of the system, plus experiment
-//!   keys and dotted paths into the rig configuration).
+//!   keys and dotted paths into the rig configuration), re-exported from `arena::keys`.
 //! - [`metrics`]: the series (all, explore, exploit), the figures of a window of trials,
 //!   curves averaged over runs.
 //! - [`folder`]: [`write_run_folder`], the run folder of an arena experiment.
@@ -30,18 +30,19 @@
 
 pub mod compare;
 pub mod folder;
-pub mod keys;
 pub mod metrics;
 pub mod report;
 pub mod sensitivity;
 
+pub use arena::keys;
+pub use arena::FinishedRun;
 pub use compare::{comparisons, CompareExperiment};
-pub use folder::{summary_markdown, write_run_folder};
+pub use folder::{summary_markdown, write_finished_run, write_run_folder};
 pub use report::{render, report_section, report_section_from_summaries, report_sections};
 pub use sensitivity::SensitivityExperiment;
 
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
-use arena::{RigExperiment, RunResult, System, Task};
+use arena::{ArenaSystem, RigExperiment, RunResult, Task};
 
 /// The default number of runs of an arena preset (experiments.md's arena table).
 pub fn default_runs(name: &str) -> usize {
@@ -81,7 +82,7 @@ impl ArenaExperiment {
     pub fn configured(&self, overrides: &[Override]) -> Result<RigExperiment, LabError> {
         let mut cfg = self.cfg.clone();
         for o in &crate::experiment::params_first(overrides) {
-            keys::apply(&self.name, &mut cfg, o)?;
+            keys::apply(&self.name, &mut cfg, &o.key, &o.value)?;
         }
         Ok(cfg)
     }
@@ -111,31 +112,31 @@ pub fn task_name(t: Task) -> &'static str {
 }
 
 /// Human name of a system.
-pub fn system_label(s: System) -> &'static str {
+pub fn system_label(s: ArenaSystem) -> &'static str {
     match s {
-        System::Tcs => "TCS",
-        System::Xtcs => "X-TCS",
-        System::Qlearn => "Q-learning",
+        ArenaSystem::Tcs => "TCS",
+        ArenaSystem::Xtcs => "X-TCS",
+        ArenaSystem::Qlearn => "Q-learning",
     }
 }
 
 /// One line describing a configuration: system, task, main parameters, length, wander.
 pub fn describe_config(cfg: &RigExperiment, runs: usize) -> String {
     let params = match cfg.system {
-        System::Tcs => format!(
+        ArenaSystem::Tcs => format!(
             "N={}, S0={}, beta={}, sigma={}, eta={}, tau={}, chi={}, mu={}",
             cfg.tcs.n, cfg.tcs.s0, cfg.tcs.beta, cfg.tcs.sigma, cfg.tcs.eta, cfg.tcs.tau, cfg.tcs.chi, cfg.tcs.mu
         ),
-        System::Xtcs => {
+        ArenaSystem::Xtcs => {
             format!("N={}, sigma={}, eta={}, eps0={}", cfg.xtcs.n, cfg.xtcs.sigma, cfg.xtcs.eta, cfg.xtcs.eps0)
         }
-        System::Qlearn => format!(
+        ArenaSystem::Qlearn => format!(
             "k={} bins per LDR, alpha={}, epsilon={}, sigma={}, eta={}",
             cfg.qlearn.k, cfg.qlearn.alpha, cfg.qlearn.epsilon, cfg.qlearn.sigma, cfg.qlearn.eta
         ),
     };
     let trials = match cfg.system {
-        System::Tcs => format!("{} on-line trials", cfg.trials),
+        ArenaSystem::Tcs => format!("{} on-line trials", cfg.trials),
         _ => format!("{} trials (explore/exploit alternating)", cfg.trials),
     };
     let home = if cfg.teleport_home { "teleport home" } else { "faithful wander home" };

@@ -1,7 +1,9 @@
 //! The run folder of an arena experiment, written from the results alone.
 //!
-//! [`write_run_folder`] depends only on its arguments, so the in-process lab and the
-//! process-graph learner service (at the end of a multi-process run) write the same folder:
+//! [`write_run_folder`] depends only on its arguments, so the in-process lab and a process
+//! graph's run write the same folder: the learner service, which does not depend on the lab,
+//! ends its run with an [`arena::FinishedRun`] in `run.json`, and `lcsbot run` writes the
+//! folder from it ([`write_finished_run`]), adding `lockstep_skips` to `summary.json`:
 //!
 //! | file | content |
 //! |---|---|
@@ -27,7 +29,7 @@ use super::{system_label, task_name};
 use crate::experiment::LabError;
 use crate::out::{Csv, RunFolder};
 use crate::plot::{line_plot, HLine, Series};
-use arena::{RigExperiment, RunResult, Task, TrialRecord};
+use arena::{ArenaTrial, FinishedRun, RigExperiment, RunResult, Task};
 use serde_json::{json, Value};
 use std::path::Path;
 
@@ -47,7 +49,7 @@ pub const CSV_HEADER: &[&str] = &[
     "start_s",
 ];
 
-fn trial_row(run: usize, seed: u64, r: &TrialRecord) -> Vec<String> {
+fn trial_row(run: usize, seed: u64, r: &ArenaTrial) -> Vec<String> {
     vec![
         run.to_string(),
         seed.to_string(),
@@ -131,12 +133,57 @@ pub fn write_run_folder(
     results: &[RunResult],
     wall_s: f64,
 ) -> Result<Value, LabError> {
+    write_folder(out_dir, experiment_name, cfg, results, wall_s, None)
+}
+
+/// Writes the run folder of a process graph's run into `dir` from the learner's
+/// [`FinishedRun`] there (`run.json`), `lockstep_skips` included, and returns the
+/// `summary.json` document.
+pub fn write_finished_run(dir: &Path) -> Result<Value, LabError> {
+    let path = dir.join(FinishedRun::FILE);
+    let text =
+        std::fs::read_to_string(&path).map_err(|e| LabError::Other(format!("reading {}: {e}", path.display())))?;
+    let run: FinishedRun =
+        serde_json::from_str(&text).map_err(|e| LabError::Other(format!("{}: decoding: {e}", path.display())))?;
+    let results = std::slice::from_ref(&run.result);
+    write_folder(dir, &run.experiment, &run.cfg, results, run.wall_s, run.lockstep_skips)
+}
+
+/// `lockstep_skips`: the rounds of a lockstep run that went on without every answer (the
+/// arena stepping on without the learner or the motor driver, the learner without the tile
+/// monitor). 0 means the run's trials are the ones the in-process run gives; anything else
+/// means they are not. `None` (the lab's runs, and graphs outside lockstep) leaves it out.
+fn write_folder(
+    out_dir: &Path,
+    experiment_name: &str,
+    cfg: &RigExperiment,
+    results: &[RunResult],
+    wall_s: f64,
+    lockstep_skips: Option<u64>,
+) -> Result<Value, LabError> {
     let mut folder = RunFolder::new(out_dir);
     let params = serde_json::to_value(cfg).map_err(|e| LabError::Other(format!("params to JSON: {e}")))?;
     folder.put_json("params.json", &params)?;
-    let mut put = |name: &str, text: &str| folder.put(name, text);
-    put("trials.csv", &trials_csv(results))?;
+    folder.put("trials.csv", &trials_csv(results))?;
+    put_curves(&mut folder, experiment_name, cfg, results)?;
+    put_paths(&mut folder, experiment_name, results)?;
+    let mut summary = summary_doc(experiment_name, cfg, results, params, wall_s);
+    if let Some(n) = lockstep_skips {
+        summary["lockstep_skips"] = n.into();
+    }
+    folder.finish(&mut summary, summary_markdown)?;
+    Ok(summary)
+}
 
+/// The plots of the windowed curves: success, failure-to-success ratio, actions, time to
+/// goal by goal for each series present.
+fn put_curves(
+    folder: &mut RunFolder,
+    experiment_name: &str,
+    cfg: &RigExperiment,
+    results: &[RunResult],
+) -> Result<(), LabError> {
+    let mut put = |name: &str, text: &str| folder.put(name, text);
     let band = {
         let (lo, hi) = arena::optimal_band(&cfg.sim);
         [lo, hi]
@@ -146,7 +193,7 @@ pub fn write_run_folder(
     let who =
         format!("{experiment_name}: {}, {}, {} runs", system_label(cfg.system), task_name(cfg.task), results.len());
 
-    let curves_of = |f: &dyn Fn(&[&TrialRecord]) -> f64| -> Vec<(String, Curve)> {
+    let curves_of = |f: &dyn Fn(&[&ArenaTrial]) -> f64| -> Vec<(String, Curve)> {
         kinds.iter().map(|&k| (series_label(k, w), metrics::curve(results, k, w, f))).collect()
     };
     put(
@@ -188,6 +235,12 @@ pub fn write_run_folder(
         )?;
     }
 
+    Ok(())
+}
+
+/// The pen with the captured paths of each run, and the learned path of every run.
+fn put_paths(folder: &mut RunFolder, experiment_name: &str, results: &[RunResult]) -> Result<(), LabError> {
+    let mut put = |name: &str, text: &str| folder.put(name, text);
     let mut last_paths = Vec::new();
     let mut last_labels = Vec::new();
     for res in results {
@@ -210,6 +263,16 @@ pub fn write_run_folder(
         put("learned_path.svg", &arena::pen_svg(&title, &last_paths, &last_labels))?;
     }
 
+    Ok(())
+}
+
+/// The `summary.json` document (without `files`, which the folder adds).
+fn summary_doc(experiment_name: &str, cfg: &RigExperiment, results: &[RunResult], params: Value, wall_s: f64) -> Value {
+    let band = {
+        let (lo, hi) = arena::optimal_band(&cfg.sim);
+        [lo, hi]
+    };
+    let w = metrics::success_window(cfg.system);
     let finals: Vec<SeriesFigures> = results.iter().map(|r| metrics::series_figures(&r.trials, FINAL_WINDOW)).collect();
     let run_ratios: Vec<Option<f64>> = results.iter().map(|r| metrics::run_ratio(&r.trials)).collect();
     let per_run: Vec<Value> = results
@@ -248,7 +311,7 @@ pub fn write_run_folder(
         })
         .collect();
     let sim_time_s: f64 = results.iter().map(|r| r.sim_time_s).sum();
-    let mut summary = json!({
+    json!({
         "experiment": experiment_name,
         "system": cfg.system.name(),
         "task": cfg.task,
@@ -270,9 +333,7 @@ pub fn write_run_folder(
             "turn": cfg.sim.physics.turn.name(),
             "sample_hz": 1e9 / cfg.sim.sensors.period_ns.max(1) as f64,
         },
-    });
-    folder.finish(&mut summary, summary_markdown)?;
-    Ok(summary)
+    })
 }
 
 /// Formats an optional number of a JSON document (`—` for null).
