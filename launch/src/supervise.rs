@@ -238,7 +238,7 @@ fn supervise(
                     p.restarts,
                     p.spec.max_restarts
                 );
-                spawn(p, &graph_copy, &run_dir, &opts.pass, true)?;
+                spawn(p, graph_copy, run_dir, &opts.pass, true)?;
             } else {
                 eprintln!("lcsbot: {name} failed ({}) beyond its restart policy; stopping the graph", describe(&st));
                 outcome = Some(1);

@@ -170,7 +170,7 @@ fn run_rig(mut rig: Rig, ask: SyncSender<Ask>, stall_limit_s: f64) {
         match rig.tick() {
             Ok(()) => {}
             // The agent fails only when the caller has gone away: stop quietly.
-            Err(RigError::Learner(crate::learner::LearnerError::Agent(_))) => return,
+            Err(RigError::TrialProtocol(crate::learner::LearnerError::Agent(_))) => return,
             Err(e) => break PenError::Rig(e.to_string()),
         }
         let events = rig.events();

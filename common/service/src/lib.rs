@@ -17,8 +17,10 @@
 //! - [`Context`]: the graph, this process's spec, and the [`bus::Bus`] built from the graph.
 //! - [`Shutdown`]: SIGINT/SIGTERM as a flag.
 //! - [`lockstep`]: the cross-process lockstep protocol and the `[run]` settings.
+//! - [`golden`]: a service in a thread over the in-process bus (golden tests).
 #![deny(missing_docs)]
 
+pub mod golden;
 pub mod lockstep;
 
 use anyhow::{Context as _, Result};

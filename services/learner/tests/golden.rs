@@ -4,53 +4,24 @@
 //! samples, followed by its acknowledgement of the sample's group, vouching for its events so
 //! far. No process is started.
 
-use bus::{Bus, BusConfig, Subscriber};
 use msgs::{topics, ClockTick, Header, LockstepAck, MotorCommand, SensorSample, TrialEvent};
+use service::golden;
 use service::lockstep::{RunSpec, READY_TO_CALIBRATE};
-use service::{Context, Shutdown};
-use std::time::Duration;
-
-const GRAPH: &str = r#"
-[graph]
-name = "golden-learner"
-clock = "lockstep"
-seed = 9
-
-[run]
-experiment = "xtcs-two"
-
-[[process]]
-name = "arena"
-kind = "arena"
-
-[[process]]
-name = "learner"
-kind = "learner"
-"#;
-
-fn next<M: bus::Payload>(sub: &mut Subscriber<M>) -> M {
-    sub.recv_timeout(Duration::from_secs(30)).expect("bus").expect("a message within 30 s")
-}
 
 #[test]
 fn each_sample_gives_the_command_and_events_of_the_in_process_learner() {
     let run_dir = std::env::temp_dir().join(format!("lcsbot-golden-learner-{}", std::process::id()));
     std::fs::create_dir_all(&run_dir).expect("run folder");
-    let bus = Bus::new(BusConfig::default()).expect("in-process bus");
-    let graph = graph::Graph::parse(GRAPH, "golden.toml").expect("graph");
-    let ctx = Context::with_bus(graph, "learner", "golden.toml".into(), run_dir.clone(), bus.clone()).expect("context");
+    let text = golden::graph("golden-learner", 9, &[("learner", "learner")]);
+    let (ctx, bus) = golden::context(&text, "learner", run_dir.clone()).expect("context");
     let spec = RunSpec::load(&ctx).expect("run spec");
     let mut acks = bus.subscriber::<LockstepAck>(&topics::ack("learner")).unwrap();
     let mut cmds = bus.subscriber::<MotorCommand>(topics::MOTOR_CMD).unwrap();
     let mut events = bus.subscriber::<TrialEvent>(topics::TRIAL).unwrap();
     let mut clock = bus.publisher::<ClockTick>(topics::CLOCK).unwrap();
     let mut samples = bus.publisher::<SensorSample>(topics::SENSORS).unwrap();
-    let stop = Shutdown::never();
-    let svc = {
-        let stop = stop.clone();
-        std::thread::spawn(move || svc_learner::run(&ctx, &stop))
-    };
-    assert_eq!(next(&mut acks), LockstepAck::new(1, READY_TO_CALIBRATE, 0, 0), "the start-up announcement");
+    let svc = golden::Running::start(ctx, svc_learner::run);
+    assert_eq!(golden::next(&mut acks), LockstepAck::new(1, READY_TO_CALIBRATE, 0, 0), "the start-up announcement");
     clock.send(&ClockTick { header: Header::new(0, 0), tick: 0, skips: 0 }).unwrap();
     let mut reference = arena::experiment::build_learner(&spec.cfg, spec.seed).expect("learner");
     let mut sensors = arena::SensorSim::new(spec.cfg.sim.sensors.clone(), spec.seed);
@@ -74,15 +45,16 @@ fn each_sample_gives_the_command_and_events_of_the_in_process_learner() {
         world.set_wheel_targets(f64::from(want.left_mps), f64::from(want.right_mps));
         want.header.seq = n_cmds;
         n_cmds += 1;
-        assert_eq!(next(&mut cmds), want, "command for the sample of group {g}");
+        assert_eq!(golden::next(&mut cmds), want, "command for the sample of group {g}");
         for mut e in want_events {
             e.header.seq = n_events;
             n_events += 1;
             kinds.push(e.kind());
-            assert_eq!(next(&mut events), e, "trial event at group {g}");
+            assert_eq!(golden::next(&mut events), e, "trial event at group {g}");
         }
         let a = loop {
-            let a = next(&mut acks);
+            let mut a = golden::next(&mut acks);
+            a.header.seq = 0; // the announcements before it were numbered too
             if !service::lockstep::is_ready(a.tick) {
                 break a;
             }
@@ -91,7 +63,6 @@ fn each_sample_gives_the_command_and_events_of_the_in_process_learner() {
     }
     assert!(kinds.contains(&msgs::TrialEventKind::Calibrated), "the run got nowhere: events {kinds:?}");
     assert!(events.try_recv().unwrap().is_none() && cmds.try_recv().unwrap().is_none(), "nothing else");
-    stop.request();
-    svc.join().expect("learner thread").expect("learner service");
+    svc.stop().expect("learner service");
     let _ = std::fs::remove_dir_all(&run_dir);
 }

@@ -4,55 +4,21 @@
 //! ([`arena::MotorDriver`]) given the same commands; and on a stop it publishes the
 //! fail-safe stopped state. No process is started.
 
-use bus::{Bus, BusConfig, Subscriber};
 use msgs::{topics, Action, ClockTick, Header, LockstepAck, MotorCommand, MotorState, StopReason};
+use service::golden;
 use service::lockstep::{RunSpec, READY};
-use service::{Context, Shutdown};
-use std::time::Duration;
-
-const GRAPH: &str = r#"
-[graph]
-name = "golden-motor"
-clock = "lockstep"
-seed = 3
-
-[run]
-experiment = "xtcs-two"
-
-[[process]]
-name = "arena"
-kind = "arena"
-
-[[process]]
-name = "motor"
-kind = "motor-driver"
-
-[[process]]
-name = "learner"
-kind = "learner"
-"#;
-
-fn next<M: bus::Payload>(sub: &mut Subscriber<M>) -> M {
-    sub.recv_timeout(Duration::from_secs(30)).expect("bus").expect("a message within 30 s")
-}
 
 #[test]
 fn each_tick_gives_the_wheel_states_of_the_in_process_driver() {
-    let bus = Bus::new(BusConfig::default()).expect("in-process bus");
-    let graph = graph::Graph::parse(GRAPH, "golden.toml").expect("graph");
-    let ctx =
-        Context::with_bus(graph, "motor", "golden.toml".into(), std::env::temp_dir(), bus.clone()).expect("context");
+    let text = golden::graph("golden-motor", 3, &[("motor", "motor-driver"), ("learner", "learner")]);
+    let (ctx, bus) = golden::context(&text, "motor", std::env::temp_dir()).expect("context");
     let spec = RunSpec::load(&ctx).expect("run spec");
     let mut acks = bus.subscriber::<LockstepAck>(&topics::ack("motor")).unwrap();
     let mut states = bus.subscriber::<MotorState>(topics::MOTOR_STATE).unwrap();
     let mut clock = bus.publisher::<ClockTick>(topics::CLOCK).unwrap();
     let mut cmds = bus.publisher::<MotorCommand>(topics::MOTOR_CMD).unwrap();
-    let stop = Shutdown::never();
-    let svc = {
-        let stop = stop.clone();
-        std::thread::spawn(move || svc_motor_driver::run(&ctx, &stop))
-    };
-    assert_eq!(next(&mut acks), LockstepAck::new(1, READY, 0, 0), "the start-up announcement");
+    let svc = golden::Running::start(ctx, svc_motor_driver::run);
+    assert_eq!(golden::next(&mut acks), LockstepAck::new(1, READY, 0, 0), "the start-up announcement");
     let mut reference = arena::MotorDriver::new(spec.cfg.sim.motor.clone());
     let actions = [Action::Forward, Action::Left, Action::Left, Action::Right, Action::Forward, Action::Stop];
     let mut seq = 0u64;
@@ -75,12 +41,11 @@ fn each_tick_gives_the_wheel_states_of_the_in_process_driver() {
             let (_, mut want) = reference.update(t + k * spec.dt_ns);
             want.header.seq = seq;
             seq += 1;
-            assert_eq!(next(&mut states), want, "group {g}, tick {k}");
+            assert_eq!(golden::next(&mut states), want, "group {g}, tick {k}");
         }
     }
-    stop.request();
-    svc.join().expect("motor driver thread").expect("motor driver service");
-    let last = next(&mut states);
+    svc.stop().expect("motor driver service");
+    let last = golden::next(&mut states);
     assert_eq!(last.stop_reason(), StopReason::Shutdown, "the fail-safe state on the way out: {last:?}");
     assert_eq!((last.header.seq, last.header.stamp_ns), (seq, spec.group_start_ns(actions.len() as u64)));
 }

@@ -2,51 +2,21 @@
 //! `WorldState` after the arena's first tick gives exactly the `SensorSample` of the
 //! in-process sampler ([`arena::SensorSim`], same seed), in order. No process is started.
 
-use bus::{Bus, BusConfig, Subscriber};
 use msgs::{topics, ClockTick, Header, LockstepAck, SensorSample, WorldState};
+use service::golden;
 use service::lockstep::{RunSpec, READY};
-use service::{Context, Shutdown};
-use std::time::Duration;
-
-const GRAPH: &str = r#"
-[graph]
-name = "golden-sensors"
-clock = "lockstep"
-seed = 11
-
-[run]
-experiment = "xtcs-two"
-
-[[process]]
-name = "arena"
-kind = "arena"
-
-[[process]]
-name = "sensors"
-kind = "sensors"
-"#;
-
-fn next<M: bus::Payload>(sub: &mut Subscriber<M>) -> M {
-    sub.recv_timeout(Duration::from_secs(30)).expect("bus").expect("a message within 30 s")
-}
 
 #[test]
 fn each_world_state_gives_the_sample_of_the_in_process_sampler() {
-    let bus = Bus::new(BusConfig::default()).expect("in-process bus");
-    let graph = graph::Graph::parse(GRAPH, "golden.toml").expect("graph");
-    let ctx =
-        Context::with_bus(graph, "sensors", "golden.toml".into(), std::env::temp_dir(), bus.clone()).expect("context");
+    let text = golden::graph("golden-sensors", 11, &[("sensors", "sensors")]);
+    let (ctx, bus) = golden::context(&text, "sensors", std::env::temp_dir()).expect("context");
     let spec = RunSpec::load(&ctx).expect("run spec");
     let mut acks = bus.subscriber::<LockstepAck>(&topics::ack("sensors")).unwrap();
     let mut samples = bus.subscriber::<SensorSample>(topics::SENSORS).unwrap();
     let mut clock = bus.publisher::<ClockTick>(topics::CLOCK).unwrap();
     let mut states = bus.publisher::<WorldState>(topics::WORLD_STATE).unwrap();
-    let stop = Shutdown::never();
-    let svc = {
-        let stop = stop.clone();
-        std::thread::spawn(move || svc_sensors::run(&ctx, &stop))
-    };
-    assert_eq!(next(&mut acks), LockstepAck::new(1, READY, 0, 0), "the start-up announcement");
+    let svc = golden::Running::start(ctx, svc_sensors::run);
+    assert_eq!(golden::next(&mut acks), LockstepAck::new(1, READY, 0, 0), "the start-up announcement");
     clock.send(&ClockTick { header: Header::new(0, 0), tick: 0, skips: 0 }).unwrap();
     let mut reference = arena::SensorSim::new(spec.cfg.sim.sensors.clone(), spec.seed);
     let mut world =
@@ -59,12 +29,11 @@ fn each_world_state_gives_the_sample_of_the_in_process_sampler() {
         let mut state = arena::SensorSim::world_state(&world);
         state.header.stamp_ns = spec.group_start_ns(g);
         states.send(&state).unwrap();
-        let got = next(&mut samples);
+        let got = golden::next(&mut samples);
         let mut want = reference.sample_state(&state);
         want.header.seq = g - 1; // the publisher numbers its messages from 0
         assert_eq!(got, want, "sample of group {g}");
     }
     assert!(samples.try_recv().unwrap().is_none(), "one sample per world state");
-    stop.request();
-    svc.join().expect("sensors thread").expect("sensors service");
+    svc.stop().expect("sensors service");
 }

@@ -3,54 +3,25 @@
 //! seed) reports for the group's poses, in order, then acknowledges the group's tick,
 //! vouching for every report so far. No process is started.
 
-use bus::{Bus, BusConfig, Subscriber};
 use msgs::{topics, ClockTick, Header, LockstepAck, RobotPose, TileReport};
+use service::golden;
 use service::lockstep::{RunSpec, READY};
-use service::{Context, Shutdown};
-use std::time::Duration;
-
-const GRAPH: &str = r#"
-[graph]
-name = "golden-tiles"
-clock = "lockstep"
-seed = 5
-
-[run]
-experiment = "xtcs-two"
-
-[[process]]
-name = "arena"
-kind = "arena"
-
-[[process]]
-name = "tiles"
-kind = "tile-monitor"
-"#;
-
-fn next<M: bus::Payload>(sub: &mut Subscriber<M>) -> M {
-    sub.recv_timeout(Duration::from_secs(30)).expect("bus").expect("a message within 30 s")
-}
 
 #[test]
 fn each_group_reports_as_the_in_process_monitor_then_acknowledges() {
-    let bus = Bus::new(BusConfig::default()).expect("in-process bus");
-    let graph = graph::Graph::parse(GRAPH, "golden.toml").expect("graph");
-    let ctx =
-        Context::with_bus(graph, "tiles", "golden.toml".into(), std::env::temp_dir(), bus.clone()).expect("context");
+    let text = golden::graph("golden-tiles", 5, &[("tiles", "tile-monitor")]);
+    let (ctx, bus) = golden::context(&text, "tiles", std::env::temp_dir()).expect("context");
     let spec = RunSpec::load(&ctx).expect("run spec");
     let mut acks = bus.subscriber::<LockstepAck>(&topics::ack("tiles")).unwrap();
     let mut reports = bus.subscriber::<TileReport>(topics::TILE).unwrap();
     let mut clock = bus.publisher::<ClockTick>(topics::CLOCK).unwrap();
     let mut poses = bus.publisher::<RobotPose>(topics::POSE).unwrap();
-    let stop = Shutdown::never();
-    let svc = {
-        let stop = stop.clone();
-        std::thread::spawn(move || svc_tile_monitor::run(&ctx, &stop))
-    };
-    assert_eq!(next(&mut acks), LockstepAck::new(1, READY, 0, 0), "the start-up announcement");
+    let svc = golden::Running::start(ctx, svc_tile_monitor::run);
+    assert_eq!(golden::next(&mut acks), LockstepAck::new(1, READY, 0, 0), "the start-up announcement");
     clock.send(&ClockTick { header: Header::new(0, 0), tick: 0, skips: 0 }).unwrap();
     let a = loop {
-        let a = next(&mut acks);
+        let mut a = golden::next(&mut acks);
+        a.header.seq = 0; // the announcements before it were numbered too
         if a.tick != READY {
             break a;
         }
@@ -74,7 +45,8 @@ fn each_group_reports_as_the_in_process_monitor_then_acknowledges() {
         }
         let t = spec.group_start_ns(g + 1);
         clock.send(&ClockTick { header: Header::new(0, t), tick: g + 1, skips: 0 }).unwrap();
-        let a = next(&mut acks);
+        let mut a = golden::next(&mut acks);
+        a.header.seq = 0;
         assert_eq!(a, LockstepAck::new(1, g + 1, t, want_all.len() as u64), "the answer to tick {}", g + 1);
     }
     let mut got = Vec::new();
@@ -83,6 +55,5 @@ fn each_group_reports_as_the_in_process_monitor_then_acknowledges() {
     }
     assert!(!want_all.is_empty(), "the path reports no tile: the test drives nowhere");
     assert_eq!(got, want_all);
-    stop.request();
-    svc.join().expect("tile monitor thread").expect("tile monitor service");
+    svc.stop().expect("tile monitor service");
 }
