@@ -86,6 +86,10 @@ impl Relay {
                             let _ = client.shutdown(Shutdown::Both);
                             continue;
                         };
+                        // As zenoh does on its own sockets: without it, Nagle's algorithm
+                        // and delayed acknowledgements hold each small message for up to 40 ms.
+                        let _ = client.set_nodelay(true);
+                        let _ = server.set_nodelay(true);
                         for (from, to, k) in [
                             (client.try_clone(), server.try_clone(), 2 * n),
                             (server.try_clone(), client.try_clone(), 2 * n + 1),
