@@ -221,3 +221,114 @@ fn a_lockstep_run_whose_timeout_fires_says_so_in_its_summary() {
     assert!(all.contains("not comparable"), "the learner did not warn that the run is not comparable\n{all}");
     assert!(shm_files("lcsbot_r6_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_r6_"));
 }
+
+/// The learner's launcher and the robot's, across the namespaces; the link between them
+/// goes down for 5 s while a trial is in flight (once the learner's `Started` of a trial is
+/// seen on the robot; if that trial ends before the link is down, the next one is tried, up
+/// to three times). The liveliness token of the learner vanishes with the link (zenoh's
+/// lease, 1 s), so the motor driver stops the wheels within the watchdog time of the last
+/// command; the arena steps on without the learner (lockstep timeouts); when the link is back
+/// the learner finds samples missing, abandons the trial in flight (not counted, the learning
+/// system back to its state at the trial's start) and runs it again. The run completes with
+/// every trial once.
+#[test]
+fn across_two_network_namespaces_a_link_down_for_five_seconds_abandons_the_trial_in_flight() {
+    use msgs::{MotorCommand, MotorState, TrialEvent, TrialEventKind};
+    const N: usize = 60;
+    let _serial = serial();
+    let Some(ns) = namespaces("dn") else { return };
+    let link = Link::Namespaces(&ns);
+    let s = Scratch::new("link-down");
+    let prefix = "lcsbot_r7_";
+    let mut edits = link.edits(7448);
+    edits.push(("iceoryx2_prefix = \"lcsbot_remote_\"".into(), format!("iceoryx2_prefix = \"{prefix}\"")));
+    edits.push((
+        "experiment = \"xtcs-two\"".into(),
+        format!("experiment = \"xtcs-two\"\ntrials = {N}\nteleport_home = true"),
+    ));
+    let edits: Vec<(&str, &str)> = edits.iter().map(|(a, b)| (a.as_str(), b.as_str())).collect();
+    let g = graph_copy("remote-learner.toml", &s.0, "remote-learner.toml", &edits);
+    let gs = g.to_str().unwrap();
+    let (robot_out, learner_out) = (s.0.join("robot-run"), s.0.join("learner-run"));
+    let r = link.spawn(true, &["run", gs, "--machine", "robot", "--out", robot_out.to_str().unwrap()]);
+    let mut robot = Watched::new(r);
+    let l = link.spawn(false, &["run", gs, "--machine", "learner-pc", "--out", learner_out.to_str().unwrap()]);
+    let learner = Watched::new(l);
+    robot.wait_for_line("graph ready", Duration::from_secs(120));
+    // On the robot's machine (its shared memory is the host's): what the run did, to check
+    // afterwards, and the trial events as they come, to time the fault.
+    let file = s.0.join("robot.mcap");
+    let mut args = vec!["record", gs, "--machine", "robot", "--out", file.to_str().unwrap()];
+    args.extend(["--topics", "trial", "motor/cmd", "motor/state"]);
+    let mut rec = Watched::new(spawn_lcsbot(&args));
+    rec.wait_for_line("recording ", Duration::from_secs(60));
+    let mut echo = Watched::new(spawn_lcsbot(&["topic", "echo", gs, "trial", "--machine", "robot", "--json"]));
+    let event = |echo: &mut Watched| -> TrialEvent {
+        let line = echo.next_line(LIMIT).expect("a trial event within the limit");
+        serde_json::from_str(&line).unwrap_or_else(|e| panic!("{e}: {line}"))
+    };
+    let mut abandoned = None;
+    for _attempt in 0..3 {
+        let started = loop {
+            let e = event(&mut echo);
+            if e.kind() == TrialEventKind::Started && (e.trial as usize) < N - 1 {
+                break e;
+            }
+        };
+        ns.set_link(false).expect("link down");
+        // The fault itself lasts 5 s (the sleep is the fault, not a wait for anything).
+        std::thread::sleep(Duration::from_secs(5));
+        ns.set_link(true).expect("link up");
+        let next = event(&mut echo);
+        if next.kind() == TrialEventKind::Abandoned {
+            assert_eq!(next.trial, started.trial, "the abandoned trial is the one in flight");
+            abandoned = Some(next);
+            break;
+        }
+        // The trial ended before the link went down: try again on the next one.
+    }
+    let abandoned = abandoned.expect("three link drops, none while a trial was in flight");
+    let learner_o = learner.finish(LIMIT, "learner-pc launcher");
+    let robot_o = robot.finish(Duration::from_secs(120), "robot launcher");
+    let (lt, rt) = (text(&learner_o), text(&robot_o));
+    assert!(learner_o.status.success(), "{lt}\nrobot:\n{rt}");
+    assert!(robot_o.status.success(), "{rt}\nlearner:\n{lt}");
+    signal(echo.id(), libc::SIGINT);
+    let _ = echo.finish(Duration::from_secs(30), "topic echo");
+    let rec_o = rec.finish(Duration::from_secs(60), "recorder");
+    assert!(rec_o.status.success(), "{}", text(&rec_o));
+    assert!(lt.contains("the trial in flight is abandoned"), "{lt}");
+    assert!(rt.contains("learner lost"), "the motor driver did not see the learner go\n{rt}");
+
+    // Every trial once, the abandoned one too (run again), none counted twice.
+    let rows = trials_csv(&learner_out);
+    assert_eq!(rows.len(), N + 1, "{rows:?}");
+    let idx: Vec<String> = rows[1..].iter().map(|r| r[2].clone()).collect();
+    assert_eq!(idx, (0..N).map(|i| i.to_string()).collect::<Vec<_>>(), "trial indices\n{rows:?}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(learner_out.join("summary.json")).unwrap()).unwrap();
+    assert!(summary["abandoned_trials"].as_u64() >= Some(1), "{summary}");
+
+    // The wheels stopped within the watchdog time (0.5 s of the graph clock) of the last
+    // command before the link went down.
+    let r = rec::recording::Recording::open(&file).expect("the recording opens");
+    let t_a = abandoned.header.stamp_ns;
+    let cmds = r.messages::<MotorCommand>("motor/cmd").unwrap();
+    let last = cmds.iter().map(|c| c.header.stamp_ns).filter(|&t| t < t_a).max().expect("commands before the gap");
+    let states = r.messages::<MotorState>("motor/state").unwrap();
+    let stop = states
+        .iter()
+        .find(|m| m.header.stamp_ns > last && m.left_mps == 0.0 && m.right_mps == 0.0)
+        .expect("a stopped wheel state after the last command");
+    let after_s = (stop.header.stamp_ns - last) as f64 * 1e-9;
+    let said = lt.lines().find(|l| l.contains("the trial in flight is abandoned")).unwrap_or("");
+    eprintln!(
+        "LINK DOWN: trial {} abandoned; wheels stopped {after_s:.3} s after the last command; lockstep_skips {}; the learner: {said}",
+        abandoned.trial, summary["lockstep_skips"]
+    );
+    assert!(after_s <= 0.5, "wheels stopped {after_s} s after the last command");
+    let events = r.messages::<TrialEvent>("trial").unwrap();
+    let ended: Vec<u32> = events.iter().filter(|e| e.kind() == TrialEventKind::Ended).map(|e| e.trial).collect();
+    assert_eq!(ended, (0..N as u32).collect::<Vec<_>>(), "each trial ended once");
+    assert!(shm_files(prefix).is_empty(), "stale shared memory: {:?}", shm_files(prefix));
+}

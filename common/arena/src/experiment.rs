@@ -194,6 +194,11 @@ pub struct FinishedRun {
     /// In lockstep, the rounds that went on without every answer (0: the trials are the ones
     /// the in-process run gives); `None` outside lockstep.
     pub lockstep_skips: Option<u64>,
+    /// Trials abandoned mid-flight because the learner missed samples (run again, not
+    /// counted; a learner restarted from its checkpoint abandons the trial in flight too,
+    /// not counted here).
+    #[serde(default)]
+    pub abandoned_trials: u64,
 }
 
 impl FinishedRun {

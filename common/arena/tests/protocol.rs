@@ -465,3 +465,39 @@ fn a_resumed_learner_wanders_home_before_its_next_trial() {
     first.go_home_and_start();
     assert_eq!(first.events.last().map(|e| (e.kind(), e.trial)), Some((TrialEventKind::Started, 1)));
 }
+
+#[test]
+fn an_abandoned_trial_rolls_the_agent_back_and_runs_again_once_home() {
+    let plan = vec![TrialPlan { explore: true, energy: 0.3 }, TrialPlan { explore: false, energy: 0.7 }];
+    let mut b = Bench::new(Task::Two, plan);
+    b.calibrate();
+    let mut ev = Vec::new();
+    // Not in a trial (home, before orienting): nothing to abandon.
+    assert!(!b.learner.abandon_trial(b.now(), b"at start", &mut ev).unwrap());
+    assert!(ev.is_empty());
+    b.go_home_and_start();
+    b.drive(1);
+    let before = b.calls.lock().unwrap().len();
+    assert!(b.learner.abandon_trial(b.now(), b"at start", &mut ev).unwrap());
+    assert_eq!(ev.iter().map(|e| (e.kind(), e.trial)).collect::<Vec<_>>(), [(TrialEventKind::Abandoned, 0)]);
+    assert_eq!(ev[0].header.stamp_ns, b.now());
+    assert_eq!(b.calls.lock().unwrap()[before..], [Call::Restore(b"at start".to_vec())], "the agent rolled back");
+    assert!(!b.learner.in_trial() && b.learner.trial_index() == 0);
+    // The wander home (no teleport), a goal on the way is no goal, nothing asked of the agent.
+    for k in 0..20 {
+        if k == 10 {
+            b.tile(Tile::Black);
+        }
+        let (c, ev) = b.sample(LAMP, [0, 0]);
+        assert_eq!(c.action(), Action::Wheels, "sample {k}");
+        assert!(ev.is_empty(), "{ev:?}");
+    }
+    assert_eq!(b.calls.lock().unwrap().len(), before + 1);
+    // Home: the same trial starts again (no Home event for the abandoned one), then ends once.
+    b.events.clear();
+    b.go_home_and_start();
+    b.tile(Tile::Black);
+    b.sample(LAMP, [0, 0]);
+    let kinds: Vec<_> = b.events.iter().map(|e| (e.kind(), e.trial)).collect();
+    assert_eq!(kinds, [(TrialEventKind::Started, 0), (TrialEventKind::Ended, 0)]);
+}

@@ -95,6 +95,10 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let wall0 = Instant::now();
     let mut checkpoints = spec.section.checkpoint_every > 0;
     let mut span = info_span!("trial", n = learner.trial_index()).entered();
+    // The learning system's state when the trial in flight began, to go back to if the
+    // trial is abandoned (the agent does not change between a trial's end and the next start).
+    let mut at_start = learner.save_agent()?;
+    let period_ns = spec.period_ticks * spec.dt_ns;
     while !stop.requested() {
         round.note_clock(&mut ports.clock)?;
         let s = match first_sample.take() {
@@ -105,10 +109,11 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
             },
         };
         let t = s.header.stamp_ns;
-        round.last_t = t;
-        let tick = t / (spec.period_ticks * spec.dt_ns).max(1);
-        round.wait_for_monitor(&mut ports, &mut learner, tick, spec.timeout, stop)?;
         let mut out_events = Vec::with_capacity(4);
+        round.abandon_on_gap(&mut learner, t, period_ns, &at_start, &mut out_events)?;
+        round.last_t = t;
+        let tick = t / period_ns.max(1);
+        round.wait_for_monitor(&mut ports, &mut learner, tick, spec.timeout, stop)?;
         let cmd = learner.on_sample(&s, &mut out_events)?;
         ports.cmds.send(&cmd)?;
         for e in &out_events {
@@ -127,6 +132,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                     checkpoints = save_checkpoint(ctx, &learner, &book, learner.trial_index(), t)?;
                 }
                 TrialEventKind::Home => {
+                    at_start = learner.save_agent()?;
                     ports.stats.send(&learner.stats_msg(t))?;
                     let next = learner.trial_index();
                     if checkpoints && next.is_multiple_of(spec.section.checkpoint_every) {
@@ -253,6 +259,8 @@ struct Round {
     tiles_seen: u64,
     /// The newest sample's stamp.
     last_t: u64,
+    /// Trials abandoned because samples were missed mid-trial.
+    abandoned: u64,
     /// The run's end, to repeat before leaving.
     finished_event: Option<TrialEvent>,
     /// Rounds that went on without an answer: the arena's count (on its clock ticks) and the
@@ -262,6 +270,34 @@ struct Round {
 }
 
 impl Round {
+    /// A sample stamped `t` more than two sensor periods after the previous one means the
+    /// learner missed samples (its link was down, or the sensors were): the wheels ran on
+    /// its old command and then stopped without it, so the trial in flight no longer measures
+    /// it and is abandoned (the learning system goes back to `at_start`, the trial runs
+    /// again after the robot is home). Late samples that all arrive are no gap.
+    fn abandon_on_gap(
+        &mut self,
+        learner: &mut arena::TrialProtocol,
+        t: u64,
+        period_ns: u64,
+        at_start: &[u8],
+        events: &mut Vec<TrialEvent>,
+    ) -> Result<()> {
+        let gap = t.saturating_sub(self.last_t);
+        if self.last_t == 0 || gap <= 2 * period_ns {
+            return Ok(());
+        }
+        if learner.abandon_trial(t, at_start, events)? {
+            self.abandoned += 1;
+            warn!(
+                trial = learner.trial_index(),
+                gap_s = gap as f64 * 1e-9,
+                "samples missed mid-trial: the trial in flight is abandoned and runs again"
+            );
+        }
+        Ok(())
+    }
+
     fn note_clock(&mut self, clock: &mut bus::Subscriber<ClockTick, bus::Local>) -> Result<()> {
         while let Some(c) = clock.try_recv()? {
             self.arena_skips = self.arena_skips.max(c.skips);
@@ -411,6 +447,7 @@ fn finish(
         result,
         wall_s,
         lockstep_skips: spec.lockstep.then_some(skips),
+        abandoned_trials: round.abandoned,
     };
     let text = serde_json::to_string(&run).context("encoding the finished run")?;
     runfolder::write_durable(&ctx.run_dir.join(FinishedRun::FILE), text.as_bytes())?;

@@ -3,7 +3,7 @@
 //! [`write_run_folder`] depends only on its arguments, so the in-process lab and a process
 //! graph's run write the same folder: the learner service, which does not depend on the lab,
 //! ends its run with an [`arena::FinishedRun`] in `run.json`, and `lcsbot run` writes the
-//! folder from it ([`write_finished_run`]), adding `lockstep_skips` to `summary.json`:
+//! folder from it ([`write_finished_run`]), adding `lockstep_skips` and `abandoned_trials` to `summary.json`:
 //!
 //! | file | content |
 //! |---|---|
@@ -137,7 +137,7 @@ pub fn write_run_folder(
 }
 
 /// Writes the run folder of a process graph's run into `dir` from the learner's
-/// [`FinishedRun`] there (`run.json`), `lockstep_skips` included, and returns the
+/// [`FinishedRun`] there (`run.json`), `lockstep_skips` and `abandoned_trials` included, and returns the
 /// `summary.json` document.
 pub fn write_finished_run(dir: &Path) -> Result<Value, LabError> {
     let path = dir.join(FinishedRun::FILE);
@@ -146,20 +146,22 @@ pub fn write_finished_run(dir: &Path) -> Result<Value, LabError> {
     let run: FinishedRun =
         serde_json::from_str(&text).map_err(|e| LabError::Other(format!("{}: decoding: {e}", path.display())))?;
     let results = std::slice::from_ref(&run.result);
-    write_folder(dir, &run.experiment, &run.cfg, results, run.wall_s, run.lockstep_skips)
+    write_folder(dir, &run.experiment, &run.cfg, results, run.wall_s, Some(&run))
 }
 
-/// `lockstep_skips`: the rounds of a lockstep run that went on without every answer (the
-/// arena stepping on without the learner or the motor driver, the learner without the tile
-/// monitor). 0 means the run's trials are the ones the in-process run gives; anything else
-/// means they are not. `None` (the lab's runs, and graphs outside lockstep) leaves it out.
+/// `graph`: a process graph's run, whose summary also says `lockstep_skips` (in lockstep:
+/// the rounds that went on without every answer, the arena stepping on without the learner
+/// or the motor driver, the learner without the tile monitor; 0 means the run's trials are
+/// the ones the in-process run gives, anything else that they are not) and
+/// `abandoned_trials` (trials the learner abandoned on missing samples, run again). The
+/// lab's runs (`None`) leave both out.
 fn write_folder(
     out_dir: &Path,
     experiment_name: &str,
     cfg: &RigExperiment,
     results: &[RunResult],
     wall_s: f64,
-    lockstep_skips: Option<u64>,
+    graph: Option<&FinishedRun>,
 ) -> Result<Value, LabError> {
     let mut folder = RunFolder::new(out_dir);
     let params = serde_json::to_value(cfg).map_err(|e| LabError::Other(format!("params to JSON: {e}")))?;
@@ -168,8 +170,11 @@ fn write_folder(
     put_curves(&mut folder, experiment_name, cfg, results)?;
     put_paths(&mut folder, experiment_name, results)?;
     let mut summary = summary_doc(experiment_name, cfg, results, params, wall_s);
-    if let Some(n) = lockstep_skips {
-        summary["lockstep_skips"] = n.into();
+    if let Some(run) = graph {
+        if let Some(n) = run.lockstep_skips {
+            summary["lockstep_skips"] = n.into();
+        }
+        summary["abandoned_trials"] = run.abandoned_trials.into();
     }
     folder.finish(&mut summary, summary_markdown)?;
     Ok(summary)
