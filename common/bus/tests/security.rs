@@ -332,16 +332,17 @@ fn with_tls_and_usrpwd_on_a_peer_lacking_either_can_neither_read_nor_publish() {
     // Publishing: nothing they publish reaches the graph.
     let mut graph_rx = listener.subscriber::<SensorSample>("sensors").unwrap();
     accepts_nothing_from(&strangers, &mut graph_rx);
+    // The listener's own subscriber would match the control publisher below at once, before
+    // the robot's subscription arrives (and the first samples would go to it alone).
+    drop(graph_rx);
 
     // Control: the right CA and credentials both ways.
     let robot = tls_auth_connector(test, "robot", port, "ca.pem", Some(("robot", "secret")));
     let mut rx = robot.subscriber::<SensorSample>("sensors").unwrap();
     delivers(&listener, &mut rx);
     // Only the graph's subscriber may match the robot's publisher now (a subscriber in the
-    // same session would match locally, and the graph's first one saw the listener's own
-    // samples).
+    // same session would match locally).
     drop(rx);
-    drop(graph_rx);
     let mut graph_rx = listener.subscriber::<SensorSample>("sensors").unwrap();
     let mut tx = robot.publisher::<SensorSample>("sensors").unwrap();
     assert!(tx.wait_for_subscribers(PATIENCE), "the graph's subscriber did not match the robot");

@@ -159,11 +159,11 @@ pub fn run_seeds(
 
 pub(crate) fn check_runs(runs: usize) -> Result<usize, LabError> {
     if runs == 0 || runs > 10_000 {
-        return Err(LabError::BadValue {
+        return Err(LabError::Key(crate::KeyError::BadValue {
             key: "runs".into(),
             value: runs.to_string(),
             reason: "must be an integer in 1..=10000".into(),
-        });
+        }));
     }
     Ok(runs)
 }

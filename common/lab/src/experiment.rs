@@ -18,29 +18,10 @@ pub enum LabError {
         /// Every valid name.
         valid: Vec<String>,
     },
-    /// A `--set KEY=VALUE` override names no parameter of the experiment.
-    #[error("unknown parameter '{key}' for {experiment}; valid keys: {}", valid.join(", "))]
-    UnknownKey {
-        /// Experiment name.
-        experiment: String,
-        /// The key given.
-        key: String,
-        /// Keys this experiment accepts.
-        valid: Vec<String>,
-    },
-    /// A `--set` value is malformed or out of range.
-    #[error("bad value '{value}' for '{key}': {reason}")]
-    BadValue {
-        /// The key.
-        key: String,
-        /// The value given.
-        value: String,
-        /// What is allowed.
-        reason: String,
-    },
-    /// A `--set` argument is not of the form KEY=VALUE.
-    #[error("override '{0}' is not of the form KEY=VALUE")]
-    BadOverride(String),
+    /// A `--set KEY=VALUE` override names no parameter of the experiment, has a bad value,
+    /// or is not of that form (the arena's and the grid's experiments alike).
+    #[error(transparent)]
+    Key(#[from] crate::KeyError),
     /// Writing the run folder failed.
     #[error(transparent)]
     Write(#[from] crate::out::WriteError),
@@ -50,17 +31,6 @@ pub enum LabError {
     /// Anything else, with context.
     #[error("{0}")]
     Other(String),
-}
-
-impl From<arena::keys::KeyError> for LabError {
-    fn from(e: arena::keys::KeyError) -> Self {
-        use arena::keys::KeyError as K;
-        match e {
-            K::UnknownKey { experiment, key, valid } => LabError::UnknownKey { experiment, key, valid },
-            K::BadValue { key, value, reason } => LabError::BadValue { key, value, reason },
-            K::BadOverride(s) => LabError::BadOverride(s),
-        }
-    }
 }
 
 /// One `--set KEY=VALUE` override, key lower-cased.
@@ -140,7 +110,7 @@ mod tests {
     fn overrides_parse_and_reject() {
         let o: Override = "Beta = 0.85".parse().unwrap();
         assert_eq!(o, Override { key: "beta".into(), value: "0.85".into() });
-        assert!(matches!("beta".parse::<Override>(), Err(LabError::BadOverride(_))));
-        assert!(matches!("=3".parse::<Override>(), Err(LabError::BadOverride(_))));
+        assert!(matches!("beta".parse::<Override>(), Err(LabError::Key(crate::KeyError::BadOverride(_)))));
+        assert!(matches!("=3".parse::<Override>(), Err(LabError::Key(crate::KeyError::BadOverride(_)))));
     }
 }

@@ -40,4 +40,6 @@ pub mod sweep;
 /// runtime uses without the lab).
 pub use runfolder as out;
 
+/// The errors of `--set KEY=VALUE` overrides, shared with the arena (`arena::keys`).
+pub use arena::keys::KeyError;
 pub use experiment::{Experiment, LabError, Override, RunOptions, RunReport};

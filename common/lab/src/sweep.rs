@@ -23,13 +23,19 @@ impl std::str::FromStr for Axis {
     type Err = LabError;
     /// `KEY=v1,v2,...` or `KEY=start..end:step` (inclusive numeric range).
     fn from_str(s: &str) -> Result<Self, LabError> {
-        let (k, v) = s.split_once('=').ok_or_else(|| LabError::BadOverride(s.to_string()))?;
+        let (k, v) = s.split_once('=').ok_or_else(|| LabError::Key(crate::KeyError::BadOverride(s.to_string())))?;
         let key = k.trim().to_ascii_lowercase();
         let v = v.trim();
         let values: Vec<String> = if let Some((range, step)) = v.split_once(':') {
-            let (a, b) = range.split_once("..").ok_or_else(|| LabError::BadOverride(s.to_string()))?;
-            let bad =
-                |why: &str| LabError::BadValue { key: key.clone(), value: v.to_string(), reason: why.to_string() };
+            let (a, b) =
+                range.split_once("..").ok_or_else(|| LabError::Key(crate::KeyError::BadOverride(s.to_string())))?;
+            let bad = |why: &str| {
+                LabError::Key(crate::KeyError::BadValue {
+                    key: key.clone(),
+                    value: v.to_string(),
+                    reason: why.to_string(),
+                })
+            };
             let a: f64 = a.trim().parse().map_err(|_| bad("range start is not a number"))?;
             let b: f64 = b.trim().parse().map_err(|_| bad("range end is not a number"))?;
             let st: f64 = step.trim().parse().map_err(|_| bad("step is not a number"))?;
@@ -42,7 +48,7 @@ impl std::str::FromStr for Axis {
             v.split(',').map(|x| x.trim().to_string()).filter(|x| !x.is_empty()).collect()
         };
         if key.is_empty() || values.is_empty() {
-            return Err(LabError::BadOverride(s.to_string()));
+            return Err(LabError::Key(crate::KeyError::BadOverride(s.to_string())));
         }
         Ok(Axis { key, values })
     }
@@ -97,7 +103,13 @@ impl std::str::FromStr for Shard {
     type Err = LabError;
     /// `I/N` with 0 ≤ I < N.
     fn from_str(s: &str) -> Result<Self, LabError> {
-        let bad = |why: &str| LabError::BadValue { key: "shard".into(), value: s.to_string(), reason: why.to_string() };
+        let bad = |why: &str| {
+            LabError::Key(crate::KeyError::BadValue {
+                key: "shard".into(),
+                value: s.to_string(),
+                reason: why.to_string(),
+            })
+        };
         let (i, n) = s.split_once('/').ok_or_else(|| bad("expected I/N, e.g. 0/3"))?;
         let index: usize = i.trim().parse().map_err(|_| bad("I is not a whole number"))?;
         let count: usize = n.trim().parse().map_err(|_| bad("N is not a whole number"))?;

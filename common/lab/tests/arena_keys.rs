@@ -64,7 +64,7 @@ fn overrides_apply() {
 fn unknown_keys_list_the_valid_ones() {
     let e = exp("tcs-one").configured(&[o("theta_ga=3")]).unwrap_err();
     match e {
-        LabError::UnknownKey { experiment, key, valid } => {
+        LabError::Key(lab::KeyError::UnknownKey { experiment, key, valid }) => {
             assert_eq!((experiment.as_str(), key.as_str()), ("tcs-one", "theta_ga"));
             for k in ["n", "beta", "s0", "sigma", "eta", "trials", "teleport_home", "sim.physics.slip_sd"] {
                 assert!(valid.iter().any(|v| v == k), "{k} missing from {valid:?}");
@@ -74,7 +74,10 @@ fn unknown_keys_list_the_valid_ones() {
         other => panic!("expected UnknownKey, got {other}"),
     }
     // Fields the rig derives from others are not keys.
-    assert!(matches!(exp("xtcs-two").configured(&[o("protocol.task=one")]), Err(LabError::UnknownKey { .. })));
+    assert!(matches!(
+        exp("xtcs-two").configured(&[o("protocol.task=one")]),
+        Err(LabError::Key(lab::KeyError::UnknownKey { .. }))
+    ));
 }
 
 #[test]
@@ -100,7 +103,9 @@ fn bad_values_name_the_range() {
     ];
     for (name, set, want) in cases {
         match exp(name).configured(&[o(set)]) {
-            Err(LabError::BadValue { reason, .. }) => assert!(reason.contains(want), "{name} {set}: {reason}"),
+            Err(LabError::Key(lab::KeyError::BadValue { reason, .. })) => {
+                assert!(reason.contains(want), "{name} {set}: {reason}")
+            }
             other => panic!("{name} {set}: expected BadValue, got {other:?}"),
         }
     }
@@ -117,9 +122,9 @@ fn a_bad_override_stops_the_run_before_anything_is_written() {
         threads: 1,
         progress: &progress,
     };
-    assert!(matches!(exp("xtcs-one").run(&opts), Err(LabError::UnknownKey { .. })));
+    assert!(matches!(exp("xtcs-one").run(&opts), Err(LabError::Key(lab::KeyError::UnknownKey { .. }))));
     let opts = RunOptions { runs: Some(0), overrides: vec![], out_dir: dir.clone(), threads: 1, progress: &progress };
-    assert!(matches!(exp("xtcs-one").run(&opts), Err(LabError::BadValue { .. })));
+    assert!(matches!(exp("xtcs-one").run(&opts), Err(LabError::Key(lab::KeyError::BadValue { .. }))));
     assert!(!dir.exists());
 }
 
@@ -133,7 +138,7 @@ fn sample_hz_sets_the_period_and_refuses_a_period_that_is_not_whole_ticks() {
     // motor watchdog (0.5 s): each refused, naming the key and the period's field.
     for bad in ["3", "40", "1", "0", "fast"] {
         match exp("xtcs-two").configured(&[o(&format!("sample_hz={bad}"))]) {
-            Err(LabError::BadValue { key, reason, .. }) => {
+            Err(LabError::Key(lab::KeyError::BadValue { key, reason, .. })) => {
                 assert_eq!(key, "sample_hz");
                 if bad != "0" && bad != "fast" {
                     assert!(reason.contains("sim.sensors.period_ns"), "{bad}: {reason}");
@@ -166,7 +171,10 @@ fn lamp_ratio_sets_the_ambient_and_turn_keys_reach_the_physics() {
     assert_eq!((arc.sim.physics.turn_outer_mps, arc.sim.physics.turn_inner_mps), (0.25, 0.05));
     // The protocol's copies are derived, not keys.
     for k in ["protocol.turn=spin", "protocol.turn_inner_mps=0.2"] {
-        assert!(matches!(exp("xtcs-one").configured(&[o(k)]), Err(LabError::UnknownKey { .. })), "{k}");
+        assert!(
+            matches!(exp("xtcs-one").configured(&[o(k)]), Err(LabError::Key(lab::KeyError::UnknownKey { .. }))),
+            "{k}"
+        );
     }
 }
 

@@ -106,7 +106,7 @@ fn bad_input_names_the_key_and_the_range_and_writes_nothing() {
     let e = find(&cat, "xcs-woods1").unwrap();
     let dir = tmp("bad");
     match e.run(&opts(&dir, &["bogus=1"], 1)) {
-        Err(LabError::UnknownKey { key, valid, experiment }) => {
+        Err(LabError::Key(lab::KeyError::UnknownKey { key, valid, experiment })) => {
             assert_eq!((key.as_str(), experiment.as_str()), ("bogus", "xcs-woods1"));
             for k in ["trials", "window", "explore", "n", "gradient", "step_limit", "cell_bits"] {
                 assert!(valid.iter().any(|v| v == k), "{k} not listed");

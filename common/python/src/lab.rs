@@ -51,12 +51,9 @@ pub fn lab_run(
     });
     match result {
         Ok(report) => serde_json::to_string(&report.summary).map_err(|e| PyRuntimeError::new_err(e.to_string())),
-        Err(
-            e @ (lab::LabError::UnknownExperiment { .. }
-            | lab::LabError::UnknownKey { .. }
-            | lab::LabError::BadValue { .. }
-            | lab::LabError::BadOverride(_)),
-        ) => Err(PyValueError::new_err(e.to_string())),
+        Err(e @ (lab::LabError::UnknownExperiment { .. } | lab::LabError::Key(_))) => {
+            Err(PyValueError::new_err(e.to_string()))
+        }
         Err(e) => Err(PyRuntimeError::new_err(e.to_string())),
     }
 }

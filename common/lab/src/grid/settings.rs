@@ -183,7 +183,9 @@ impl Settings {
     pub fn set(&mut self, experiment: &str, key: &str, value: &str) -> Result<(), LabError> {
         let key = key.trim().to_ascii_lowercase();
         let v = value.trim();
-        let bad = |reason: &str| LabError::BadValue { key: key.clone(), value: v.to_string(), reason: reason.into() };
+        let bad = |reason: &str| {
+            LabError::Key(crate::KeyError::BadValue { key: key.clone(), value: v.to_string(), reason: reason.into() })
+        };
         let num = |lo: f64, hi: f64, what: &str| -> Result<f64, LabError> {
             match v.parse::<f64>() {
                 Ok(x) if x.is_finite() && x >= lo && x <= hi => Ok(x),
@@ -254,7 +256,11 @@ impl Settings {
                 r.map_err(config_error)?;
             }
             _ => {
-                return Err(LabError::UnknownKey { experiment: experiment.to_string(), key, valid: self.valid_keys() })
+                return Err(LabError::Key(crate::KeyError::UnknownKey {
+                    experiment: experiment.to_string(),
+                    key,
+                    valid: self.valid_keys(),
+                }))
             }
         }
         Ok(())
@@ -273,16 +279,19 @@ impl Settings {
     /// The problem with this treatment's parameters.
     pub fn problem(&self) -> Result<Problem, LabError> {
         fn perr(key: &'static str, value: String) -> impl FnOnce(gridworld::ProblemError) -> LabError {
-            move |e| LabError::BadValue { key: key.into(), value, reason: e.to_string() }
+            move |e| LabError::Key(crate::KeyError::BadValue { key: key.into(), value, reason: e.to_string() })
         }
-        let mut p =
-            match &self.map {
-                None => Problem::new(self.problem),
-                Some((source, map)) => Problem::with_map(self.problem, map.clone()).map_err(|e| {
-                    LabError::BadValue { key: "map".into(), value: source.clone(), reason: e.to_string() }
-                })?,
-            }
-            .with_charge_order(self.charge_order);
+        let mut p = match &self.map {
+            None => Problem::new(self.problem),
+            Some((source, map)) => Problem::with_map(self.problem, map.clone()).map_err(|e| {
+                LabError::Key(crate::KeyError::BadValue {
+                    key: "map".into(),
+                    value: source.clone(),
+                    reason: e.to_string(),
+                })
+            })?,
+        }
+        .with_charge_order(self.charge_order);
         p = match (self.cell_bits, self.system) {
             (Some(2), _) => p.with_cell_width(CellWidth::Two).map_err(perr("cell_bits", "2".into()))?,
             (Some(_), _) | (None, GridSystem::Xcs) => p,
@@ -378,9 +387,11 @@ fn load_map(v: &str) -> Result<Map, String> {
 fn config_error(e: ConfigError) -> LabError {
     match e {
         ConfigError::OutOfRange { field, value, allowed } => {
-            LabError::BadValue { key: field.into(), value, reason: format!("allowed {allowed}") }
+            LabError::Key(crate::KeyError::BadValue { key: field.into(), value, reason: format!("allowed {allowed}") })
         }
-        ConfigError::BadValue { field, value, reason } => LabError::BadValue { key: field.into(), value, reason },
+        ConfigError::BadValue { field, value, reason } => {
+            LabError::Key(crate::KeyError::BadValue { key: field.into(), value, reason })
+        }
         other => LabError::Other(other.to_string()),
     }
 }
@@ -410,13 +421,13 @@ mod tests {
         assert_eq!((s.xcs.n, s.xcs.explore, s.charge_order), (3200, lcs::Explore::Roulette, ChargeOrder::BeforeReward));
         match s.set("xcs-x", "rho", "0.1") {
             // rho is a ZCS parameter, not an XCS one.
-            Err(LabError::UnknownKey { key, valid, experiment }) => {
+            Err(LabError::Key(crate::KeyError::UnknownKey { key, valid, experiment })) => {
                 assert_eq!((key.as_str(), experiment.as_str()), ("rho", "xcs-x"));
                 assert!(valid.contains(&"theta_ga".to_string()) && valid.contains(&"trials".to_string()));
             }
             other => panic!("{other:?}"),
         }
-        assert!(matches!(s.set("t", "cell_bits", "4"), Err(LabError::BadValue { .. })));
+        assert!(matches!(s.set("t", "cell_bits", "4"), Err(LabError::Key(crate::KeyError::BadValue { .. }))));
         s.set("t", "beta", "1.5").unwrap();
         let e = s.check().unwrap_err().to_string();
         assert!(e.contains("beta") && e.contains("(0, 1]"), "{e}");
