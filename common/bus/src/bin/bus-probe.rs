@@ -206,53 +206,61 @@ fn lat_sub(bus: &Bus, topic: &str, count: u64) -> Res {
     Ok(())
 }
 
+/// `pub`: waits for a subscriber, sends `count` samples, reports.
+fn plain_pub(bus: &Bus, topic: &str, count: u64) -> Res {
+    let mut p = bus.publisher::<SensorSample>(topic)?;
+    say("READY");
+    if !p.wait_for_subscribers(Duration::from_secs(30)) {
+        return Err("no subscriber within 30 s".into());
+    }
+    for i in 0..count {
+        p.send(&sample(i))?;
+    }
+    // Let zenoh flush before the session closes.
+    std::thread::sleep(Duration::from_millis(300));
+    say(&format!("RESULT sent={count}"));
+    Ok(())
+}
+
+/// `sub`: receives up to `count` samples (30 s patience each), checks them, reports.
+fn plain_sub(bus: &Bus, topic: &str, count: u64) -> Res {
+    let mut s = bus.subscriber::<SensorSample>(topic)?;
+    say("READY");
+    let (mut got, mut mismatches, mut out_of_order) = (0u64, 0u64, 0u64);
+    let mut last: Option<u64> = None;
+    while got < count {
+        let Some(m) = s.recv_timeout(Duration::from_secs(30))? else {
+            break;
+        };
+        let seq = m.header.seq;
+        if m != sample(seq) {
+            mismatches += 1;
+        }
+        if last.is_some_and(|l| seq != l + 1) {
+            out_of_order += 1;
+        }
+        last = Some(seq);
+        got += 1;
+    }
+    let st = s.stats();
+    say(&format!(
+        "RESULT received={got} gaps={} duplicates={} reordered={} decode_errors={} mismatches={mismatches} out_of_order={out_of_order} last={}",
+        st.gaps,
+        st.duplicates,
+        st.reordered,
+        st.decode_errors,
+        last.map_or(-1, |l| l as i64)
+    ));
+    Ok(())
+}
+
 fn run(mode: &str, topic: &str, count: u64, cfg: BusConfig) -> Res {
     let bus = Bus::new(cfg)?;
     match mode {
         "rate-pub" => rate_pub(&bus, topic, count)?,
         "lat-sub" => lat_sub(&bus, topic, count)?,
-        "pub" => {
-            let mut p = bus.publisher::<SensorSample>(topic)?;
-            say("READY");
-            if !p.wait_for_subscribers(Duration::from_secs(30)) {
-                return Err("no subscriber within 30 s".into());
-            }
-            for i in 0..count {
-                p.send(&sample(i))?;
-            }
-            // Let zenoh flush before the session closes.
-            std::thread::sleep(Duration::from_millis(300));
-            say(&format!("RESULT sent={count}"));
-        }
-        "sub" => {
-            let mut s = bus.subscriber::<SensorSample>(topic)?;
-            say("READY");
-            let (mut got, mut mismatches, mut out_of_order) = (0u64, 0u64, 0u64);
-            let mut last: Option<u64> = None;
-            while got < count {
-                let Some(m) = s.recv_timeout(Duration::from_secs(30))? else {
-                    break;
-                };
-                let seq = m.header.seq;
-                if m != sample(seq) {
-                    mismatches += 1;
-                }
-                if last.is_some_and(|l| seq != l + 1) {
-                    out_of_order += 1;
-                }
-                last = Some(seq);
-                got += 1;
-            }
-            let st = s.stats();
-            say(&format!(
-                "RESULT received={got} gaps={} duplicates={} reordered={} decode_errors={} mismatches={mismatches} out_of_order={out_of_order} last={}",
-                st.gaps,
-                st.duplicates,
-                st.reordered,
-                st.decode_errors,
-                last.map_or(-1, |l| l as i64)
-            ));
-        }
+        "pub" => plain_pub(&bus, topic, count)?,
+        "sub" => plain_sub(&bus, topic, count)?,
         "echo" | "echo-spin" => {
             let spin = mode == "echo-spin";
             // BUS_LOCAL=1: the single-thread (`Local`) iceoryx2 flavour.
