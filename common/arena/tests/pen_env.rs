@@ -78,7 +78,7 @@ fn goal_reward_is_discounted_by_the_time_to_goal() {
         let mut steps = 0u32;
         let mut a = 1;
         loop {
-            if steps % 10 == 0 {
+            if steps.is_multiple_of(10) {
                 lcg = lcg.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
                 a = ((lcg >> 33) % 3) as i64;
             }
