@@ -3,7 +3,8 @@
 //! reward, terminated, truncated`).
 //!
 //! The whole rig runs unchanged — calibration, orientation, the trial protocol, the return
-//! home, the tile monitor's latency — with an [`ExternalAgent`] in the learner's place. The
+//! home, the tile monitor's latency — with an `ExternalAgent` (a private [`CycleAgent`] fed
+//! by the caller) in the learner's place. The
 //! protocol asks its agent for an action in the middle of a tick (the drop-decision cycle
 //! is driven by the learner, not by the agent), so the rig runs on a thread of its own and
 //! the agent hands each question across a channel and waits for the answer; exactly one of
