@@ -226,7 +226,18 @@ impl Watched {
         while let Ok(l) = self.lines.recv_timeout(Duration::from_secs(10)) {
             self.keep(l);
         }
-        Output { status, stdout: self.stdout, stderr: self.stderr }
+        Output { status, stdout: std::mem::take(&mut self.stdout), stderr: std::mem::take(&mut self.stderr) }
+    }
+}
+
+/// A test that fails (or forgets [`Watched::finish`]) leaves no launcher and no graph behind:
+/// a graph left running keeps its iceoryx2 services, and the next run of the same prefix
+/// would wait on them.
+impl Drop for Watched {
+    fn drop(&mut self) {
+        if matches!(self.child.try_wait(), Ok(None)) {
+            self.kill_all();
+        }
     }
 }
 

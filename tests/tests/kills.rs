@@ -64,6 +64,15 @@ fn the_learner_killed_twenty_times_loses_at_most_the_trial_in_flight_each_time()
     let mut kills = 0;
     let mut repeated = 0usize;
     let t0 = Instant::now();
+    // The first kill only once a trial is done, so there is a checkpoint to resume from (a
+    // learner killed before its first checkpoint starts afresh and says no `next_trial=`; on
+    // a loaded machine the start-up can outlast the first random delay).
+    while done < 1 {
+        let Some(l) = w.next_line(Duration::from_secs(120).saturating_sub(t0.elapsed())) else {
+            panic!("no trial done within 120 s\n{}", w.text_so_far());
+        };
+        take(&l, &mut done);
+    }
     while kills < KILLS {
         // Let the learner run for a while (after its first trial, or after its resume).
         let delay = Duration::from_millis(next(&mut rng, 50, 700));
