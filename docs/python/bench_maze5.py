@@ -81,7 +81,7 @@ import random
 import subprocess
 import sys
 import time
-from typing import Callable, List, Optional, Tuple
+from typing import Any, Callable, List, Optional, Tuple
 
 import numpy as np
 
@@ -109,6 +109,31 @@ class Result:
         self.exploit_goal: List[bool] = []
         self.pop_macro: Optional[int] = None
 
+    def record(self, steps: int, explore: bool, reached: bool) -> None:
+        """Counts one trial of `steps` steps; an exploit trial's length and outcome are kept."""
+        self.steps += steps
+        self.trials += 1
+        if not explore:
+            self.exploit_steps.append(steps)
+            self.exploit_goal.append(reached)
+
+
+def one_trial(obs: Any, explore: bool, decide: Callable, reward: Callable, end_trial: Callable, step: Callable):
+    """One trial of lcsbot's XCS step API from `obs` to a goal (`terminated`) or the step limit
+    (`truncated`): (steps taken, whether the goal was reached)."""
+    steps = 0
+    while True:
+        a = decide(obs, explore)
+        obs, r, terminated, truncated, _ = step(a)
+        steps += 1
+        if terminated:
+            reward(r, True)
+            return steps, True
+        if truncated:
+            end_trial(r)
+            return steps, False
+        reward(r, False)
+
 
 def timed(name: str, body: Callable[[Result], None]) -> Result:
     res = Result(name)
@@ -129,23 +154,8 @@ def run_lcsbot(trials: int, seed: int, step_limit: Optional[int]) -> Result:
             explore = t % 2 == 0
             obs = env.reset()
             xcs.start_trial()
-            steps = 0
-            while True:
-                a = decide(obs, explore)
-                obs, r, terminated, truncated, _ = step(a)
-                steps += 1
-                if terminated:
-                    reward(r, True)
-                    break
-                if truncated:
-                    end_trial(r)
-                    break
-                reward(r, False)
-            res.steps += steps
-            res.trials += 1
-            if not explore:
-                res.exploit_steps.append(steps)
-                res.exploit_goal.append(terminated)
+            steps, terminated = one_trial(obs, explore, decide, reward, end_trial, step)
+            res.record(steps, explore, terminated)
 
     res = timed("lcsbot.Xcs", body)
     res.pop_macro = int(xcs.stats()["macro_size"])
@@ -172,23 +182,8 @@ def run_lcsbot_gym(trials: int, seed: int, step_limit: Optional[int]) -> Result:
             if t:
                 obs, _ = env.reset()
             xcs.start_trial()
-            steps = 0
-            while True:
-                a = decide(obs, explore)
-                obs, r, terminated, truncated, _ = step(a)
-                steps += 1
-                if terminated:
-                    reward(r, True)
-                    break
-                if truncated:
-                    end_trial(r)
-                    break
-                reward(r, False)
-            res.steps += steps
-            res.trials += 1
-            if not explore:
-                res.exploit_steps.append(steps)
-                res.exploit_goal.append(terminated)
+            steps, terminated = one_trial(obs, explore, decide, reward, end_trial, step)
+            res.record(steps, explore, terminated)
 
     res = timed("lcsbot+gym", body)
     res.pop_macro = int(xcs.stats()["macro_size"])

@@ -32,6 +32,20 @@ from lcsbot import _lcsbot
 _SEED_BOUND = 2**63 - 1
 
 
+def _core_seed(env: Any, seed: Optional[int]) -> Optional[int]:
+    """The seed for the Rust core's reset, Gymnasium's way: an explicit `seed` reseeds; the
+    first reset without one draws from `env.np_random` (seeded by `super().reset`); later
+    resets without one go on with the core's own stream (`None`)."""
+    if seed is not None:
+        core_seed: Optional[int] = int(seed) & _SEED_BOUND
+    elif not env._seeded:
+        core_seed = int(env.np_random.integers(0, _SEED_BOUND))
+    else:
+        core_seed = None
+    env._seeded = True
+    return core_seed
+
+
 def _grid_id(problem: str) -> str:
     special = {
         "woods1": "Woods1",
@@ -71,14 +85,7 @@ class GridEnv(gym.Env):
         self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
     ) -> Tuple[np.ndarray, Dict[str, Any]]:
         super().reset(seed=seed)
-        if seed is not None:
-            core_seed: Optional[int] = int(seed) & _SEED_BOUND
-        elif not self._seeded:
-            core_seed = int(self.np_random.integers(0, _SEED_BOUND))
-        else:
-            core_seed = None
-        self._seeded = True
-        obs = self._core.reset(core_seed)
+        obs = self._core.reset(_core_seed(self, seed))
         return np.frombuffer(obs, dtype=np.int8).copy(), {}
 
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
@@ -106,14 +113,7 @@ class PenEnv(gym.Env):
         self, *, seed: Optional[int] = None, options: Optional[Dict[str, Any]] = None
     ) -> Tuple[np.ndarray, Dict[str, Any]]:
         super().reset(seed=seed)
-        if seed is not None:
-            core_seed: Optional[int] = int(seed) & _SEED_BOUND
-        elif not self._seeded:
-            core_seed = int(self.np_random.integers(0, _SEED_BOUND))
-        else:
-            core_seed = None
-        self._seeded = True
-        obs, info = self._core.reset(core_seed)
+        obs, info = self._core.reset(_core_seed(self, seed))
         return np.asarray(obs, dtype=np.float64), info
 
     def step(self, action: Any) -> Tuple[np.ndarray, float, bool, bool, Dict[str, Any]]:
