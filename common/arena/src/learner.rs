@@ -303,20 +303,23 @@ impl TrialProtocol {
 
     /// Abandons the trial in flight, if there is one, at `stamp_ns`: the learning system goes
     /// back to `agent_at_start` (its state when the trial began, as [`Self::save_agent`] gave
-    /// it), nothing of the trial is counted, an `Abandoned` event is appended to `events` and
-    /// the robot returns home; the same trial index runs next. For a learner that lost its
-    /// input mid-trial (a link down): the wheels were stopped behind its back, so the trial no
-    /// longer measures it. Returns whether a trial was abandoned.
+    /// it; `None` for a system without a state format, which keeps what it learned in the
+    /// trial), nothing of the trial is counted, an `Abandoned` event is appended to `events`
+    /// and the robot returns home; the same trial index runs next. For a learner that lost
+    /// its input mid-trial (a link down): the wheels were stopped behind its back, so the
+    /// trial no longer measures it. Returns whether a trial was abandoned.
     pub fn abandon_trial(
         &mut self,
         stamp_ns: u64,
-        agent_at_start: &[u8],
+        agent_at_start: Option<&[u8]>,
         events: &mut Vec<TrialEvent>,
     ) -> Result<bool, LearnerError> {
         if !self.in_trial() {
             return Ok(false);
         }
-        self.agent.restore_state(agent_at_start)?;
+        if let Some(state) = agent_at_start {
+            self.agent.restore_state(state)?;
+        }
         self.flight = InFlight::default();
         self.action = Action::Stop;
         let ev = self.event(TrialEventKind::Abandoned, stamp_ns, 0.0);

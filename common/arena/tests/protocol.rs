@@ -473,12 +473,12 @@ fn an_abandoned_trial_rolls_the_agent_back_and_runs_again_once_home() {
     b.calibrate();
     let mut ev = Vec::new();
     // Not in a trial (home, before orienting): nothing to abandon.
-    assert!(!b.learner.abandon_trial(b.now(), b"at start", &mut ev).unwrap());
+    assert!(!b.learner.abandon_trial(b.now(), Some(b"at start"), &mut ev).unwrap());
     assert!(ev.is_empty());
     b.go_home_and_start();
     b.drive(1);
     let before = b.calls.lock().unwrap().len();
-    assert!(b.learner.abandon_trial(b.now(), b"at start", &mut ev).unwrap());
+    assert!(b.learner.abandon_trial(b.now(), Some(b"at start"), &mut ev).unwrap());
     assert_eq!(ev.iter().map(|e| (e.kind(), e.trial)).collect::<Vec<_>>(), [(TrialEventKind::Abandoned, 0)]);
     assert_eq!(ev[0].header.stamp_ns, b.now());
     assert_eq!(b.calls.lock().unwrap()[before..], [Call::Restore(b"at start".to_vec())], "the agent rolled back");

@@ -96,8 +96,9 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let mut checkpoints = spec.section.checkpoint_every > 0;
     let mut span = info_span!("trial", n = learner.trial_index()).entered();
     // The learning system's state when the trial in flight began, to go back to if the
-    // trial is abandoned (the agent does not change between a trial's end and the next start).
-    let mut at_start = learner.save_agent()?;
+    // trial is abandoned, and what the checkpoints hold (the agent does not change between a
+    // trial's end and the next start). An error for a system without a state format.
+    let mut at_start = learner.save_agent();
     let period_ns = spec.period_ticks * spec.dt_ns;
     while !stop.requested() {
         round.note_clock(&mut ports.clock)?;
@@ -110,7 +111,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         };
         let t = s.header.stamp_ns;
         let mut out_events = Vec::with_capacity(4);
-        round.abandon_on_gap(&mut learner, t, period_ns, &at_start, &mut out_events)?;
+        round.abandon_on_gap(&mut learner, t, period_ns, at_start.as_deref().ok(), &mut out_events)?;
         round.last_t = t;
         let tick = t / period_ns.max(1);
         round.wait_for_monitor(&mut ports, &mut learner, tick, spec.timeout, stop)?;
@@ -129,14 +130,14 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                 // first checkpointed trial keeps the calibration (it could not calibrate
                 // again: the robot is no longer next to the lamp).
                 TrialEventKind::Calibrated if checkpoints => {
-                    checkpoints = save_checkpoint(ctx, &learner, &book, learner.trial_index(), t)?;
+                    checkpoints = save_checkpoint(ctx, &learner, &at_start, &book, learner.trial_index(), t)?;
                 }
                 TrialEventKind::Home => {
-                    at_start = learner.save_agent()?;
+                    at_start = learner.save_agent();
                     ports.stats.send(&learner.stats_msg(t))?;
                     let next = learner.trial_index();
                     if checkpoints && next.is_multiple_of(spec.section.checkpoint_every) {
-                        checkpoints = save_checkpoint(ctx, &learner, &book, next, t)?;
+                        checkpoints = save_checkpoint(ctx, &learner, &at_start, &book, next, t)?;
                     }
                     drop(span);
                     span = info_span!("trial", n = next).entered();
@@ -280,7 +281,7 @@ impl Round {
         learner: &mut arena::TrialProtocol,
         t: u64,
         period_ns: u64,
-        at_start: &[u8],
+        at_start: Option<&[u8]>,
         events: &mut Vec<TrialEvent>,
     ) -> Result<()> {
         let gap = t.saturating_sub(self.last_t);
@@ -385,16 +386,18 @@ impl Book {
     }
 }
 
-/// The one place a checkpoint is taken: the learner as it stands, `next_trial` to run next.
-/// `Ok(false)` when its system cannot save its state: the run goes on without checkpoints.
+/// The one place a checkpoint is taken: the learning system's state `agent` (taken once per
+/// trial, shared with the abandon rule), `next_trial` to run next. `Ok(false)` when its
+/// system cannot save its state: the run goes on without checkpoints.
 fn save_checkpoint(
     ctx: &Context,
     learner: &arena::TrialProtocol,
+    agent: &Result<Vec<u8>, arena::LearnerError>,
     book: &Book,
     next_trial: usize,
     t: u64,
 ) -> Result<bool> {
-    let bytes = match learner.save_agent() {
+    let bytes = match agent {
         Ok(b) => b,
         Err(e) => {
             warn!("no checkpoints for this run: {e}");
@@ -405,7 +408,7 @@ fn save_checkpoint(
         next_trial,
         calibration: learner.calibration().copied(),
         records: book.all(),
-        agent: String::from_utf8(bytes).context("agent state is not text")?,
+        agent: std::str::from_utf8(bytes).context("agent state is not text")?.to_owned(),
         stamp_ns: t,
     };
     write_checkpoint(&ctx.run_dir, &c)?;
