@@ -18,8 +18,9 @@
 //! use std::time::Duration;
 //!
 //! let bus = Bus::new(BusConfig::default()).unwrap(); // in-process by default
-//! let mut rx = bus.subscriber::<SensorSample>(msgs::topics::SENSORS).unwrap();
-//! let mut tx = bus.publisher::<SensorSample>(msgs::topics::SENSORS).unwrap();
+//! // The topic carries its message type: `rx` is a `Subscriber<SensorSample>`.
+//! let mut rx = bus.subscriber(msgs::topics::SENSORS).unwrap();
+//! let mut tx = bus.publisher(msgs::topics::SENSORS).unwrap();
 //! let s = SensorSample { header: Header::new(0, 5), ldr_ohm: [1.0, 2.0, 3.0], ..Default::default() };
 //! tx.send(&s).unwrap();
 //! tx.send(&s).unwrap();
@@ -59,6 +60,8 @@ pub use config::{AuthConfig, Backend, BusConfig, Iceoryx2Config, TlsConfig, When
 pub use iox::{cleanup, CleanupReport};
 pub use stats::{ReceiverStats, SeqTracker};
 pub use zen::{Liveliness, PeerEvent};
+
+pub use msgs::topics::{AsTopic, Topic};
 
 use inproc::{Broker, InProcPub, Mailbox};
 use iox::{Flavoured, IoxPub, IoxSub, OriginId, Svc, Waker};
@@ -254,14 +257,16 @@ impl Bus {
         Ok(())
     }
 
-    /// Opens a publisher on `topic` (relative to the robot, e.g. `msgs::topics::SENSORS`).
-    pub fn publisher<M: Payload>(&self, topic: &str) -> Result<Publisher<M>, BusError> {
-        self.publisher_on(topic, self.inner.cfg.backend_for(topic))
+    /// Opens a publisher on `topic` (relative to the robot): a typed topic such as
+    /// `msgs::topics::SENSORS`, whose type gives `M`, or a name.
+    pub fn publisher<M: Payload>(&self, topic: impl AsTopic<M>) -> Result<Publisher<M>, BusError> {
+        let topic = topic.topic_name();
+        self.open_publisher(self, topic, self.inner.cfg.backend_for(topic))
     }
 
     /// Opens a publisher on an explicit back-end, whatever the config says for the topic.
-    pub fn publisher_on<M: Payload>(&self, topic: &str, backend: Backend) -> Result<Publisher<M>, BusError> {
-        self.open_publisher(self, topic, backend)
+    pub fn publisher_on<M: Payload>(&self, topic: impl AsTopic<M>, backend: Backend) -> Result<Publisher<M>, BusError> {
+        self.open_publisher(self, topic.topic_name(), backend)
     }
 
     fn open_publisher<M: Payload, F: Flavour>(
@@ -288,14 +293,19 @@ impl Bus {
         Ok(p)
     }
 
-    /// Opens a subscriber on `topic`.
-    pub fn subscriber<M: Payload>(&self, topic: &str) -> Result<Subscriber<M>, BusError> {
-        self.subscriber_on(topic, self.inner.cfg.backend_for(topic))
+    /// Opens a subscriber on `topic` (as for [`Bus::publisher`]).
+    pub fn subscriber<M: Payload>(&self, topic: impl AsTopic<M>) -> Result<Subscriber<M>, BusError> {
+        let topic = topic.topic_name();
+        self.subscriber_impl(self, topic, self.inner.cfg.backend_for(topic), false)
     }
 
     /// Opens a subscriber on an explicit back-end, whatever the config says for the topic.
-    pub fn subscriber_on<M: Payload>(&self, topic: &str, backend: Backend) -> Result<Subscriber<M>, BusError> {
-        self.subscriber_impl(self, topic, backend, false)
+    pub fn subscriber_on<M: Payload>(
+        &self,
+        topic: impl AsTopic<M>,
+        backend: Backend,
+    ) -> Result<Subscriber<M>, BusError> {
+        self.subscriber_impl(self, topic.topic_name(), backend, false)
     }
 
     /// `bridge`: zenoh side ignores this session's puts (see [`bridge`]).
@@ -394,23 +404,33 @@ impl LocalBus {
     }
 
     /// As [`Bus::publisher`], with a [`Local`] port.
-    pub fn publisher<M: Payload>(&self, topic: &str) -> Result<Publisher<M, Local>, BusError> {
-        self.publisher_on(topic, self.bus.inner.cfg.backend_for(topic))
+    pub fn publisher<M: Payload>(&self, topic: impl AsTopic<M>) -> Result<Publisher<M, Local>, BusError> {
+        let topic = topic.topic_name();
+        self.bus.open_publisher(self, topic, self.bus.inner.cfg.backend_for(topic))
     }
 
     /// As [`Bus::publisher_on`], with a [`Local`] port.
-    pub fn publisher_on<M: Payload>(&self, topic: &str, backend: Backend) -> Result<Publisher<M, Local>, BusError> {
-        self.bus.open_publisher(self, topic, backend)
+    pub fn publisher_on<M: Payload>(
+        &self,
+        topic: impl AsTopic<M>,
+        backend: Backend,
+    ) -> Result<Publisher<M, Local>, BusError> {
+        self.bus.open_publisher(self, topic.topic_name(), backend)
     }
 
     /// As [`Bus::subscriber`], with a [`Local`] port.
-    pub fn subscriber<M: Payload>(&self, topic: &str) -> Result<Subscriber<M, Local>, BusError> {
-        self.subscriber_on(topic, self.bus.inner.cfg.backend_for(topic))
+    pub fn subscriber<M: Payload>(&self, topic: impl AsTopic<M>) -> Result<Subscriber<M, Local>, BusError> {
+        let topic = topic.topic_name();
+        self.bus.subscriber_impl(self, topic, self.bus.inner.cfg.backend_for(topic), false)
     }
 
     /// As [`Bus::subscriber_on`], with a [`Local`] port.
-    pub fn subscriber_on<M: Payload>(&self, topic: &str, backend: Backend) -> Result<Subscriber<M, Local>, BusError> {
-        self.bus.subscriber_impl(self, topic, backend, false)
+    pub fn subscriber_on<M: Payload>(
+        &self,
+        topic: impl AsTopic<M>,
+        backend: Backend,
+    ) -> Result<Subscriber<M, Local>, BusError> {
+        self.bus.subscriber_impl(self, topic.topic_name(), backend, false)
     }
 }
 
@@ -687,21 +707,11 @@ mod tests {
 
     #[test]
     fn iceoryx2_type_names_are_the_message_type_names() {
-        fn same<M: Payload>() {
+        for (_, ty) in msgs::topics::ALL {
             // SAFETY: `type_name` only returns the string given to the derive.
-            assert_eq!(unsafe { <M as ZeroCopySend>::type_name() }, M::TYPE_NAME);
+            let derived = msgs::with_type!(*ty, M => unsafe { <M as ZeroCopySend>::type_name() }, else "none");
+            assert_eq!(derived, *ty);
         }
-        same::<msgs::SensorSample>();
-        same::<msgs::TileReport>();
-        same::<msgs::MotorCommand>();
-        same::<msgs::MotorState>();
-        same::<msgs::TrialEvent>();
-        same::<msgs::LearnerStats>();
-        same::<msgs::ClockTick>();
-        same::<msgs::LockstepAck>();
-        same::<msgs::RobotPose>();
-        same::<msgs::WorldState>();
-        same::<msgs::PeerStatus>();
     }
 
     #[test]
@@ -710,7 +720,7 @@ mod tests {
         for bad in ["", "/x", "x/", "a//b", "a/*", "a b", "@x"] {
             assert!(bus.publisher::<msgs::ClockTick>(bad).is_err(), "{bad:?} accepted");
         }
-        let e = bus.publisher::<msgs::ClockTick>(msgs::topics::SENSORS).unwrap_err();
+        let e = bus.publisher::<msgs::ClockTick>(msgs::topics::SENSORS.name()).unwrap_err();
         assert!(matches!(e, BusError::TypeMismatch { .. }), "{e}");
     }
 

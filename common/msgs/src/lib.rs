@@ -185,6 +185,34 @@ macro_rules! impl_message {
 }
 pub(crate) use impl_message;
 
+/// Runs `$body` with the type alias `$m` set to the wire type whose `TYPE_NAME` is `$name`
+/// (a `&str`), or evaluates `$none` when no wire type has that name: how code that learns a
+/// topic's type at run time (the bridge, the recorder) opens a typed port. The one list of
+/// the wire types outside their own files.
+///
+/// ```
+/// let n = msgs::with_type!("lcsbot::TileReport", M => std::mem::size_of::<M>(), else 0);
+/// assert_eq!(n, std::mem::size_of::<msgs::TileReport>());
+/// assert_eq!(msgs::with_type!("lcsbot::Nope", M => std::mem::size_of::<M>(), else 0), 0);
+/// ```
+#[macro_export]
+macro_rules! with_type {
+    (@each $name:expr, $m:ident, $body:expr, $none:expr; $($t:ident)*) => {
+        match $name {
+            $(n if n == <$crate::$t as $crate::Message>::TYPE_NAME => {
+                type $m = $crate::$t;
+                $body
+            })*
+            _ => $none,
+        }
+    };
+    ($name:expr, $m:ident => $body:expr, else $none:expr) => {
+        $crate::with_type!(@each $name, $m, $body, $none;
+            SensorSample TileReport MotorCommand MotorState TrialEvent LearnerStats ClockTick
+            LockstepAck RobotPose WorldState PeerStatus)
+    };
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -270,6 +298,15 @@ mod tests {
                 _pad: [0; 3],
             }),
         ]
+    }
+
+    #[test]
+    fn with_type_knows_every_carried_type() {
+        for (_, ty) in topics::ALL {
+            let name = with_type!(*ty, M => <M as Message>::TYPE_NAME, else "none");
+            assert_eq!(name, *ty);
+        }
+        assert_eq!(with_type!("lcsbot::Nope", M => <M as Message>::TYPE_NAME, else "none"), "none");
     }
 
     #[test]

@@ -34,9 +34,9 @@ pub fn topics(g: &Graph, cfg: &BusConfig) -> Vec<TopicInfo> {
         out.push(TopicInfo { name, type_name, transport });
     };
     for (t, ty) in msgs::topics::ALL {
-        if *t == msgs::topics::LOCKSTEP_ACK {
+        if *t == msgs::topics::LOCKSTEP_ACK.name() {
             for p in &g.processes {
-                add(msgs::topics::ack(p.name.get_ref()), ty);
+                add(msgs::topics::ack(p.name.get_ref()).to_string(), ty);
             }
         } else {
             add(t.to_string(), ty);
@@ -132,7 +132,7 @@ impl<M: bus::Payload> AnySubscriber for Typed<M> {
 /// Opens a subscriber to `topic` on `bus` (the transport the bus's config gives it).
 pub fn subscribe(bus: &Bus, topic: &TopicInfo) -> Result<Box<dyn AnySubscriber>, RecError> {
     let bus_err = |source| RecError::Bus { topic: topic.name.clone(), source };
-    crate::with_type!(topic.type_name,
+    msgs::with_type!(topic.type_name,
         M => Ok(Box::new(Typed(bus.subscriber::<M>(&topic.name).map_err(bus_err)?)) as Box<dyn AnySubscriber>),
         else Err(RecError::UnknownTopic { topic: topic.name.clone(), valid: format!("no wire type {}", topic.type_name) }))
 }

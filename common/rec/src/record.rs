@@ -156,7 +156,7 @@ pub fn record(
     let chans: Vec<(String, &'static str)> = topics.iter().map(|t| (t.name.clone(), t.type_name)).collect();
     let mut sink = McapSink::create(&opts.out, &info, &chans)?;
     on_ready(&topics);
-    let trial = topics.iter().position(|t| t.name == msgs::topics::TRIAL);
+    let trial = topics.iter().position(|t| t.name == msgs::topics::TRIAL.name());
     let mut counts = vec![0u64; topics.len()];
     let mut ended: Option<Instant> = None;
     let mut last_msg = Instant::now();

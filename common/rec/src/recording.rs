@@ -98,8 +98,10 @@ impl Recording {
         &self.channels
     }
 
-    /// Every message of `topic`, in the order recorded, decoded strictly as `M`.
-    pub fn messages<M: msgs::Message>(&self, topic: &str) -> Result<Vec<M>, RecError> {
+    /// Every message of `topic` (a typed topic, whose type gives `M`, or a name), in the
+    /// order recorded, decoded strictly as `M`.
+    pub fn messages<M: msgs::Message>(&self, topic: impl msgs::topics::AsTopic<M>) -> Result<Vec<M>, RecError> {
+        let topic = topic.topic_name();
         let Some(ty) = self.channels.get(topic) else {
             let valid: Vec<&str> = self.channels.keys().map(String::as_str).collect();
             return Err(RecError::Foreign {

@@ -4,7 +4,7 @@
 //! ```no_run
 //! let text = service::golden::graph("golden-sensors", 11, &[("sensors", "sensors")]);
 //! let (ctx, bus) = service::golden::context(&text, "sensors", std::env::temp_dir()).unwrap();
-//! let mut acks = bus.subscriber::<msgs::LockstepAck>(&msgs::topics::ack("sensors")).unwrap();
+//! let mut acks = bus.subscriber::<msgs::LockstepAck>(msgs::topics::ack("sensors")).unwrap();
 //! let svc = service::golden::Running::start(ctx, |ctx, stop| { let _ = (ctx, stop); Ok(()) });
 //! let first = service::golden::next(&mut acks);
 //! svc.stop().unwrap();

@@ -233,9 +233,9 @@ pub fn bus_config_on(g: &Graph, machine: &str, node_name: &str) -> Result<BusCon
         };
         cfg.topics.insert(topic.clone(), b);
         // `clock/ack` sets the transport of every participant's acknowledgement topic.
-        if topic == msgs::topics::LOCKSTEP_ACK {
+        if topic == msgs::topics::LOCKSTEP_ACK.name() {
             for q in &g.processes {
-                cfg.topics.insert(msgs::topics::ack(q.name.get_ref()), b);
+                cfg.topics.insert(msgs::topics::ack(q.name.get_ref()).to_string(), b);
             }
         }
     }

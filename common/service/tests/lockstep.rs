@@ -130,9 +130,9 @@ impl Round {
         let poses = bus.subscriber(topics::POSE).unwrap();
         let worlds = bus.subscriber(topics::WORLD_STATE).unwrap();
         let motor = bus.publisher(topics::MOTOR_STATE).unwrap();
-        let acks = PARTICIPANTS.iter().map(|n| bus.publisher(&topics::ack(n)).unwrap()).collect();
+        let acks = PARTICIPANTS.iter().map(|n| bus.publisher(topics::ack(n)).unwrap()).collect();
         let learner = LearnerPorts {
-            acks: bus.publisher(&topics::ack("learner")).unwrap(),
+            acks: bus.publisher(topics::ack("learner")).unwrap(),
             trial: bus.publisher(topics::TRIAL).unwrap(),
         };
         let reference = World::new(spec.cfg.sim.physics.clone(), spec.seed, calibration_pose()).unwrap();
@@ -486,7 +486,7 @@ fn a_restarted_learner_rejoins_from_the_calibration_pose() {
     r.group(ALL);
     // The learner dies: skipped after the timeout.
     r.learner = LearnerPorts {
-        acks: r.bus.publisher(&topics::ack("learner")).unwrap(),
+        acks: r.bus.publisher(topics::ack("learner")).unwrap(),
         trial: r.bus.publisher(topics::TRIAL).unwrap(),
     };
     let waited = r.group(WHEELS_ONLY);

@@ -102,7 +102,7 @@ fn wait_for_graph(
         .collect();
     let mut ready_subs = Vec::new();
     for (id, name, _) in &participants {
-        ready_subs.push((*id, local.subscriber::<LockstepAck>(&topics::ack(name))?));
+        ready_subs.push((*id, local.subscriber(topics::ack(name))?));
     }
     let learner = participants.iter().find(|(_, _, k)| *k == graph::ProcessKind::Learner);
     let learner_id = learner.map(|(id, _, _)| *id);

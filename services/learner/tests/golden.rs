@@ -4,7 +4,7 @@
 //! samples, followed by its acknowledgement of the sample's group, vouching for its events so
 //! far. No process is started.
 
-use msgs::{topics, ClockTick, Header, LockstepAck, MotorCommand, SensorSample, TrialEvent};
+use msgs::{topics, ClockTick, Header, LockstepAck};
 use service::golden;
 use service::lockstep::{RunSpec, READY_TO_CALIBRATE};
 
@@ -15,11 +15,11 @@ fn each_sample_gives_the_command_and_events_of_the_in_process_learner() {
     let text = golden::graph("golden-learner", 9, &[("learner", "learner")]);
     let (ctx, bus) = golden::context(&text, "learner", run_dir.clone()).expect("context");
     let spec = RunSpec::load(&ctx).expect("run spec");
-    let mut acks = bus.subscriber::<LockstepAck>(&topics::ack("learner")).unwrap();
-    let mut cmds = bus.subscriber::<MotorCommand>(topics::MOTOR_CMD).unwrap();
-    let mut events = bus.subscriber::<TrialEvent>(topics::TRIAL).unwrap();
-    let mut clock = bus.publisher::<ClockTick>(topics::CLOCK).unwrap();
-    let mut samples = bus.publisher::<SensorSample>(topics::SENSORS).unwrap();
+    let mut acks = bus.subscriber(topics::ack("learner")).unwrap();
+    let mut cmds = bus.subscriber(topics::MOTOR_CMD).unwrap();
+    let mut events = bus.subscriber(topics::TRIAL).unwrap();
+    let mut clock = bus.publisher(topics::CLOCK).unwrap();
+    let mut samples = bus.publisher(topics::SENSORS).unwrap();
     let svc = golden::Running::start(ctx, svc_learner::run);
     assert_eq!(golden::next(&mut acks), LockstepAck::new(1, READY_TO_CALIBRATE, 0, 0), "the start-up announcement");
     clock.send(&ClockTick { header: Header::new(0, 0), tick: 0, skips: 0 }).unwrap();

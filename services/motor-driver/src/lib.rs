@@ -18,7 +18,7 @@ pub mod serial;
 
 use anyhow::Result;
 use arena::MotorDriver;
-use msgs::{topics, ClockTick, Header, LockstepAck, MotorCommand, MotorState, PeerStatus, StopReason};
+use msgs::{topics, Header, MotorCommand, MotorState, StopReason};
 use service::lockstep::{announce, participant_id, process_of_kind, RunSpec, READY};
 use service::{Context, Shutdown};
 use std::time::{Duration, Instant};
@@ -39,12 +39,12 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let spec = RunSpec::load(ctx)?;
     let cfg = spec.cfg.sim.motor.clone();
     let mut driver = MotorDriver::new(cfg.clone());
-    let mut cmds = local.subscriber::<MotorCommand>(topics::MOTOR_CMD)?;
-    let mut clock = local.subscriber::<ClockTick>(topics::CLOCK)?;
-    let mut states = local.publisher::<MotorState>(topics::MOTOR_STATE)?;
-    let mut acks = local.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
+    let mut cmds = local.subscriber(topics::MOTOR_CMD)?;
+    let mut clock = local.subscriber(topics::CLOCK)?;
+    let mut states = local.publisher(topics::MOTOR_STATE)?;
+    let mut acks = local.publisher(topics::ack(ctx.name()))?;
     // Processes of other machines appearing and vanishing, from this machine's bridge.
-    let mut peers = local.subscriber::<PeerStatus>(topics::PEERS)?;
+    let mut peers = local.subscriber(topics::PEERS)?;
     let learner_id = process_of_kind(ctx, graph::ProcessKind::Learner).map(|(_, id)| id);
     let me = participant_id(ctx, ctx.name());
     let mut pending = announce(&mut acks, &mut clock, (me, READY), stop, || Ok(false))?;

@@ -11,7 +11,7 @@ use anyhow::{Context as _, Result};
 use arena::{MotorConfig, MotorDriver};
 use hw::motor::{MotorLink, WheelCommand};
 use hw::port::{monotonic_ns, Backoff, Link, SerialOpener};
-use msgs::{topics, Action, Header, MotorCommand, MotorState, PeerStatus, StopReason};
+use msgs::{topics, Action, Header, MotorCommand, MotorState, StopReason};
 use service::lockstep::process_of_kind;
 use service::{Context, Shutdown};
 use std::time::{Duration, Instant};
@@ -30,9 +30,9 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let cfg = MotorConfig { watchdog_ns: set.watchdog.as_nanos() as u64, max_wheel_mps: set.max_wheel_mps };
     let mut driver = MotorDriver::new(cfg.clone());
     let local = ctx.bus.local();
-    let mut cmds = local.subscriber::<MotorCommand>(topics::MOTOR_CMD)?;
-    let mut states = local.publisher::<MotorState>(topics::MOTOR_STATE)?;
-    let mut peers = local.subscriber::<PeerStatus>(topics::PEERS)?;
+    let mut cmds = local.subscriber(topics::MOTOR_CMD)?;
+    let mut states = local.publisher(topics::MOTOR_STATE)?;
+    let mut peers = local.subscriber(topics::PEERS)?;
     let learner_id = process_of_kind(ctx, graph::ProcessKind::Learner).map(|(_, id)| id);
     let link =
         Link::new(port, Box::new(SerialOpener { baud: set.baud }), Backoff { first: set.reopen, max: set.reopen_max });

@@ -4,7 +4,7 @@
 //! ([`arena::MotorDriver`]) given the same commands; and on a stop it publishes the
 //! fail-safe stopped state. No process is started.
 
-use msgs::{topics, Action, ClockTick, Header, LockstepAck, MotorCommand, MotorState, StopReason};
+use msgs::{topics, Action, ClockTick, Header, LockstepAck, MotorCommand, StopReason};
 use service::golden;
 use service::lockstep::{RunSpec, READY};
 
@@ -13,10 +13,10 @@ fn each_tick_gives_the_wheel_states_of_the_in_process_driver() {
     let text = golden::graph("golden-motor", 3, &[("motor", "motor-driver"), ("learner", "learner")]);
     let (ctx, bus) = golden::context(&text, "motor", std::env::temp_dir()).expect("context");
     let spec = RunSpec::load(&ctx).expect("run spec");
-    let mut acks = bus.subscriber::<LockstepAck>(&topics::ack("motor")).unwrap();
-    let mut states = bus.subscriber::<MotorState>(topics::MOTOR_STATE).unwrap();
-    let mut clock = bus.publisher::<ClockTick>(topics::CLOCK).unwrap();
-    let mut cmds = bus.publisher::<MotorCommand>(topics::MOTOR_CMD).unwrap();
+    let mut acks = bus.subscriber(topics::ack("motor")).unwrap();
+    let mut states = bus.subscriber(topics::MOTOR_STATE).unwrap();
+    let mut clock = bus.publisher(topics::CLOCK).unwrap();
+    let mut cmds = bus.publisher(topics::MOTOR_CMD).unwrap();
     let svc = golden::Running::start(ctx, svc_motor_driver::run);
     assert_eq!(golden::next(&mut acks), LockstepAck::new(1, READY, 0, 0), "the start-up announcement");
     let mut reference = arena::MotorDriver::new(spec.cfg.sim.motor.clone());

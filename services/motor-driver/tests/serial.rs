@@ -2,7 +2,7 @@
 //! sends a stop when the commands go stale and when it shuts down.
 use hw::motor::WheelCommand;
 use hw::pty::{FakeMotorBoard, TempDir};
-use msgs::{topics, Action, Header, MotorCommand, MotorState, StopReason};
+use msgs::{topics, Action, Header, MotorCommand, StopReason};
 use service::{Context, Shutdown};
 use std::time::{Duration, Instant};
 
@@ -16,8 +16,8 @@ fn the_serial_back_end_drives_the_board_and_stops_it_on_watchdog_and_shutdown() 
     );
     let graph = graph::Graph::parse(&text, "hw.toml").unwrap();
     let bus = bus::Bus::in_process();
-    let mut states = bus.subscriber::<MotorState>(topics::MOTOR_STATE).unwrap();
-    let mut cmds = bus.publisher::<MotorCommand>(topics::MOTOR_CMD).unwrap();
+    let mut states = bus.subscriber(topics::MOTOR_STATE).unwrap();
+    let mut cmds = bus.publisher(topics::MOTOR_CMD).unwrap();
     let ctx = Context::with_bus(graph, "motor", dir.path().join("hw.toml"), dir.path().into(), bus.clone()).unwrap();
     let stop = Shutdown::never();
     let svc = {

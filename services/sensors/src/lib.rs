@@ -16,7 +16,7 @@ pub mod serial;
 
 use anyhow::Result;
 use arena::SensorSim;
-use msgs::{topics, LockstepAck, SensorSample, WorldState};
+use msgs::topics;
 use service::lockstep::{announce, participant_id, RunSpec, READY};
 use service::{Context, Shutdown};
 use std::time::Duration;
@@ -37,10 +37,10 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
     let mut sim = SensorSim::new(spec.cfg.sim.sensors.clone(), spec.seed);
-    let mut world = local.subscriber::<WorldState>(topics::WORLD_STATE)?;
-    let mut clock = local.subscriber::<msgs::ClockTick>(topics::CLOCK)?;
-    let mut samples = local.publisher::<SensorSample>(topics::SENSORS)?;
-    let mut acks = local.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
+    let mut world = local.subscriber(topics::WORLD_STATE)?;
+    let mut clock = local.subscriber(topics::CLOCK)?;
+    let mut samples = local.publisher(topics::SENSORS)?;
+    let mut acks = local.publisher(topics::ack(ctx.name()))?;
     let me = participant_id(ctx, ctx.name());
     announce(&mut acks, &mut clock, (me, READY), stop, || Ok(false))?;
     let mut n = 0u64;

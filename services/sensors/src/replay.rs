@@ -1,7 +1,7 @@
 //! Back-end `replay`: the `SensorSample`s of a recording (`lcsbot record`), in lockstep with
 //! the learner or at their recorded pace (`rec::replay` says how a replay graph is built).
 use anyhow::Result;
-use msgs::{topics, LockstepAck, SensorSample, TrialEvent};
+use msgs::{topics, SensorSample};
 use rec::replay::{run_finished, Pace, Pacer, ReplaySetup};
 use service::lockstep::is_ready;
 use service::{Context, Shutdown};
@@ -17,17 +17,13 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let setup = ReplaySetup::load(ctx)?;
     let recorded: Vec<SensorSample> = setup.recording.messages(topics::SENSORS)?;
     let local = ctx.bus.local();
-    let mut samples = local.publisher::<SensorSample>(topics::SENSORS)?;
-    let mut trial = local.subscriber::<TrialEvent>(topics::TRIAL)?;
+    let mut samples = local.publisher(topics::SENSORS)?;
+    let mut trial = local.subscriber(topics::TRIAL)?;
     // Who must be listening before the first sample: the learners and tile monitors.
     let mut fed = Vec::new();
     for p in &ctx.graph.processes {
         if matches!(p.kind, graph::ProcessKind::Learner | graph::ProcessKind::TileMonitor) {
-            fed.push((
-                p.name.get_ref().clone(),
-                p.kind,
-                local.subscriber::<LockstepAck>(&topics::ack(p.name.get_ref()))?,
-            ));
+            fed.push((p.name.get_ref().clone(), p.kind, local.subscriber(topics::ack(p.name.get_ref()))?));
         }
     }
     let mut waiting: BTreeSet<usize> = (0..fed.len()).collect();

@@ -7,7 +7,7 @@
 use anyhow::{Context as _, Result};
 use hw::port::{monotonic_ns, Backoff, Link, SerialOpener};
 use hw::sensors::SensorLink;
-use msgs::{topics, SensorSample};
+use msgs::topics;
 use service::{Context, Shutdown};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
@@ -20,7 +20,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let set = ctx.process.serial_settings().context("the serial back-end needs [process.serial]")?;
     let port = set.ports.first().context("[process.serial] port")?;
     let local = ctx.bus.local();
-    let mut samples = local.publisher::<SensorSample>(topics::SENSORS)?;
+    let mut samples = local.publisher(topics::SENSORS)?;
     let link =
         Link::new(port, Box::new(SerialOpener { baud: set.baud }), Backoff { first: set.reopen, max: set.reopen_max });
     let mut board = SensorLink::new(link, set.timeout);

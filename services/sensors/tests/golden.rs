@@ -2,7 +2,7 @@
 //! `WorldState` after the arena's first tick gives exactly the `SensorSample` of the
 //! in-process sampler ([`arena::SensorSim`], same seed), in order. No process is started.
 
-use msgs::{topics, ClockTick, Header, LockstepAck, SensorSample, WorldState};
+use msgs::{topics, ClockTick, Header, LockstepAck};
 use service::golden;
 use service::lockstep::{RunSpec, READY};
 
@@ -11,10 +11,10 @@ fn each_world_state_gives_the_sample_of_the_in_process_sampler() {
     let text = golden::graph("golden-sensors", 11, &[("sensors", "sensors")]);
     let (ctx, bus) = golden::context(&text, "sensors", std::env::temp_dir()).expect("context");
     let spec = RunSpec::load(&ctx).expect("run spec");
-    let mut acks = bus.subscriber::<LockstepAck>(&topics::ack("sensors")).unwrap();
-    let mut samples = bus.subscriber::<SensorSample>(topics::SENSORS).unwrap();
-    let mut clock = bus.publisher::<ClockTick>(topics::CLOCK).unwrap();
-    let mut states = bus.publisher::<WorldState>(topics::WORLD_STATE).unwrap();
+    let mut acks = bus.subscriber(topics::ack("sensors")).unwrap();
+    let mut samples = bus.subscriber(topics::SENSORS).unwrap();
+    let mut clock = bus.publisher(topics::CLOCK).unwrap();
+    let mut states = bus.publisher(topics::WORLD_STATE).unwrap();
     let svc = golden::Running::start(ctx, svc_sensors::run);
     assert_eq!(golden::next(&mut acks), LockstepAck::new(1, READY, 0, 0), "the start-up announcement");
     clock.send(&ClockTick { header: Header::new(0, 0), tick: 0, skips: 0 }).unwrap();

@@ -2,7 +2,7 @@
 //! the in-process bus, dropping garbage.
 use hw::pty::{FakeDevice, TempDir};
 use hw::sensors::{encode, SensorFrame};
-use msgs::{topics, SensorSample};
+use msgs::topics;
 use service::{Context, Shutdown};
 use std::time::{Duration, Instant};
 
@@ -16,7 +16,7 @@ fn the_serial_back_end_publishes_good_frames_only() {
     );
     let graph = graph::Graph::parse(&text, "hw.toml").unwrap();
     let bus = bus::Bus::in_process();
-    let mut rx = bus.subscriber::<SensorSample>(topics::SENSORS).unwrap();
+    let mut rx = bus.subscriber(topics::SENSORS).unwrap();
     let ctx = Context::with_bus(graph, "sensors", dir.path().join("hw.toml"), dir.path().into(), bus.clone()).unwrap();
     let stop = Shutdown::never();
     let svc = {

@@ -17,7 +17,7 @@ pub mod serial;
 
 use anyhow::Result;
 use arena::TileMonitorSim;
-use msgs::{topics, ClockTick, LockstepAck, RobotPose, TileReport};
+use msgs::{topics, LockstepAck};
 use service::lockstep::{announce, participant_id, RunSpec, READY};
 use service::{Context, Shutdown};
 use std::time::Duration;
@@ -38,12 +38,12 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
     let mut monitor = TileMonitorSim::new(spec.cfg.sim.monitor.clone(), spec.seed);
-    let mut poses = local.subscriber::<RobotPose>(topics::POSE)?;
-    let mut clock = local.subscriber::<ClockTick>(topics::CLOCK)?;
-    let mut reports = local.publisher::<TileReport>(topics::TILE)?;
+    let mut poses = local.subscriber(topics::POSE)?;
+    let mut clock = local.subscriber(topics::CLOCK)?;
+    let mut reports = local.publisher(topics::TILE)?;
     // The end of the run (the monitor may be alone on its machine and must then exit itself).
-    let mut trial = local.subscriber::<msgs::TrialEvent>(topics::TRIAL)?;
-    let mut acks = local.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
+    let mut trial = local.subscriber(topics::TRIAL)?;
+    let mut acks = local.publisher(topics::ack(ctx.name()))?;
     let me = participant_id(ctx, ctx.name());
     let ack = |tick: u64, stamp: u64, covers: u64| LockstepAck::new(me, tick, stamp, covers);
     // Ready until the arena speaks.

@@ -6,7 +6,7 @@
 //! group's tick, covering the reports sent so far), so the learner handles the same reports
 //! before each sample as in the recorded run, whatever the pace.
 use anyhow::Result;
-use msgs::{topics, Header, LockstepAck, SensorSample, TileReport, TrialEvent};
+use msgs::{topics, Header, LockstepAck, TileReport};
 use rec::replay::{run_finished, ReplaySetup};
 use service::lockstep::{participant_id, READY};
 use service::{Context, Shutdown};
@@ -19,10 +19,10 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let recorded: Vec<TileReport> = setup.recording.messages(topics::TILE)?;
     let group_ns = (setup.spec.period_ticks * setup.spec.dt_ns).max(1);
     let local = ctx.bus.local();
-    let mut samples = local.subscriber::<SensorSample>(topics::SENSORS)?;
-    let mut trial = local.subscriber::<TrialEvent>(topics::TRIAL)?;
-    let mut reports = local.publisher::<TileReport>(topics::TILE)?;
-    let mut acks = local.publisher::<LockstepAck>(&topics::ack(ctx.name()))?;
+    let mut samples = local.subscriber(topics::SENSORS)?;
+    let mut trial = local.subscriber(topics::TRIAL)?;
+    let mut reports = local.publisher(topics::TILE)?;
+    let mut acks = local.publisher(topics::ack(ctx.name()))?;
     let me = participant_id(ctx, ctx.name());
     let ack = |tick: u64, stamp: u64, covers: u64| LockstepAck {
         header: Header::new(0, stamp),

@@ -14,7 +14,7 @@ use graph::SerialSettings;
 use hw::calibration::TileCalibration;
 use hw::port::{monotonic_ns, Backoff, SerialOpener};
 use hw::tiles::{MonitorSettings, SupplySetup, TileMonitorSerial, TILES};
-use msgs::{topics, TileReport, TrialEvent, TrialEventKind};
+use msgs::{topics, TrialEventKind};
 use service::{Context, Shutdown};
 use std::time::Duration;
 use tracing::{info, warn};
@@ -53,8 +53,8 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let set = ctx.process.serial_settings().context("the serial back-end needs [process.serial]")?;
     let supplies = supplies(ctx, &set)?;
     let local = ctx.bus.local();
-    let mut reports = local.publisher::<TileReport>(topics::TILE)?;
-    let mut trial = local.subscriber::<TrialEvent>(topics::TRIAL)?;
+    let mut reports = local.publisher(topics::TILE)?;
+    let mut trial = local.subscriber(topics::TRIAL)?;
     let settings = MonitorSettings {
         timeout: set.timeout,
         poll: set.poll,

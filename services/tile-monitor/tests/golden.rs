@@ -3,7 +3,7 @@
 //! seed) reports for the group's poses, in order, then acknowledges the group's tick,
 //! vouching for every report so far. No process is started.
 
-use msgs::{topics, ClockTick, Header, LockstepAck, RobotPose, TileReport};
+use msgs::{topics, ClockTick, Header, LockstepAck};
 use service::golden;
 use service::lockstep::{RunSpec, READY};
 
@@ -12,10 +12,10 @@ fn each_group_reports_as_the_in_process_monitor_then_acknowledges() {
     let text = golden::graph("golden-tiles", 5, &[("tiles", "tile-monitor")]);
     let (ctx, bus) = golden::context(&text, "tiles", std::env::temp_dir()).expect("context");
     let spec = RunSpec::load(&ctx).expect("run spec");
-    let mut acks = bus.subscriber::<LockstepAck>(&topics::ack("tiles")).unwrap();
-    let mut reports = bus.subscriber::<TileReport>(topics::TILE).unwrap();
-    let mut clock = bus.publisher::<ClockTick>(topics::CLOCK).unwrap();
-    let mut poses = bus.publisher::<RobotPose>(topics::POSE).unwrap();
+    let mut acks = bus.subscriber(topics::ack("tiles")).unwrap();
+    let mut reports = bus.subscriber(topics::TILE).unwrap();
+    let mut clock = bus.publisher(topics::CLOCK).unwrap();
+    let mut poses = bus.publisher(topics::POSE).unwrap();
     let svc = golden::Running::start(ctx, svc_tile_monitor::run);
     assert_eq!(golden::next(&mut acks), LockstepAck::new(1, READY, 0, 0), "the start-up announcement");
     clock.send(&ClockTick { header: Header::new(0, 0), tick: 0, skips: 0 }).unwrap();

@@ -42,8 +42,8 @@ fn the_serial_back_end_reports_the_supplies_and_stops_at_the_runs_end() {
     assert!(format!("{e:#}").contains("calibrated on"), "{e:#}");
 
     std::fs::write(dir.path().join("hw.tiles.toml"), calibration(&ports)).unwrap();
-    let mut rx = bus.subscriber::<TileReport>(topics::TILE).unwrap();
-    let mut trial = bus.publisher::<TrialEvent>(topics::TRIAL).unwrap();
+    let mut rx = bus.subscriber(topics::TILE).unwrap();
+    let mut trial = bus.publisher(topics::TRIAL).unwrap();
     let ctx = context(dir.path(), &ports, &bus);
     let stop = Shutdown::never();
     let svc = {
