@@ -9,9 +9,15 @@
 //!   so what it put is never heard back.
 //!
 //! Messages keep their original header (sequence number and stamp), so receivers' gap and
-//! duplicate counts describe the original publisher. One thread per topic and direction
-//! sleeps on its subscriber (iceoryx2 event / condition variable) and forwards; built with
-//! [`Bridge::spinning`] it polls for a while after each message before it sleeps again.
+//! duplicate counts describe the original publisher. Built with [`Bridge::new`], one thread
+//! per topic and direction sleeps on its subscriber (iceoryx2 event / condition variable) and
+//! forwards each message as it comes. Built with [`Bridge::spinning`] (a lockstep graph,
+//! whose messages come in bursts every round), one thread per direction forwards every
+//! topic of that direction, taking one message of each topic in turn while any has one, and
+//! polls (yielding the core) for a while after the last before it sleeps: two busy threads
+//! instead of one per topic, so the processes of a round are not queued behind the bridge's
+//! other pollers for the core. Asleep, that thread waits on its first topic and looks at the
+//! others every millisecond ([`IDLE_LOOK`]), a delay only a graph idle for the whole spin sees.
 //!
 //! ```no_run
 //! use bus::bridge::{Bridge, BridgeTopic, Direction};
@@ -100,8 +106,6 @@ pub struct Bridge {
     stop: Arc<AtomicBool>,
     threads: Vec<JoinHandle<()>>,
     counters: Arc<Counters>,
-    /// How long a forwarding thread keeps polling after its last message before it sleeps.
-    spin: Duration,
 }
 
 impl std::fmt::Debug for Bridge {
@@ -121,17 +125,12 @@ impl Bridge {
         Self::spinning(bus, topics, Duration::ZERO)
     }
 
-    /// As [`Bridge::new`], with each forwarding thread polling (yielding the core between
-    /// polls) for `spin` after each message before it sleeps again: for a lockstep graph,
-    /// whose messages come in bursts every round, so the thread is awake when the next one
-    /// comes (a sleeping thread pays a wake-up per message; see `service::recv`).
+    /// As [`Bridge::new`], for a lockstep graph: one thread per direction, polling for
+    /// `spin` after each message before it sleeps (see the module's documentation; a
+    /// sleeping thread pays a wake-up per message, see `service::recv`). `spin` zero is
+    /// [`Bridge::new`].
     pub fn spinning(bus: &Bus, topics: &[BridgeTopic], spin: Duration) -> Result<Self, BusError> {
-        let mut b = Self {
-            stop: Arc::new(AtomicBool::new(false)),
-            threads: Vec::new(),
-            counters: Arc::new(Counters::default()),
-            spin,
-        };
+        let mut legs = Legs::default();
         for t in topics {
             let known = msgs::topics::type_of(&t.topic);
             let Some(ty) = t.type_name.as_deref().or(known) else {
@@ -140,56 +139,38 @@ impl Bridge {
                     reason: "not a known topic (msgs::topics::ALL) and no type_name given".into(),
                 });
             };
-            match ty {
-                "lcsbot::SensorSample" => b.start::<msgs::SensorSample>(bus, t)?,
-                "lcsbot::TileReport" => b.start::<msgs::TileReport>(bus, t)?,
-                "lcsbot::MotorCommand" => b.start::<msgs::MotorCommand>(bus, t)?,
-                "lcsbot::MotorState" => b.start::<msgs::MotorState>(bus, t)?,
-                "lcsbot::TrialEvent" => b.start::<msgs::TrialEvent>(bus, t)?,
-                "lcsbot::LearnerStats" => b.start::<msgs::LearnerStats>(bus, t)?,
-                "lcsbot::ClockTick" => b.start::<msgs::ClockTick>(bus, t)?,
-                "lcsbot::LockstepAck" => b.start::<msgs::LockstepAck>(bus, t)?,
-                "lcsbot::RobotPose" => b.start::<msgs::RobotPose>(bus, t)?,
-                "lcsbot::WorldState" => b.start::<msgs::WorldState>(bus, t)?,
-                "lcsbot::PeerStatus" => b.start::<msgs::PeerStatus>(bus, t)?,
-                other => {
-                    return Err(BusError::Topic {
-                        topic: t.topic.clone(),
-                        reason: format!("the bridge does not know type {other}"),
-                    })
+            msgs::with_type!(ty, M => legs.open::<M>(bus, t)?, else {
+                return Err(BusError::Topic {
+                    topic: t.topic.clone(),
+                    reason: format!("the bridge does not know type {ty}"),
+                });
+            });
+        }
+        let mut b = Self {
+            stop: Arc::new(AtomicBool::new(false)),
+            threads: Vec::new(),
+            counters: Arc::new(Counters::default()),
+        };
+        for (dir, group) in [("to-zenoh", legs.to_zenoh), ("from-zenoh", legs.from_zenoh)] {
+            if spin.is_zero() {
+                for leg in group {
+                    let name = format!("bridge {dir} {}", leg.topic());
+                    b.start(name, vec![leg], spin)?;
                 }
+            } else if !group.is_empty() {
+                b.start(format!("bridge {dir}"), group, spin)?;
             }
         }
         Ok(b)
     }
 
-    fn start<M: Payload>(&mut self, bus: &Bus, t: &BridgeTopic) -> Result<(), BusError> {
-        let topic = t.topic.as_str();
-        let to_z = matches!(t.direction, Direction::ToZenoh | Direction::Both);
-        let from_z = matches!(t.direction, Direction::FromZenoh | Direction::Both);
-        let iox_pub = if from_z { Some(bus.publisher_on::<M>(topic, Backend::Iceoryx2)?) } else { None };
-        if to_z {
-            let mut sub = bus.subscriber_on::<M>(topic, Backend::Iceoryx2)?;
-            sub.skip_origin = iox_pub.as_ref().and_then(|p| p.iox_origin());
-            let zpub = Publisher::<M> {
-                topic: topic.to_string(),
-                seq: 0,
-                inproc: None,
-                iox: None,
-                zenoh: Some(ZPub::new(&bus.zenoh()?, topic, bus.config().when_full, true)?),
-                _flavour: std::marker::PhantomData,
-            };
-            let (stop, c, spin) = (self.stop.clone(), self.counters.clone(), self.spin);
-            self.threads
-                .push(spawn(topic, "to-zenoh", move || forward(sub, zpub, &stop, spin, &c.to_zenoh, &c.errors))?);
-        }
-        if let Some(iox_pub) = iox_pub {
-            let sub = bus.subscriber_impl::<M, crate::Shared>(bus, topic, Backend::Zenoh, true)?;
-            let (stop, c, spin) = (self.stop.clone(), self.counters.clone(), self.spin);
-            self.threads.push(spawn(topic, "from-zenoh", move || {
-                forward(sub, iox_pub, &stop, spin, &c.from_zenoh, &c.errors)
-            })?);
-        }
+    fn start(&mut self, name: String, legs: Vec<Box<dyn Leg>>, spin: Duration) -> Result<(), BusError> {
+        let (stop, c) = (self.stop.clone(), self.counters.clone());
+        let h = std::thread::Builder::new()
+            .name(name)
+            .spawn(move || forward(legs, &stop, spin, &c))
+            .map_err(|e| BusError::Config(format!("cannot start a bridge thread: {e}")))?;
+        self.threads.push(h);
         Ok(())
     }
 
@@ -221,51 +202,119 @@ impl Drop for Bridge {
     }
 }
 
-fn spawn(topic: &str, dir: &str, f: impl FnOnce() + Send + 'static) -> Result<JoinHandle<()>, BusError> {
-    std::thread::Builder::new()
-        .name(format!("bridge {dir} {topic}"))
-        .spawn(f)
-        .map_err(|e| BusError::Config(format!("cannot start a bridge thread: {e}")))
+/// The legs of the bridged topics, by direction.
+#[derive(Default)]
+struct Legs {
+    to_zenoh: Vec<Box<dyn Leg>>,
+    from_zenoh: Vec<Box<dyn Leg>>,
 }
 
-fn forward<M: Payload>(
-    mut sub: Subscriber<M>,
-    publ: Publisher<M>,
-    stop: &AtomicBool,
-    spin: Duration,
-    forwarded: &AtomicU64,
-    errors: &AtomicU64,
-) {
-    let mut idle_since = std::time::Instant::now();
-    while !stop.load(Ordering::Relaxed) {
-        let got = match sub.try_recv() {
-            Ok(None) if idle_since.elapsed() < spin => {
-                std::thread::yield_now();
-                continue;
-            }
-            Ok(None) => sub.recv_timeout(STOP_POLL),
-            r => r,
-        };
-        if matches!(got, Ok(Some(_))) {
-            idle_since = std::time::Instant::now();
+impl Legs {
+    /// Opens the ports of one topic: a leg for each direction it is forwarded.
+    fn open<M: Payload>(&mut self, bus: &Bus, t: &BridgeTopic) -> Result<(), BusError> {
+        let topic = t.topic.as_str();
+        let to_z = matches!(t.direction, Direction::ToZenoh | Direction::Both);
+        let from_z = matches!(t.direction, Direction::FromZenoh | Direction::Both);
+        let iox_pub = if from_z { Some(bus.publisher_on::<M>(topic, Backend::Iceoryx2)?) } else { None };
+        if to_z {
+            let mut sub = bus.subscriber_on::<M>(topic, Backend::Iceoryx2)?;
+            sub.skip_origin = iox_pub.as_ref().and_then(|p| p.iox_origin());
+            let zpub = Publisher::<M> {
+                topic: topic.to_string(),
+                seq: 0,
+                inproc: None,
+                iox: None,
+                zenoh: Some(ZPub::new(&bus.zenoh()?, topic, bus.config().when_full, true)?),
+                _flavour: std::marker::PhantomData,
+            };
+            self.to_zenoh.push(Box::new(Way { sub, publ: zpub, to_zenoh: true }));
         }
+        if let Some(publ) = iox_pub {
+            let sub = bus.subscriber_impl::<M, crate::Shared>(bus, topic, Backend::Zenoh, true)?;
+            self.from_zenoh.push(Box::new(Way { sub, publ, to_zenoh: false }));
+        }
+        Ok(())
+    }
+}
+
+/// One topic forwarded one way, its message type erased so that one thread can carry
+/// several topics.
+trait Leg: Send {
+    /// The topic's name.
+    fn topic(&self) -> &str;
+    /// Forwards one message if one comes within `wait` (zero: only one already there);
+    /// whether one came. Failures are counted and logged, never returned.
+    fn forward_one(&mut self, wait: Duration, c: &Counters) -> bool;
+    /// Logs the subscriber's counts (at the end).
+    fn log_stats(&self);
+}
+
+struct Way<M: Payload> {
+    sub: Subscriber<M>,
+    publ: Publisher<M>,
+    to_zenoh: bool,
+}
+
+impl<M: Payload> Leg for Way<M> {
+    fn topic(&self) -> &str {
+        &self.sub.topic
+    }
+
+    fn forward_one(&mut self, wait: Duration, c: &Counters) -> bool {
+        let got = if wait.is_zero() { self.sub.try_recv() } else { self.sub.recv_timeout(wait) };
         match got {
-            Ok(Some(m)) => match publ.send_as_is(&m) {
-                Ok(()) => {
-                    forwarded.fetch_add(1, Ordering::Relaxed);
+            Ok(Some(m)) => {
+                match self.publ.send_as_is(&m) {
+                    Ok(()) => {
+                        let n = if self.to_zenoh { &c.to_zenoh } else { &c.from_zenoh };
+                        n.fetch_add(1, Ordering::Relaxed);
+                    }
+                    Err(e) => {
+                        c.errors.fetch_add(1, Ordering::Relaxed);
+                        tracing::warn!(topic = %self.publ.topic, error = %e, "bridge could not forward");
+                    }
                 }
-                Err(e) => {
-                    errors.fetch_add(1, Ordering::Relaxed);
-                    tracing::warn!(topic = %publ.topic, error = %e, "bridge could not forward");
-                }
-            },
-            Ok(None) => {}
+                true
+            }
+            Ok(None) => false,
             Err(e) => {
-                errors.fetch_add(1, Ordering::Relaxed);
-                tracing::warn!(topic = %sub.topic, error = %e, "bridge receive failed");
+                c.errors.fetch_add(1, Ordering::Relaxed);
+                tracing::warn!(topic = %self.sub.topic, error = %e, "bridge receive failed");
+                // Not a busy loop on a port that keeps failing.
                 std::thread::sleep(STOP_POLL);
+                false
             }
         }
     }
-    tracing::debug!(topic = %sub.topic, stats = ?sub.stats(), "bridge direction stopped");
+
+    fn log_stats(&self) {
+        tracing::debug!(topic = %self.sub.topic, stats = ?self.sub.stats(), "bridge direction stopped");
+    }
+}
+
+/// How often a thread carrying several topics looks at the others while it sleeps on its
+/// first (a thread with one topic sleeps on it, looking at the stop flag every 50 ms).
+pub const IDLE_LOOK: Duration = Duration::from_millis(1);
+
+/// A forwarding thread: one message of each leg in turn while any has one, then polling
+/// for `spin`, then asleep on the first leg.
+fn forward(mut legs: Vec<Box<dyn Leg>>, stop: &AtomicBool, spin: Duration, c: &Counters) {
+    let sleep = if legs.len() == 1 { STOP_POLL } else { IDLE_LOOK };
+    let mut idle_since = std::time::Instant::now();
+    while !stop.load(Ordering::Relaxed) {
+        let mut moved = false;
+        for leg in &mut legs {
+            moved |= leg.forward_one(Duration::ZERO, c);
+        }
+        if moved {
+            idle_since = std::time::Instant::now();
+        } else if idle_since.elapsed() < spin {
+            std::thread::yield_now();
+        } else if legs[0].forward_one(sleep, c) {
+            idle_since = std::time::Instant::now();
+        }
+    }
+    for leg in &legs {
+        leg.log_stats();
+    }
 }

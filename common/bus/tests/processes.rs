@@ -227,6 +227,36 @@ fn bridge_carries_samples_both_ways_without_echo() {
 }
 
 #[test]
+fn a_lockstep_bridge_carries_two_topics_each_way_at_once_on_one_thread_per_direction() {
+    let iso = Iso::new("bridgespin");
+    let ep = iso.endpoint.clone();
+    let mut bc = iso.config("bridge", Backend::Iceoryx2);
+    bc.zenoh.listen = vec![ep.clone()];
+    let mut bridge = Probe::spawn("bridge-spinning", "sensors,bench/two", 0, &bc);
+    let mut zc = iso.config("remote", Backend::Zenoh);
+    zc.zenoh.connect = vec![ep.clone()];
+    let ic = iso.config("local", Backend::Iceoryx2);
+
+    // Both directions and both topics at once: iceoryx2 → zenoh on "sensors" and on
+    // "bench/two", zenoh → iceoryx2 on both too.
+    let mut subs = vec![Probe::spawn("sub", "sensors", 1000, &zc), Probe::spawn("sub", "bench/two", 1000, &ic)];
+    let mut pubs = vec![Probe::spawn("pub", "sensors", 1000, &ic), Probe::spawn("pub", "bench/two", 1000, &zc)];
+    for p in &mut pubs {
+        assert_eq!(p.result().get("sent"), Some(&1000));
+    }
+    for s in &mut subs {
+        assert_clean_stream(&s.result(), 1000);
+    }
+    drop((subs, pubs));
+
+    bridge.close_stdin();
+    let r = bridge.result();
+    assert_eq!(r.get("to_zenoh"), Some(&1000), "{r:?}");
+    assert_eq!(r.get("from_zenoh"), Some(&1000), "{r:?}");
+    assert_eq!(r.get("errors"), Some(&0), "{r:?}");
+}
+
+#[test]
 fn garbage_on_a_zenoh_topic_is_counted_and_later_samples_arrive() {
     let iso = Iso::new("garbage");
     let ep = iso.endpoint.clone();

@@ -9,7 +9,9 @@
 //!   times (benchmark peer);
 //! - `alive`: declares a liveliness token and waits to be killed;
 //! - `hold`: opens a publisher on `topic`, sends `count` samples, then waits to be killed;
-//! - `bridge`: bridges `topic` both ways until stdin closes;
+//! - `bridge`: bridges `topic` (comma-separated names) both ways until stdin closes;
+//! - `bridge-spinning`: the same with a lockstep graph's bridge (one polling thread per
+//!   direction, `Bridge::spinning` with a 5 ms spin);
 //! - `raw-iox-echo` / `raw-zenoh-echo`: the echo peer written directly against iceoryx2 /
 //!   zenoh, 64-byte payloads, for the benchmark's raw baseline;
 //! - `rate-pub`: waits for a subscriber, then sends `count` samples paced at `RATE_HZ`
@@ -294,10 +296,11 @@ fn run(mode: &str, topic: &str, count: u64, cfg: BusConfig) -> Res {
                 std::thread::sleep(Duration::from_secs(1));
             }
         }
-        "bridge" => {
+        "bridge" | "bridge-spinning" => {
             let topics: Vec<BridgeTopic> =
                 topic.split(',').map(|t| BridgeTopic::typed(t, Direction::Both, "lcsbot::SensorSample")).collect();
-            let b = Bridge::new(&bus, &topics)?;
+            let spin = if mode == "bridge" { Duration::ZERO } else { Duration::from_millis(5) };
+            let b = Bridge::spinning(&bus, &topics, spin)?;
             say("READY");
             // Runs until the parent closes stdin (or kills it).
             let mut line = String::new();
