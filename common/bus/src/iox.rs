@@ -17,7 +17,7 @@
 
 use crate::config::{BusConfig, WhenFull};
 use crate::{BusError, Payload};
-use iceoryx2::node::NodeState;
+use iceoryx2::node::{NodeState, NodeView};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -66,26 +66,33 @@ pub struct CleanupReport {
     pub alive: usize,
     /// Dead nodes whose resources were removed.
     pub cleaned: usize,
+    /// Half-created services of dead processes removed (see [`crate::cleanup`]).
+    pub orphans: usize,
     /// Dead nodes that could not be cleaned (permissions, or another process is on it).
     pub failed: usize,
 }
 
 /// Removes the iceoryx2 resources of every dead node under `prefix` (a process killed with
-/// SIGKILL leaves its node, ports and shared memory behind; the next start removes them).
+/// SIGKILL leaves its node, ports and shared memory behind; the next start removes them),
+/// and the services such a process left half-created.
 pub fn cleanup(prefix: &str) -> Result<CleanupReport, BusError> {
     let config = iox_config(prefix)?;
     let mut report = CleanupReport::default();
+    let mut dead = Vec::new();
     // Dead-node detection is the same for both service flavours; `ipc` is the plain one.
     Node::<ipc::Service>::list(&config, |state| {
         match state {
             NodeState::Alive(_) => report.alive += 1,
-            NodeState::Dead(view) => match view.try_remove_stale_resources() {
-                Ok(()) => report.cleaned += 1,
-                Err(e) => {
-                    tracing::warn!(prefix, error = ?e, "could not clean a dead iceoryx2 node");
-                    report.failed += 1;
+            NodeState::Dead(view) => {
+                dead.push(view.id().value());
+                match view.try_remove_stale_resources() {
+                    Ok(()) => report.cleaned += 1,
+                    Err(e) => {
+                        tracing::warn!(prefix, error = ?e, "could not clean a dead iceoryx2 node");
+                        report.failed += 1;
+                    }
                 }
-            },
+            }
             NodeState::Inaccessible(id) | NodeState::Undefined(id) => {
                 tracing::warn!(prefix, node = ?id, "iceoryx2 node in an unknown state");
                 report.failed += 1;
@@ -97,7 +104,58 @@ pub fn cleanup(prefix: &str) -> Result<CleanupReport, BusError> {
     if report.cleaned > 0 {
         tracing::info!(prefix, cleaned = report.cleaned, "removed resources of dead iceoryx2 nodes");
     }
+    report.orphans = remove_orphaned_creations(&config, &dead);
     Ok(report)
+}
+
+/// Removes the static configuration of every service under the config's prefix that a dead
+/// process left half-created. iceoryx2 (0.10) writes a new service's file owner-read-write,
+/// fills it in, then makes it read-only; a creator killed in between leaves a file that makes
+/// every later open of the service fail with `HangsInCreation` (seen once in twenty SIGKILLs
+/// of the learner: its restarts could no longer open `learner/stats`), and the dead node's
+/// own clean-up does not remove it. A creator holds a service tag for the service in its
+/// node's folder from before the file exists, so a half-created file that no node tags but
+/// the `dead` ones is an orphan. (Not "no live node": a node created after the list was taken
+/// — another service starting at the same moment — is in no list, and its creations must
+/// stay.)
+fn remove_orphaned_creations(config: &iceoryx2::config::Config, dead: &[u128]) -> usize {
+    use std::os::unix::fs::PermissionsExt;
+    let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+    let g = &config.global;
+    let services = std::path::PathBuf::from(text(g.service_dir().as_bytes()));
+    let nodes = std::path::PathBuf::from(text(g.node_dir().as_bytes()));
+    let prefix = text(g.prefix.as_bytes());
+    let suffix = text(g.service.static_config_storage_suffix.as_bytes());
+    let tag_suffix = text(g.node.service_tag_suffix.as_bytes());
+    let node_dirs: Vec<std::path::PathBuf> = match std::fs::read_dir(&nodes) {
+        Ok(d) => d
+            .flatten()
+            .filter(|e| !dead.iter().any(|id| e.file_name().to_string_lossy() == id.to_string()))
+            .map(|e| e.path())
+            .collect(),
+        Err(_) => return 0,
+    };
+    let Ok(entries) = std::fs::read_dir(&services) else { return 0 };
+    let mut removed = 0;
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(stem) = name.strip_prefix(&prefix).and_then(|n| n.strip_suffix(&suffix)) else { continue };
+        // Owner read-write: not yet finalised (a finished one is read-only).
+        let unfinished = e.metadata().is_ok_and(|m| m.is_file() && m.permissions().mode() & 0o777 == 0o600);
+        let tag = format!("{prefix}{stem}{tag_suffix}");
+        // Looked at after the file was seen: a creator's tag exists by then.
+        if !unfinished || node_dirs.iter().any(|d| d.join(&tag).exists()) {
+            continue;
+        }
+        match std::fs::remove_file(e.path()) {
+            Ok(()) => {
+                tracing::warn!(file = %e.path().display(), "removed an iceoryx2 service a dead process left half-created");
+                removed += 1;
+            }
+            Err(error) => tracing::warn!(file = %e.path().display(), %error, "could not remove a half-created service"),
+        }
+    }
+    removed
 }
 
 /// Event id a wake service sends when a notifier (a new publisher) appears.
