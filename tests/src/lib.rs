@@ -11,6 +11,7 @@
 #![deny(missing_docs)]
 
 pub mod netns;
+pub mod pen;
 pub mod relay;
 
 use std::collections::BTreeSet;

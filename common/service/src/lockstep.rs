@@ -167,11 +167,29 @@ pub struct RunSpec {
     pub speed: f64,
     /// The lockstep wait bound.
     pub timeout: Duration,
+    /// True on hardware (`graph.clock = monotonic`): stamps are the machine's monotonic
+    /// clock, nothing ticks and no service acknowledges (see [`RunSpec::load_any_clock`]).
+    pub monotonic: bool,
 }
 
 impl RunSpec {
-    /// Reads `[run]` and the clock settings of the graph.
+    /// Reads `[run]` and the clock settings of the graph, for a simulated service: a
+    /// hardware graph (`graph.clock = monotonic`) is refused.
     pub fn load(ctx: &Context) -> Result<RunSpec> {
+        let spec = Self::load_any_clock(ctx)?;
+        if spec.monotonic {
+            bail!(
+                "graph.clock = monotonic is for hardware graphs; the simulated rig needs lockstep, realtime or speed"
+            );
+        }
+        Ok(spec)
+    }
+
+    /// As [`RunSpec::load`], also on hardware: for the learner, which runs the same trial
+    /// protocol on a simulated robot and on a real one (the experiment's `sim` section then
+    /// only gives the sensor period, which must be the sensor board's, and the robot's
+    /// speeds and turning rate, which should be the rebuild's).
+    pub fn load_any_clock(ctx: &Context) -> Result<RunSpec> {
         let section: RunSection = ctx.run_params()?;
         let cfg = section.experiment_config()?;
         let dt_ns = cfg.sim.physics.dt_ns;
@@ -183,9 +201,7 @@ impl RunSpec {
             graph::ClockMode::Lockstep => (true, 1.0),
             graph::ClockMode::Realtime => (false, 1.0),
             graph::ClockMode::Speed => (false, ctx.graph.graph.speed),
-            graph::ClockMode::Monotonic => bail!(
-                "graph.clock = monotonic is for hardware graphs; the simulated rig needs lockstep, realtime or speed"
-            ),
+            graph::ClockMode::Monotonic => (false, 1.0),
         };
         Ok(RunSpec {
             section: section.clone(),
@@ -196,6 +212,7 @@ impl RunSpec {
             lockstep,
             speed,
             timeout: Duration::from_millis(section.lockstep_timeout_ms.max(1)),
+            monotonic: ctx.graph.graph.clock == graph::ClockMode::Monotonic,
         })
     }
 

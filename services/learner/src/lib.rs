@@ -8,6 +8,11 @@
 //! stamped `t`, for the tile monitor's acknowledgement of `t`, so every tile report stamped at
 //! or before the sample is queued first (the in-process rig's order).
 //!
+//! On hardware (`graph.clock = monotonic`: the serial back-ends, no arena) the same protocol
+//! runs on samples as the sensor board sends them: nothing ticks and nothing acknowledges, so
+//! the learner starts on the first sample and never waits for the tile monitor (a tile
+//! report arriving late counts from the newest sample, as in the study's rig).
+//!
 //! After every `checkpoint_every` trials it writes `checkpoint.lcsbot` in the run folder
 //! atomically (population, RNG state, calibration, the trial records so far, the next trial);
 //! `--resume` continues from it: the trial in flight when the learner died is abandoned (a
@@ -84,11 +89,11 @@ pub fn read_checkpoint(dir: &Path) -> Result<Checkpoint> {
 
 /// Runs the learner until its trials are done (then leaves the run in `run.json`) or a stop.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
-    let spec = RunSpec::load(ctx)?;
+    let spec = RunSpec::load_any_clock(ctx)?;
     let (mut learner, earlier) = start(ctx, &spec)?;
     let _alive = declare_liveliness(ctx)?;
     // One thread: the single-thread iceoryx2 port flavour (no lock per call).
-    let mut ports = Ports::open(ctx, &ctx.bus.local())?;
+    let mut ports = Ports::open(ctx, &ctx.bus.local(), !spec.monotonic)?;
     let mut book = Book { earlier, log: TrialLog::new() };
     let mut first_sample = ports.announce(ctx, &learner, stop)?;
     let mut round = Round::default();
@@ -113,6 +118,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         let mut out_events = Vec::with_capacity(4);
         round.abandon_on_gap(&mut learner, t, period_ns, at_start.as_deref().ok(), &mut out_events)?;
         round.last_t = t;
+        round.first_t.get_or_insert(t);
         let tick = t / period_ns.max(1);
         round.wait_for_monitor(&mut ports, &mut learner, tick, spec.timeout, stop)?;
         let cmd = learner.on_sample(&s, &mut out_events)?;
@@ -197,23 +203,24 @@ struct Ports {
     ack: bus::Publisher<LockstepAck, bus::Local>,
     me: u32,
     /// The tile monitor's participant id and its acknowledgements (it may run on another
-    /// machine).
+    /// machine); none on hardware, where nothing acknowledges and a tile report comes when
+    /// the supply answers (a late report counts from the newest sample).
     monitor: Option<(u32, bus::Subscriber<LockstepAck, bus::Local>)>,
 }
 
 impl Ports {
-    fn open(ctx: &Context, local: &bus::LocalBus) -> Result<Ports> {
+    fn open(ctx: &Context, local: &bus::LocalBus, wait_for_monitor: bool) -> Result<Ports> {
         let samples = local.subscriber(topics::SENSORS)?;
         let tiles = local.subscriber(topics::TILE)?;
         let clock = local.subscriber(topics::CLOCK)?;
         let cmds = local.publisher(topics::MOTOR_CMD)?;
         let events = local.publisher(topics::TRIAL)?;
         let stats = local.publisher(topics::LEARNER_STATS)?;
-        let ack = local.publisher(&topics::ack(ctx.name()))?;
+        let ack = local.publisher(topics::ack(ctx.name()))?;
         let me = participant_id(ctx, ctx.name());
         let monitor = match process_of_kind(ctx, graph::ProcessKind::TileMonitor) {
-            Some((name, id)) => Some((id, local.subscriber::<LockstepAck>(&topics::ack(name))?)),
-            None => None,
+            Some((name, id)) if wait_for_monitor => Some((id, local.subscriber(topics::ack(name))?)),
+            _ => None,
         };
         Ok(Ports { samples, tiles, clock, cmds, events, stats, ack, me, monitor })
     }
@@ -258,8 +265,9 @@ struct Round {
     monitor_covers: u64,
     /// One past the highest tile report sequence number seen.
     tiles_seen: u64,
-    /// The newest sample's stamp.
+    /// The newest sample's stamp, and the first's.
     last_t: u64,
+    first_t: Option<u64>,
     /// Trials abandoned because samples were missed mid-trial.
     abandoned: u64,
     /// The run's end, to repeat before leaving.
@@ -435,7 +443,9 @@ fn finish(
         task: spec.cfg.task,
         trials: book.all(),
         trajectories: Vec::new(),
-        sim_time_s: round.last_t as f64 * 1e-9,
+        // Simulated time starts at 0; on hardware the stamps are the machine's monotonic
+        // clock, so the robot time the run took is counted from its first sample.
+        sim_time_s: (round.last_t - if spec.monotonic { round.first_t.unwrap_or(0) } else { 0 }) as f64 * 1e-9,
         calibration: learner.calibration().copied(),
         stats: learner.agent().stats(),
         optimal_band_s: {
