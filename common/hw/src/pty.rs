@@ -62,6 +62,12 @@ fn open_pair() -> io::Result<(Pair, PathBuf)> {
     }
     // SAFETY: both descriptors were just opened by openpty and are owned by nobody else.
     let (master, slave) = unsafe { (File::from_raw_fd(m), File::from_raw_fd(s)) };
+    // Not inherited by the processes a test starts (openpty does not set close-on-exec): a
+    // child holding the device's end would keep an unplugged device's port alive.
+    for fd in [m, s] {
+        // SAFETY: fcntl on a descriptor this function owns.
+        unsafe { libc::fcntl(fd, libc::F_SETFD, libc::FD_CLOEXEC) };
+    }
     // Raw from the start: no echo, no line editing, before the driver sets its own modes.
     // SAFETY: a zeroed termios is a valid buffer for tcgetattr to fill.
     let mut t: libc::termios = unsafe { std::mem::zeroed() };
