@@ -193,16 +193,30 @@ fn ten_thousand_samples_over_zenoh_loopback() {
     assert_clean_stream(&sub.result(), 10_000);
 }
 
+/// A bridge probe in `mode` on `topics`, listening on the test's endpoint, and the configs
+/// of a zenoh peer connecting to it and of a local iceoryx2 peer.
+fn bridged(iso: &Iso, mode: &str, topics: &str) -> (Probe, BusConfig, BusConfig) {
+    let mut bc = iso.config("bridge", Backend::Iceoryx2);
+    bc.zenoh.listen = vec![iso.endpoint.clone()];
+    let bridge = Probe::spawn(mode, topics, 0, &bc);
+    let mut zc = iso.config("remote", Backend::Zenoh);
+    zc.zenoh.connect = vec![iso.endpoint.clone()];
+    (bridge, zc, iso.config("local", Backend::Iceoryx2))
+}
+
+/// Stops the bridge and checks it forwarded `n` samples each way, without an error.
+fn assert_crossings(mut bridge: Probe, n: i64) {
+    bridge.close_stdin();
+    let r = bridge.result();
+    assert_eq!(r.get("to_zenoh"), Some(&n), "{r:?}");
+    assert_eq!(r.get("from_zenoh"), Some(&n), "{r:?}");
+    assert_eq!(r.get("errors"), Some(&0), "{r:?}");
+}
+
 #[test]
 fn bridge_carries_samples_both_ways_without_echo() {
     let iso = Iso::new("bridge");
-    let ep = iso.endpoint.clone();
-    let mut bc = iso.config("bridge", Backend::Iceoryx2);
-    bc.zenoh.listen = vec![ep.clone()];
-    let mut bridge = Probe::spawn("bridge", "sensors", 0, &bc);
-    let mut zc = iso.config("remote", Backend::Zenoh);
-    zc.zenoh.connect = vec![ep.clone()];
-    let ic = iso.config("local", Backend::Iceoryx2);
+    let (bridge, zc, ic) = bridged(&iso, "bridge", "sensors");
 
     // iceoryx2 publisher → bridge → zenoh subscriber.
     let mut zsub = Probe::spawn("sub", "sensors", 1000, &zc);
@@ -218,24 +232,14 @@ fn bridge_carries_samples_both_ways_without_echo() {
     assert_clean_stream(&isub.result(), 1000);
     drop((isub, zpub));
 
-    bridge.close_stdin();
-    let r = bridge.result();
     // Exactly one crossing per sample and direction: nothing came back as an echo.
-    assert_eq!(r.get("to_zenoh"), Some(&1000), "{r:?}");
-    assert_eq!(r.get("from_zenoh"), Some(&1000), "{r:?}");
-    assert_eq!(r.get("errors"), Some(&0), "{r:?}");
+    assert_crossings(bridge, 1000);
 }
 
 #[test]
 fn a_lockstep_bridge_carries_two_topics_each_way_at_once_on_one_thread_per_direction() {
     let iso = Iso::new("bridgespin");
-    let ep = iso.endpoint.clone();
-    let mut bc = iso.config("bridge", Backend::Iceoryx2);
-    bc.zenoh.listen = vec![ep.clone()];
-    let mut bridge = Probe::spawn("bridge-spinning", "sensors,bench/two", 0, &bc);
-    let mut zc = iso.config("remote", Backend::Zenoh);
-    zc.zenoh.connect = vec![ep.clone()];
-    let ic = iso.config("local", Backend::Iceoryx2);
+    let (bridge, zc, ic) = bridged(&iso, "bridge-spinning", "sensors,bench/two");
 
     // Both directions and both topics at once: iceoryx2 → zenoh on "sensors" and on
     // "bench/two", zenoh → iceoryx2 on both too.
@@ -249,11 +253,7 @@ fn a_lockstep_bridge_carries_two_topics_each_way_at_once_on_one_thread_per_direc
     }
     drop((subs, pubs));
 
-    bridge.close_stdin();
-    let r = bridge.result();
-    assert_eq!(r.get("to_zenoh"), Some(&1000), "{r:?}");
-    assert_eq!(r.get("from_zenoh"), Some(&1000), "{r:?}");
-    assert_eq!(r.get("errors"), Some(&0), "{r:?}");
+    assert_crossings(bridge, 1000);
 }
 
 #[test]
