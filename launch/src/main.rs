@@ -217,6 +217,10 @@ enum LabCmd {
         /// `<section-title-slug>.md` at the end of each section (docs/reproduction-notes).
         #[arg(long)]
         notes: Option<PathBuf>,
+        /// The study's findings (docs/study-findings.toml): the report opens with the verdict
+        /// rule and counts and holds the section "The study beside lcsbot".
+        #[arg(long)]
+        findings: Option<PathBuf>,
         /// Run only share I of N of the entries (`--shard 0/3`; entry k goes to shard k mod N)
         /// into --cache, for `lcsbot lab merge`; no report is written.
         #[arg(long, value_name = "I/N")]
@@ -356,9 +360,24 @@ fn lab_cmd(cmd: LabCmd) -> Result<()> {
             println!("wrote {}", report.out_dir.display());
             Ok(())
         }
-        LabCmd::Report { out, runs, scale, scale_for, runs_dir, threads, quiet, only, resume, cache, notes, shard } => {
+        LabCmd::Report {
+            out,
+            runs,
+            scale,
+            scale_for,
+            runs_dir,
+            threads,
+            quiet,
+            only,
+            resume,
+            cache,
+            notes,
+            findings,
+            shard,
+        } => {
             let shard = shard.map(|s| s.parse::<lab::sweep::Shard>()).transpose()?;
-            report_cmd(&cat, out, runs, scale, &scale_for, runs_dir, threads, quiet, only, resume, cache, notes, shard)
+            let files = (cache, notes, findings);
+            report_cmd(&cat, out, runs, scale, &scale_for, runs_dir, threads, quiet, only, resume, files, shard)
         }
     }
 }
@@ -375,8 +394,7 @@ fn report_cmd(
     quiet: bool,
     only: Option<String>,
     resume: bool,
-    cache: Option<PathBuf>,
-    notes: Option<PathBuf>,
+    (cache, notes, findings): (Option<PathBuf>, Option<PathBuf>, Option<PathBuf>),
     shard: Option<lab::sweep::Shard>,
 ) -> Result<()> {
     let mut sections = lab::catalogue::report_sections();
@@ -415,6 +433,7 @@ fn report_cmd(
         resume,
         cache,
         notes,
+        findings,
     };
     if let Some(sh) = shard {
         let md = lab::report::build_shard(cat, &sections, &opts, sh);

@@ -21,6 +21,8 @@
 //! - [`catalogue`]: every experiment by name (grid and arena) and the report's sections, in order.
 //! - [`grid`]: the grid-world experiments (ZCS and XCS on gridworlds.md), by name.
 //! - [`arena_exp`]: the robot-arena experiments (TCS, X-TCS, Q-learning in the simulated pen), by name.
+//! - [`findings`]: the study's reported results beside lcsbot's, one verdict rule for all.
+//! - [`notes`]: the report's hand-written notes, their figures filled from the entries.
 //! - [`report`]: `docs/reproduction.md`: every experiment run and tabulated, by sections (the
 //!   grid's and the arena's sections are in [`grid::report`] and [`arena_exp::report`]).
 #![deny(missing_docs)]
@@ -29,7 +31,9 @@ pub mod arena_exp;
 pub mod catalogue;
 pub mod curves;
 pub mod experiment;
+pub mod findings;
 pub mod grid;
+pub mod notes;
 pub mod plot;
 pub mod report;
 pub mod runner;

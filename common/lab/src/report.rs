@@ -121,8 +121,13 @@ pub struct ReportOptions<'a> {
     pub cache: Option<PathBuf>,
     /// A folder of hand-written notes kept across regenerations: `overview.md` goes after
     /// the overview, `<section>.md` (the section title in lower case, every run of other
-    /// characters than letters and digits a `-`) at the end of that section.
+    /// characters than letters and digits a `-`) at the end of that section. Their figures
+    /// are placeholders filled from the entries ([`crate::notes`]).
     pub notes: Option<PathBuf>,
+    /// The study's findings (`docs/study-findings.toml`): when given, the report opens with
+    /// the verdict rule and counts and holds the section "The study beside lcsbot"
+    /// ([`crate::findings`]).
+    pub findings: Option<PathBuf>,
 }
 
 /// The file name stem of a section's notes: `"XCS in the grid worlds"` → `xcs-in-the-grid-worlds`.
@@ -138,12 +143,13 @@ pub fn notes_slug(title: &str) -> String {
     out.trim_end_matches('-').to_string()
 }
 
-/// The notes file `name` of `opts.notes`, with a blank line after it, or nothing.
-fn notes(opts: &ReportOptions<'_>, name: &str) -> Result<String, LabError> {
+/// The notes file `name` of `opts.notes` with its placeholders filled ([`crate::notes`]),
+/// with a blank line after it, or nothing.
+fn notes(opts: &ReportOptions<'_>, name: &str, cx: &crate::notes::Context<'_>) -> Result<String, LabError> {
     let Some(dir) = &opts.notes else { return Ok(String::new()) };
     let path = dir.join(name);
     match std::fs::read_to_string(&path) {
-        Ok(t) => Ok(format!("{}\n\n", t.trim_end())),
+        Ok(t) => Ok(format!("{}\n\n", crate::notes::fill(t.trim_end(), &path.display().to_string(), cx)?)),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(String::new()),
         Err(e) => Err(LabError::Other(format!("report notes {}: {e}", path.display()))),
     }
@@ -311,6 +317,7 @@ fn report_request(sections: &[Section], opts: &ReportOptions<'_>) -> Value {
         "scale_for": opts.scale_for.iter().map(|(n, f)| format!("{n}={f}")).collect::<Vec<_>>(),
         "runs_dir": opts.runs_dir.display().to_string(),
         "notes": opts.notes.as_ref().map(|n| n.display().to_string()),
+        "findings": opts.findings.as_ref().map(|n| n.display().to_string()),
         "results_version": RESULTS_VERSION,
     })
 }
@@ -422,6 +429,7 @@ pub fn merge_report(
         resume: true,
         cache: Some(out.to_path_buf()),
         notes: req["notes"].as_str().map(PathBuf::from),
+        findings: req["findings"].as_str().map(PathBuf::from),
     };
     // Every entry must come from a shard: a miss would run it here.
     let mut k = 0;
@@ -457,12 +465,17 @@ pub fn build(
             find(catalogue, &c.b)?;
         }
     }
+    let findings = match &opts.findings {
+        Some(p) => Some(crate::findings::load(p)?),
+        None => None,
+    };
     let t0 = Instant::now();
     let mut done: Vec<Done> = vec![];
     let mut unreadable: Vec<String> = vec![];
-    let mut body = String::new();
+    // Every entry first: the notes and the findings read the results of any section.
+    let mut bodies = vec![];
     for s in sections {
-        body.push_str(&format!("## {}\n\n{}\n\n", s.title, s.intro));
+        let mut body = format!("## {}\n\n{}\n\n", s.title, s.intro);
         for e in &s.entries {
             let exp = find(catalogue, e.name())?;
             let (report, wall_s, scale, reused) = run_entry(exp, e, opts, &mut unreadable)?;
@@ -494,12 +507,40 @@ pub fn build(
             body.push_str(&grid::ttest_table(&tests));
             body.push('\n');
         }
-        body.push_str(&notes(opts, &format!("{}.md", notes_slug(&s.title)))?);
+        bodies.push(body);
     }
-    Ok(header(&done, &unreadable, opts, t0.elapsed().as_secs_f64()) + &notes(opts, "overview.md")? + &body)
+    let mut results = crate::findings::Results::default();
+    for d in &done {
+        results.insert(&d.name, d.report.summary.clone());
+    }
+    let findings = findings.unwrap_or_default();
+    let judged = crate::findings::judge(&findings, &results);
+    let all_labels: Vec<String> = crate::catalogue::report_sections()
+        .iter()
+        .chain(sections)
+        .flat_map(|s| s.entries.iter().map(Entry::label))
+        .collect();
+    let known = |l: &str| all_labels.iter().any(|x| x == l);
+    let cx = crate::notes::Context { results: &results, known: &known, findings: &findings, judged: &judged };
+    let mut md = header(&done, &unreadable, opts, t0.elapsed().as_secs_f64(), &judged);
+    md.push_str(&notes(opts, "overview.md", &cx)?);
+    if opts.findings.is_some() {
+        md.push_str(&crate::findings::section(&findings, &judged));
+    }
+    for (s, body) in sections.iter().zip(bodies) {
+        md.push_str(&body);
+        md.push_str(&notes(opts, &format!("{}.md", notes_slug(&s.title)), &cx)?);
+    }
+    Ok(md)
 }
 
-fn header(done: &[Done], unreadable: &[String], opts: &ReportOptions<'_>, total_s: f64) -> String {
+fn header(
+    done: &[Done],
+    unreadable: &[String],
+    opts: &ReportOptions<'_>,
+    total_s: f64,
+    judged: &[crate::findings::Judgement],
+) -> String {
     let mut md = String::from("# Reproduction report: the grid-world experiments\n\n");
     md.push_str(
         "Generated by `lcsbot lab report`; every figure below was measured by the command below, nothing is \
@@ -555,6 +596,19 @@ fn header(done: &[Done], unreadable: &[String], opts: &ReportOptions<'_>, total_
             }
             md.push('\n');
         }
+    }
+    if opts.findings.is_some() {
+        md.push_str(
+            "**The study beside lcsbot** (verdicts by the rule below, computed from this report's entries; \
+                     the section of that name has one row per finding):\n\n",
+        );
+        for (r, _) in crate::findings::READINGS {
+            if judged.iter().any(|j| j.reading == *r) {
+                md.push_str(&format!("- {}\n", crate::findings::count_line(judged, r)));
+            }
+        }
+        md.push('\n');
+        md.push_str(crate::findings::RULE);
     }
     md.push_str("## Overview\n\n| experiment | treatments | at the optimum | best performance | wall s |\n|---|---|---|---|---|\n");
     for d in done {
@@ -649,6 +703,7 @@ mod tests {
             resume: true,
             cache: None,
             notes: None,
+            findings: None,
         }
     }
 
