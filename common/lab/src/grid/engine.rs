@@ -47,6 +47,9 @@ pub struct TrialRow {
     pub covers: u32,
     /// Macroclassifiers after the trial.
     pub pop_macro: u32,
+    /// Microclassifiers (summed numerosity) after the trial; ZCS keeps no numerosity, so
+    /// there it equals the macroclassifiers.
+    pub pop_micro: u32,
 }
 
 impl TrialRow {
@@ -145,12 +148,14 @@ pub fn run(settings: &Settings, problem: &Problem, seed: u64) -> Result<RunOutpu
             let mut l: Zcs = Zcs::new(settings.zcs.clone(), n_actions, len, learner_seed)?;
             let online = settings.scaled_trials();
             let schedule = |t: usize| if t < online { Mode::Explore } else { Mode::Deterministic };
-            drive(&mut l, problem, settings.total_trials(), schedule, &mut rng, seed, |l| l.population().len())
+            let size = |l: &Zcs| (l.population().len(), l.population().len());
+            drive(&mut l, problem, settings.total_trials(), schedule, &mut rng, seed, size)
         }
         GridSystem::Xcs => {
             let mut l: Xcs = Xcs::new(settings.xcs.clone(), n_actions, len, learner_seed)?;
             let schedule = |t: usize| if t.is_multiple_of(2) { Mode::Explore } else { Mode::Exploit };
-            drive(&mut l, problem, settings.total_trials(), schedule, &mut rng, seed, |l| l.population().len())
+            let size = |l: &Xcs| (l.population().len(), l.population().iter().map(|c| c.n as usize).sum());
+            drive(&mut l, problem, settings.total_trials(), schedule, &mut rng, seed, size)
         }
     }
 }
@@ -176,7 +181,7 @@ fn drive<L, S, P>(
 where
     L: StepLearner<Cond = lcs::Ternary>,
     S: Fn(usize) -> Mode,
-    P: Fn(&L) -> usize,
+    P: Fn(&L) -> (usize, usize),
 {
     let mut env = Environment::new(problem.clone());
     let mut rows = Vec::with_capacity(trials);
@@ -204,6 +209,7 @@ where
             p = out.perception;
         }
         let r = env.record();
+        let (pop_macro, pop_micro) = pop_size(learner);
         rows.push(TrialRow {
             trial: t as u32,
             mode,
@@ -215,7 +221,8 @@ where
             need: r.need.unwrap_or(f64::NAN),
             cut_off: r.cut_off,
             covers,
-            pop_macro: pop_size(learner) as u32,
+            pop_macro: pop_macro as u32,
+            pop_micro: pop_micro as u32,
         });
     }
     let specificity = states(problem).iter().map(|s| learner.match_specificity(&to_input(s.perception))).collect();

@@ -22,13 +22,15 @@
 //! optimum (`performance_sd` is the sd of the per-run scores). Specificity: the mean
 //! specificity of the classifiers matching each state at the end of the run (states
 //! matched by nothing are left out), averaged over states (`overall`) and per state over
-//! runs.
+//! runs. `time_course`: trials to the optimum and the last cover event, per run and over
+//! runs ([`timecourse`]).
 //!
 //! # Layout
 //! - [`settings`]: one treatment, `--set` keys and ranges.
 //! - [`engine`]: one seeded run, the protocols, per-trial rows, specificity per state.
 //! - [`presets`]: the rows of experiments.md.
 //! - [`summary`]: `summary.json` as typed structs, written and read.
+//! - [`timecourse`]: trials to the optimum, the last cover event.
 //! - [`report`]: the grid-world sections of `docs/reproduction.md` (the arena's are in
 //!   [`crate::arena_exp::report`]).
 
@@ -37,6 +39,7 @@ pub mod presets;
 pub mod report;
 pub mod settings;
 pub mod summary;
+pub mod timecourse;
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -250,12 +253,15 @@ fn summary(
     let reward: Vec<f64> = figs.iter().map(|f| f.1).collect();
     let perf: Vec<f64> = figs.iter().map(|&(st, rw)| opt.performance(rw, st)).collect();
     let spec: Vec<f64> = runs.iter().map(run_specificity).collect();
+    let courses: Vec<timecourse::RunCourse> =
+        runs.iter().map(|r| timecourse::of_run(r, opt.steps_mean, opt.reward_mean, w)).collect();
     let per_run: Vec<RunFigures> = runs
         .iter()
         .zip(&figs)
         .zip(&perf)
         .zip(&spec)
-        .map(|(((r, &(st, rw)), &p), &sp)| RunFigures {
+        .zip(&courses)
+        .map(|((((r, &(st, rw)), &p), &sp), c)| RunFigures {
             seed: r.seed,
             steps: st,
             reward: rw,
@@ -264,6 +270,8 @@ fn summary(
             population_specificity: r.pop_specificity,
             macro_size: r.pop_macro,
             env_steps: r.steps,
+            trials_to_optimum: c.trials_to_optimum,
+            last_cover_trial: c.last_cover_trial,
         })
         .collect();
     let cut: Vec<f64> = runs
@@ -325,6 +333,7 @@ fn summary(
             population: mean(&runs.iter().map(|r| r.pop_specificity).collect::<Vec<_>>()),
             per_state,
         },
+        time_course: timecourse::over_runs(&courses, s.system.reported_unit(), w),
         env_steps,
         wall_s,
         env_steps_per_s: env_steps as f64 / wall_s.max(1e-9),
@@ -367,10 +376,31 @@ fn write_run_folder(
     };
     let steps = series(&|t| f64::from(t.steps));
     let reward = series(&|t| t.reward);
+    let macro_size = series(&|t| f64::from(t.pop_macro));
+    let micro_size = series(&|t| f64::from(t.pop_micro));
+    let covers = covers_series(runs, s);
     let x: Vec<f64> = (1..=steps.mean.len()).map(|i| i as f64).collect();
-    let mut curve = Csv::new(&["trial", "steps_mean", "steps_sd", "reward_mean", "reward_sd"]);
+    let mut curve = Csv::new(&[
+        "trial",
+        "steps_mean",
+        "steps_sd",
+        "reward_mean",
+        "reward_sd",
+        "covers_mean",
+        "macro_mean",
+        "micro_mean",
+    ]);
     for (i, xi) in x.iter().enumerate() {
-        curve.row([*xi, steps.mean[i], steps.sd[i], reward.mean[i], reward.sd[i]]);
+        curve.row([
+            *xi,
+            steps.mean[i],
+            steps.sd[i],
+            reward.mean[i],
+            reward.sd[i],
+            covers.mean[i],
+            macro_size.mean[i],
+            micro_size.mean[i],
+        ]);
     }
     folder.put("curve.csv", curve.as_str())?;
     let mut spec = Csv::new(&["row", "col", "state", "mean_specificity", "sd", "runs_matched"]);
@@ -418,6 +448,28 @@ fn write_run_folder(
         folder.put("trials.csv", &trials_csv(runs))?;
     }
     Ok(folder)
+}
+
+/// Cover events per window of the curve's trials, mean over runs: for XCS the covers of
+/// every trial since the previous exploit trial (its explore trial and itself), for ZCS each
+/// trial's own.
+fn covers_series(runs: &[RunOutput], s: &Settings) -> Band {
+    let per_run: Vec<Vec<f64>> = runs
+        .iter()
+        .map(|r| {
+            let mut xs = vec![];
+            let mut pending = 0;
+            for t in &r.trials {
+                pending += t.covers;
+                if s.system == GridSystem::Zcs || t.reported() {
+                    xs.push(f64::from(pending));
+                    pending = 0;
+                }
+            }
+            windowed(&xs, s.window)
+        })
+        .collect();
+    across_runs(&per_run)
 }
 
 /// One row per trial per run.

@@ -63,6 +63,14 @@ impl GridSystem {
             GridSystem::Xcs => "xcs",
         }
     }
+
+    /// What the reported trials are: the unit of `curve.csv` and of the time course.
+    pub fn reported_unit(self) -> &'static str {
+        match self {
+            GridSystem::Zcs => "deterministic-phase trials",
+            GridSystem::Xcs => "exploit trials",
+        }
+    }
 }
 
 /// Experiment-level keys (besides the system's lcs parameter names).

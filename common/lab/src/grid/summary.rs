@@ -31,6 +31,8 @@ pub struct Summary {
     pub per_run: Vec<RunFigures>,
     /// Specificity at the end of the runs.
     pub specificity: Specificity,
+    /// The course of learning over runs.
+    pub time_course: super::timecourse::TimeCourse,
     /// Environment steps over all runs.
     pub env_steps: u64,
     /// Wall time of the runs, s.
@@ -112,6 +114,11 @@ pub struct RunFigures {
     pub macro_size: usize,
     /// Environment steps of the run.
     pub env_steps: u64,
+    /// Reported trials until the optimum is held to the end (null: never; see
+    /// [`super::timecourse`]).
+    pub trials_to_optimum: Option<usize>,
+    /// Reported trials completed before the last cover event.
+    pub last_cover_trial: usize,
 }
 
 /// Specificity at the end of the runs.
@@ -224,6 +231,7 @@ mod tests {
             },
             per_run: vec![],
             specificity: Specificity { overall: None, overall_sd: None, population: 0.5, per_state: vec![] },
+            time_course: super::super::timecourse::over_runs(&[], "exploit trials", 50),
             env_steps: 10,
             wall_s: 1.0,
             env_steps_per_s: 10.0,
@@ -245,6 +253,7 @@ mod tests {
                 "seeds",
                 "specificity",
                 "system",
+                "time_course",
                 "wall_s"
             ]
         );
