@@ -24,6 +24,7 @@
 //! - [`compare`]: Welch t-tests between experiments and series, and `arena-compare`.
 //! - [`report`]: [`report_section`], Markdown for `docs/reproduction.md`.
 //! - [`sensitivity`]: `arena-sensitivity`, the robot results across the modelling choices.
+//! - [`timecourse`]: trials to the optimum, learning time, time to the optimum (`time_course`).
 //!
 //! Default number of runs (experiments.md): tcs-one 5, tcs-two 10, tcs-two-long 5,
 //! xtcs-one 5, xtcs-two 5, every qlearn-grid row 5.
@@ -33,6 +34,7 @@ pub mod folder;
 pub mod metrics;
 pub mod report;
 pub mod sensitivity;
+pub mod timecourse;
 
 pub use arena::keys;
 pub use arena::FinishedRun;

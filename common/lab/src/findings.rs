@@ -62,8 +62,9 @@ finding of the study (`docs/study-findings.toml`: its place in the text, its fig
 entry, treatment and key that measure it) gets one of four verdicts per reading:\n\n\
 - **An optimum claim** (the study says a treatment is, or is not, optimal): *reproduced* when lcsbot's \
 treatment is (is not) at the optimum by this report's mark (final steps within 5% of the optimal steps and \
-reward at least 95% of the optimal reward); for a claim of optimality, *direction only* when one of the two \
-halves holds; otherwise *not reproduced*.\n\
+reward at least 95% of the optimal reward; in the pen, time to goal inside the computed optimal band and at \
+least 95% of the trials to the correct goal); for a claim of optimality, *direction only* when one of the \
+two halves holds; otherwise *not reproduced*.\n\
 - **A figure** (the study's mean): *reproduced* when lcsbot's mean, rounded to the decimals the study \
 prints, lies within the study's spread: its standard deviation where it gives one, 1.96 standard errors \
 where it gives a standard error, its stated band where it gives a band, else 5% of the figure (25% for a \
@@ -347,20 +348,46 @@ pub fn cells_of(summary: &Value) -> Vec<&Value> {
 }
 
 /// The one cell of `summary` that `selector` names (`None`: the summary's only cell).
-pub fn cell<'a>(summary: &'a Value, selector: Option<&str>) -> Result<&'a Value, String> {
+///
+/// An entry that holds several systems side by side instead of cells (`arena-compare`:
+/// `final.tcs-two`, `final.xtcs-two`, ...) takes the selector `system=NAME`: the cell is that
+/// system's view, every object of the summary that has a `NAME` key narrowed to it (and each
+/// per-run element likewise).
+pub fn cell(summary: &Value, selector: Option<&str>) -> Result<Value, String> {
+    let sel = selector.map(str::trim).filter(|s| !s.is_empty());
+    if let (None, Some(system)) = (summary["cells"].as_array(), sel.and_then(|s| s.strip_prefix("system="))) {
+        return system_view(summary, system.trim());
+    }
     let cs = cells_of(summary);
-    match selector.map(str::trim).filter(|s| !s.is_empty()) {
-        None if cs.len() == 1 => Ok(cs[0]),
+    match sel {
+        None if cs.len() == 1 => Ok(cs[0].clone()),
         None => Err(format!("{} treatments and no cell named", cs.len())),
         Some(sel) => {
             let hit: Vec<&Value> = cs.into_iter().filter(|c| matches(c, sel)).collect();
             match hit.len() {
-                1 => Ok(hit[0]),
+                1 => Ok(hit[0].clone()),
                 0 => Err(format!("no treatment {sel}")),
                 k => Err(format!("{k} treatments match {sel}")),
             }
         }
     }
+}
+
+fn system_view(summary: &Value, system: &str) -> Result<Value, String> {
+    let Some(obj) = summary.as_object() else { return Err("the entry is not an object".into()) };
+    let mut view = serde_json::Map::new();
+    for (k, v) in obj {
+        if let Some(x) = v.get(system) {
+            view.insert(k.clone(), x.clone());
+        }
+    }
+    if view.is_empty() {
+        return Err(format!("no system {system} in the entry"));
+    }
+    if let Some(runs) = summary["per_run"].as_array() {
+        view.insert("per_run".into(), Value::Array(runs.iter().filter_map(|r| r.get(system).cloned()).collect()));
+    }
+    Ok(Value::Object(view))
 }
 
 fn number(v: &Value, dotted: &str) -> Result<f64, String> {
@@ -465,38 +492,49 @@ fn judge_one(f: &Finding, suffix: &str, results: &Results) -> Result<(String, Ve
         Kind::Optimum => optimum(f, entry(results, &f.experiment, suffix)?),
         Kind::Value | Kind::TimeCourse => {
             let summary = entry(results, &f.experiment, suffix)?;
-            value(f, cell(summary, f.cell.as_deref())?)
+            value(f, &cell(summary, f.cell.as_deref())?)
         }
         Kind::Effect => effect(f, suffix, results),
         Kind::Best => best(f, entry(results, &f.experiment, suffix)?),
     }
 }
 
-fn optimum(f: &Finding, summary: &Value) -> Result<(String, Verdict), String> {
-    let every = f.cell.as_deref().map(str::trim) == Some("*");
-    let cs: Vec<&Value> = if every { cells_of(summary) } else { vec![cell(summary, f.cell.as_deref())?] };
-    let mut halves = vec![];
-    for c in &cs {
-        let (s, r) = (number(c, "final.steps_mean")?, number(c, "final.reward_mean")?);
-        let (so, ro) = (number(c, "optimum.steps")?, number(c, "optimum.reward")?);
-        halves.push(((s - so).abs() <= 0.05 * so, r >= 0.95 * ro, s, so, r, ro));
+/// The two halves of the optimum mark of a cell, with the figures that decide them: the
+/// grid's (steps within 5% of the optimal steps; reward at least 95% of the optimal reward)
+/// or, for a pen experiment, its counterpart (time to goal inside the computed optimal band;
+/// at least 95% of the trials to the correct goal).
+fn halves(c: &Value) -> Result<(bool, bool, String), String> {
+    if path(c, "final.success_pct_all").is_some() {
+        let success = number(c, "final.success_pct_all")?;
+        let time = number(c, "final.time_to_goal_exploit_s").or_else(|_| number(c, "final.time_to_goal_explore_s"))?;
+        let (lo, hi) = (number(c, "final.optimal_band_s.0")?, number(c, "final.optimal_band_s.1")?);
+        let text = format!("success {success:.0}%, time to goal {time:.1} s (optimal band {lo:.1}-{hi:.1} s)");
+        return Ok((time >= lo && time <= hi, success >= 95.0, text));
     }
-    let at = halves.iter().filter(|h| h.0 && h.1).count();
-    if every {
-        let text = format!("{at} of {} treatments at the optimum", cs.len());
+    let (s, r) = (number(c, "final.steps_mean")?, number(c, "final.reward_mean")?);
+    let (so, ro) = (number(c, "optimum.steps")?, number(c, "optimum.reward")?);
+    let text = format!("steps {s:.2} (optimum {so:.3}), reward {r:.1} (optimum {ro:.1})");
+    Ok(((s - so).abs() <= 0.05 * so, r >= 0.95 * ro, text))
+}
+
+fn optimum(f: &Finding, summary: &Value) -> Result<(String, Verdict), String> {
+    if f.cell.as_deref().map(str::trim) == Some("*") {
+        let cs = cells_of(summary);
+        let mut at = 0;
+        for c in &cs {
+            let (a, b, _) = halves(c)?;
+            at += usize::from(a && b);
+        }
         let v = match f.expect {
             Some(true) if at == cs.len() => Verdict::Reproduced,
             Some(false) if at == 0 => Verdict::Reproduced,
             _ => Verdict::NotReproduced,
         };
-        return Ok((text, v));
+        return Ok((format!("{at} of {} treatments at the optimum", cs.len()), v));
     }
-    let (sok, rok, s, so, r, ro) = halves[0];
-    let text = format!(
-        "steps {s:.2} (optimum {so:.3}), reward {r:.1} (optimum {ro:.1}): {}",
-        if sok && rok { "at the optimum" } else { "not at the optimum" }
-    );
-    let v = match (f.expect, sok, rok) {
+    let (a, b, text) = halves(&cell(summary, f.cell.as_deref())?)?;
+    let text = format!("{text}: {}", if a && b { "at the optimum" } else { "not at the optimum" });
+    let v = match (f.expect, a, b) {
         (Some(true), true, true) | (Some(false), false, _) | (Some(false), _, false) => Verdict::Reproduced,
         (Some(true), true, false) | (Some(true), false, true) => Verdict::DirectionOnly,
         _ => Verdict::NotReproduced,
@@ -774,6 +812,28 @@ mod tests {
         assert_eq!(j.len(), 2);
         assert_eq!((j[1].reading.as_str(), j[1].verdict), ("thesis-table", Verdict::Reproduced));
         assert!(count_line(&j, "defaults").contains("1 not run"), "{}", count_line(&j, "defaults"));
+    }
+
+    #[test]
+    fn a_system_of_a_side_by_side_entry_is_a_cell_and_the_pen_has_its_own_mark() {
+        let f = one("kind = \"optimum\"\nexpect = false\ncell = \"system=tcs-two\"");
+        let pen = |success: f64, time: f64| {
+            json!({"success_pct_all": success, "time_to_goal_exploit_s": null,
+            "time_to_goal_explore_s": time, "optimal_band_s": [5.7, 8.5]})
+        };
+        let r = |tcs: Value| {
+            results(json!({"final": {"tcs-two": tcs, "xtcs-two": pen(100.0, 7.0)},
+                           "per_run": [{"seed": 0, "tcs-two": {"s": 1.0}}]}))
+        };
+        assert_eq!(verdict(&f, &r(pen(24.0, 13.0))), Verdict::Reproduced);
+        assert_eq!(verdict(&f, &r(pen(96.0, 7.0))), Verdict::NotReproduced);
+        let g = one("kind = \"optimum\"\nexpect = true\ncell = \"system=xtcs-two\"");
+        assert_eq!(verdict(&g, &r(pen(24.0, 13.0))), Verdict::Reproduced);
+        let both = r(pen(24.0, 13.0));
+        let summary = both.get("e").unwrap();
+        let view = cell(summary, Some("system=tcs-two")).unwrap();
+        assert_eq!(view["per_run"], json!([{"s": 1.0}]));
+        assert!(cell(summary, Some("system=nope")).is_err());
     }
 
     #[test]

@@ -112,7 +112,7 @@ fn figure(parts: &[&str], cx: &Context<'_>) -> Result<String, String> {
     let Some(summary) = entry(label, cx)? else { return Ok(NOT_HERE.into()) };
     let sel = if *sel == "-" { None } else { Some(*sel) };
     let c = findings::cell(summary, sel)?;
-    let x = findings::path(c, key).and_then(Value::as_f64).ok_or_else(|| format!("no figure `{key}`"))?;
+    let x = findings::path(&c, key).and_then(Value::as_f64).ok_or_else(|| format!("no figure `{key}`"))?;
     format(x, fmt)
 }
 

@@ -531,7 +531,38 @@ pub fn build(
         md.push_str(&body);
         md.push_str(&notes(opts, &format!("{}.md", notes_slug(&s.title)), &cx)?);
     }
+    let investigations = investigation_notes(opts)?;
+    if !investigations.is_empty() {
+        md.push_str(INVESTIGATIONS);
+        for name in investigations {
+            md.push_str(&notes(opts, &name, &cx)?);
+        }
+    }
     Ok(md)
+}
+
+/// The heading of the notes that belong to no section.
+const INVESTIGATIONS: &str = "## Investigations\n\nWhy what does not reproduce does not: one note per \
+    question, each with what the study's text says, the hypotheses, the measurement that tests each (an entry of \
+    this report) and the conclusion (kept in `docs/reproduction-notes/`).\n\n";
+
+/// The notes files of `opts.notes` that are neither the overview nor a section's (of the whole
+/// report, so `--only` does not move a section's notes here), in name order.
+fn investigation_notes(opts: &ReportOptions<'_>) -> Result<Vec<String>, LabError> {
+    let Some(dir) = &opts.notes else { return Ok(vec![]) };
+    let Ok(list) = std::fs::read_dir(dir) else { return Ok(vec![]) };
+    let sections: Vec<String> =
+        crate::catalogue::report_sections().iter().map(|s| format!("{}.md", notes_slug(&s.title))).collect();
+    let mut names = vec![];
+    for e in list {
+        let e = e.map_err(|e| LabError::Other(format!("report notes {}: {e}", dir.display())))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if name.ends_with(".md") && name != "overview.md" && !sections.contains(&name) {
+            names.push(name);
+        }
+    }
+    names.sort();
+    Ok(names)
 }
 
 fn header(

@@ -20,7 +20,8 @@ fn opts(dir: &std::path::Path, items: &[&str], runs: usize) -> RunOptions<'stati
     RunOptions { runs: Some(runs), overrides: ov(items), out_dir: dir.to_path_buf(), threads: 2, progress: &|_, _| {} }
 }
 
-/// The grid rows of experiments.md, expanded as named there.
+/// The grid rows of experiments.md, expanded as named there, and the study's type-3 search
+/// (section 2.10), which experiments.md leaves out.
 const NAMES: &[&str] = &[
     "zcs-woods1-wilson",
     "zcs-woods1-bull",
@@ -32,6 +33,7 @@ const NAMES: &[&str] = &[
     "zcs-woods1e-t3-a",
     "zcs-woods1e-t3-b",
     "zcs-woods1em-t1",
+    "zcs-woods1e-t3-search",
     "zcs-sweep-beta-gamma",
     "zcs-sweep-n-mu",
     "xcs-woods1",

@@ -218,6 +218,7 @@ impl Experiment for CompareExperiment {
             "per_run": per_run,
             "wall_s": wall_s,
             "final": {"tcs-two": ts["final"], "xtcs-two": xs["final"]},
+            "time_course": {"tcs-two": ts["time_course"], "xtcs-two": xs["time_course"]},
             "tests": tests_doc,
         });
         let md = format!(

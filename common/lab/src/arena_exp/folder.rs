@@ -25,6 +25,7 @@
 //! Plots of an empty series (TCS's exploit series) are not written. Definitions of the
 //! figures: [`super::metrics`].
 use super::metrics::{self, Curve, Kind, SeriesFigures, FINAL_WINDOW};
+use super::timecourse;
 use super::{system_label, task_name};
 use crate::experiment::LabError;
 use crate::out::{Csv, RunFolder};
@@ -280,10 +281,13 @@ fn summary_doc(experiment_name: &str, cfg: &RigExperiment, results: &[RunResult]
     let w = metrics::success_window(cfg.system);
     let finals: Vec<SeriesFigures> = results.iter().map(|r| metrics::series_figures(&r.trials, FINAL_WINDOW)).collect();
     let run_ratios: Vec<Option<f64>> = results.iter().map(|r| metrics::run_ratio(&r.trials)).collect();
+    let courses: Vec<timecourse::RunCourse> =
+        results.iter().map(|r| timecourse::of_run(&r.trials, cfg.protocol.timeout_s)).collect();
     let per_run: Vec<Value> = results
         .iter()
         .zip(&finals)
-        .map(|(r, f)| {
+        .zip(&courses)
+        .map(|((r, f), c)| {
             json!({
                 "seed": r.seed,
                 "trials": r.trials.len(),
@@ -294,6 +298,7 @@ fn summary_doc(experiment_name: &str, cfg: &RigExperiment, results: &[RunResult]
                 "failure_success_ratio_run": metrics::run_ratio(&r.trials),
                 "stats": r.stats,
                 "calibration": r.calibration,
+                "time_course": c,
             })
         })
         .collect();
@@ -329,6 +334,7 @@ fn summary_doc(experiment_name: &str, cfg: &RigExperiment, results: &[RunResult]
         "sim_to_wall": if wall_s > 0.0 { Some(sim_time_s / wall_s) } else { None },
         "final": metrics::final_figures(&finals, &run_ratios, band),
         "series_final": series_final,
+        "time_course": timecourse::over_runs(&courses),
         "windows": { "final": FINAL_WINDOW, "curves": w },
         "pen": {
             "lamp_intensity_cd": cfg.sim.physics.lamp_intensity,

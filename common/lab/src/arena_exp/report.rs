@@ -215,6 +215,10 @@ pub fn report_sections() -> Vec<crate::report::Section> {
             "X-TCS, two objectives, with the study's printed table (nu = 0.1, F_I = 10).",
         ),
         entry("tcs-two-long", "TCS, two objectives, five times longer, slower discounting."),
+        entry(
+            "tcs-two-long@trials=200",
+            "TCS, two objectives at N = 2000, sigma = 0.05, eta = 0.1 over 200 trials (the study's longer single runs).",
+        ),
     ];
     for task in ["one", "two"] {
         for k in [3, 5, 9] {

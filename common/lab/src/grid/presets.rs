@@ -23,6 +23,12 @@
 //! - `xcs-no-offspring-penalty` runs both arms (`offspring_fitness_factor` 1 = reduction off
 //!   and 0.1 = on) so its t-test per N is self-contained; random explore.
 //! - `xcs-specificity` runs maze5em at N=6400, P#=0.33, random and roulette explore.
+//! - `zcs-woods1e-t3-search` is the study's search for a type-3 parameter set optimal in both
+//!   steps and reward (section 2.10, thesis.txt line 756: "approximately 1250 unique sets of
+//!   parameter settings"), at a scale that fits one machine: 120 sets of beta x gamma over the
+//!   regions the study searched (beta up to 0.99, gamma 0.05-0.9), including its two reported
+//!   sets (0.975, 0.775) and (0.98, 0.425), each at zcs-woods1e-t3-a's length (2000 + 20%
+//!   trials, 10 runs). The full-scale search is a sharded `lab sweep` (docs/cluster.md).
 
 use gridworld::ProblemKind;
 
@@ -123,6 +129,19 @@ pub fn all() -> Result<Vec<GridExperiment>, LabError> {
             zcs(Woods1emType1, &woods1e_t1)?,
             vec![axis("n", &["800", "1600", "3200"])],
             Compare::Adjacent("n".into()),
+        ),
+        multi(
+            "zcs-woods1e-t3-search",
+            "ZCS on woods1e-type3, beta x gamma search (12 x 10 sets around the study's two; rest as zcs-woods1e-t2)",
+            zcs(Woods1eType3, woods1e_t2)?,
+            vec![
+                axis(
+                    "beta",
+                    &["0.5", "0.7", "0.8", "0.85", "0.9", "0.925", "0.95", "0.96", "0.97", "0.975", "0.98", "0.99"],
+                ),
+                axis("gamma", &["0.05", "0.1", "0.2", "0.3", "0.425", "0.5", "0.6", "0.7", "0.775", "0.9"]),
+            ],
+            Compare::None,
         ),
         multi(
             "zcs-sweep-beta-gamma",

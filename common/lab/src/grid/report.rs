@@ -135,6 +135,10 @@ pub fn report_sections() -> Vec<Section> {
             ),
             entry("zcs-woods1e-t3-a", "Payoff proportional to the energy at the goal; the deceptive type."),
             entry("zcs-woods1e-t3-b", "Type 3 with the second parameter set."),
+            entry(
+                "zcs-woods1e-t3-search",
+                "The search for a type-3 set optimal in both steps and reward (the study: about 1,250 sets, none).",
+            ),
             entry("zcs-woods1em-t1", "Three goals (energy, maintenance, food) at three population sizes."),
             entry("zcs-sweep-beta-gamma", "Learning rate against discount on woods1e-type1."),
             entry("zcs-sweep-n-mu", "Population size against mutation rate on woods1e-type1."),
@@ -208,6 +212,12 @@ pub fn report_sections() -> Vec<Section> {
          P# 0.6, tournament selection, gradient update, action-set subsumption, children initialised as its mode 3); \
          the values each experiment of the study states (N, P#, explore policy, ...) stand over the set's.",
     );
+    // Run in the defaults reading only: the arm the study also ran, beside the random one.
+    let mut xcs = xcs;
+    xcs.entries.push(entry(
+        "xcs-no-offspring-penalty@explore=roulette",
+        "The N sweep without and with the offspring fitness reduction, roulette explore (the study's other arm).",
+    ));
     vec![zcs, xcs, thesis, code]
 }
 
