@@ -79,6 +79,7 @@ reports no significant difference, *reproduced* when lcsbot's is not significant
 reproduced*. A test without spread in either sample is not significant.\n\
 - **A best region** (where a sweep is best): *reproduced* when lcsbot's best treatment lies in the region \
 the study names, else *not reproduced*.\n\
+- A claim for several treatments at once (a selector naming more than one) takes the worst verdict of them.\n\
 - *Not run*: lcsbot has no entry, treatment or key for it in this report.\n\n\
 A finding on the edge of a line takes the stricter verdict; the rule is not loosened after a comparison.\n\n";
 
@@ -492,6 +493,17 @@ fn judge_one(f: &Finding, suffix: &str, results: &Results) -> Result<(String, Ve
         Kind::Optimum => optimum(f, entry(results, &f.experiment, suffix)?),
         Kind::Value | Kind::TimeCourse => {
             let summary = entry(results, &f.experiment, suffix)?;
+            let sel = f.cell.as_deref().unwrap_or("");
+            let many: Vec<&Value> = cells_of(summary).into_iter().filter(|c| matches(c, sel)).collect();
+            if summary["cells"].is_array() && many.len() > 1 {
+                // A claim for every treatment the selector names: the worst verdict stands.
+                let each = many.iter().map(|c| value(f, c)).collect::<Result<Vec<_>, _>>()?;
+                let worst = each.iter().map(|(_, v)| *v).max().unwrap_or(Verdict::NotRun);
+                let within = each.iter().filter(|(_, v)| *v == Verdict::Reproduced).count();
+                let figures: Vec<&str> = each.iter().map(|(t, _)| t.split(' ').next().unwrap_or("")).collect();
+                let text = format!("{within} of {} treatments within: {}", each.len(), figures.join(", "));
+                return Ok((text, worst));
+            }
             value(f, &cell(summary, f.cell.as_deref())?)
         }
         Kind::Effect => effect(f, suffix, results),
@@ -834,6 +846,20 @@ mod tests {
         let view = cell(summary, Some("system=tcs-two")).unwrap();
         assert_eq!(view["per_run"], json!([{"s": 1.0}]));
         assert!(cell(summary, Some("system=nope")).is_err());
+    }
+
+    #[test]
+    fn a_claim_for_every_treatment_takes_the_worst_verdict() {
+        let f = one("kind = \"time-course\"\nmetric = \"t\"\nrange = [0.0, 2000.0]\ncell = \"p=1\"");
+        let r = |a: f64, b: f64| {
+            results(json!({"cells": [
+                {"point": {"p": "1", "n": "200"}, "t": a},
+                {"point": {"p": "1", "n": "400"}, "t": b},
+                {"point": {"p": "2", "n": "400"}, "t": 9999.0},
+            ]}))
+        };
+        assert_eq!(verdict(&f, &r(1500.0, 1900.0)), Verdict::Reproduced);
+        assert_eq!(verdict(&f, &r(1500.0, 2500.0)), Verdict::NotReproduced);
     }
 
     #[test]
