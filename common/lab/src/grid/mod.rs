@@ -6,7 +6,8 @@
 //! - **one treatment** (no axes, or every axis key given with `--set`): R runs on seeds
 //!   `0..R` over the cores ([`crate::runner::run_indexed`]), then the run folder:
 //!   `params.json` (every parameter used), `trials.csv` (one row per trial per run),
-//!   `curve.csv` (windowed means and sd over runs), `specificity.csv` (per state),
+//!   `curve.csv` (windowed means and sd over runs of steps, reward, cover events, macro- and
+//!   microclassifiers; plotted in `covers.svg` and `population.svg`), `specificity.csv` (per state),
 //!   `steps.svg` and `reward.svg` (curves with the optimum as a line), `summary.json`
 //!   and `summary.md`;
 //! - **several treatments**: one such folder per treatment (via [`crate::sweep::run_sweep`],
@@ -442,6 +443,28 @@ fn write_run_folder(
         )?;
         folder.put(file, &svg)?;
     }
+    // The course of learning: cover events, and the population's macro- and microclassifiers.
+    let (tx, tc) = thin(&x, &covers);
+    let svg = line_plot(
+        &title("cover events per trial"),
+        &x_label,
+        "covers",
+        &[Series { label: "covers", x: &tx, band: &tc }],
+        &[],
+    )?;
+    folder.put("covers.svg", &svg)?;
+    let ((tx, tm), (_, tu)) = (thin(&x, &macro_size), thin(&x, &micro_size));
+    let svg = line_plot(
+        &title("population size"),
+        &x_label,
+        "classifiers",
+        &[
+            Series { label: "macroclassifiers", x: &tx, band: &tm },
+            Series { label: "microclassifiers", x: &tx, band: &tu },
+        ],
+        &[],
+    )?;
+    folder.put("population.svg", &svg)?;
     // Grid folders list the summary before the per-trial table.
     folder.list_summary();
     if s.trial_csv {
