@@ -127,6 +127,29 @@ pub enum DropChoice {
     Roulette,
 }
 
+/// X-TCS: what a continue/drop split is decided on.
+///
+/// The study, section 5.2 (thesis.txt line 2052): "Rather than basing the drop decision on
+/// the fitness of the classifiers in drop and continue sets, X-TCS uses the values in the
+/// prediction array. In this way the drop decision is reward-based as is the fitness-based
+/// decision in TCS." The decision is still the one of section 3.2.6 (line 1137: "If some
+/// classifiers are in \[drop\], and some are in \[continue\], a decision must be made on
+/// whether to continue or terminate the current action"); only what it is based on
+/// changes. Which prediction array the text does not say.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DropDecision {
+    /// The fitness-weighted mean prediction of \[drop\] against that of \[continue\] (each
+    /// set's prediction-array value for the running action); the higher wins, a tie goes
+    /// to continue. lcs.md's reading.
+    Sets,
+    /// The prediction array over the actions of the match set of the current sample (the
+    /// classifiers of \[P\] that match it; no covering): drop wins when another action
+    /// has a higher value than the running one, so the action goes on while it stays the
+    /// best valued (a tie goes to continue).
+    Array,
+}
+
 /// A parameter type: parse from text and check against a range.
 trait Param: Sized + std::fmt::Display {
     /// The values the type takes whatever the range (enumerations, flags), if it says.
@@ -258,6 +281,7 @@ macro_rules! enum_param {
 enum_param!(Explore, "random" => Explore::Random, "roulette" => Explore::Roulette, "deterministic" => Explore::Deterministic);
 enum_param!(Selection, "roulette" => Selection::Roulette, "tournament" => Selection::Tournament);
 enum_param!(DropChoice, "strongest" => DropChoice::Strongest, "roulette" => DropChoice::Roulette);
+enum_param!(DropDecision, "sets" => DropDecision::Sets, "array" => DropDecision::Array);
 enum_param!(CutOff, "terminal" => CutOff::Terminal, "drop" => CutOff::Drop);
 enum_param!(Mutation, "free" => Mutation::Free, "niche" => Mutation::Niche);
 enum_param!(OffspringInit, "parents" => OffspringInit::Parents, "reward" => OffspringInit::Reward);
@@ -446,6 +470,8 @@ params! {
     eta: f64, Range::NonNeg;
     /// TCS: who decides a continue/drop split (the thesis: the strongest member of \[A\]).
     drop_choice: DropChoice, Range::Any;
+    /// X-TCS: what a continue/drop split is decided on: `sets` (the two sets' predictions) or `array` (the current sample's prediction array).
+    drop_decision: DropDecision, Range::Any;
     /// Action time-out, s (0 = off): the action ends, its \[A\] is not carried into \[A\]-1, and a new \[M\] and \[A\] form.
     action_timeout_s: f64, Range::NonNeg;
     /// theta_GA: GA threshold on the age of the set's mean time stamp.
@@ -541,7 +567,7 @@ config_struct! {
         theta_del = 20, delta = 0.1, p_hash = 0.33, p_i = 10.0, eps_i = 0.0, f_i = 0.01, theta_sub = 20,
         theta_mna = 0, ga_subsumption = true, as_subsumption = false, offspring_fitness_factor = 0.1,
         offspring_error_factor = 0.25, exploit_learns = true, mutation = Mutation::Free, action_timeout_s = 0.0,
-        params = String::new(), sigma = 0.05, eta = 0.1, c_max = 0.2, mutation_step = 0.005, gradient = false,
+        drop_decision = DropDecision::Sets, params = String::new(), sigma = 0.05, eta = 0.1, c_max = 0.2, mutation_step = 0.005, gradient = false,
         selection = Selection::Roulette, tournament_size = 0.4, explore = Explore::Roulette,
     }
     param_sets = &[("thesis-table", THESIS_TABLE)],
@@ -708,6 +734,7 @@ mod tests {
         assert_eq!((xt.n, xt.sigma, xt.eta, xt.explore), (2000, 0.05, 0.1, Explore::Roulette));
         assert_eq!((xt.nu, xt.f_i, xt.offspring_error_factor, xt.exploit_learns), (5.0, 0.01, 0.25, true));
         assert_eq!((xt.action_timeout_s, t.action_timeout_s), (0.0, 0.0));
+        assert_eq!(xt.drop_decision, DropDecision::Sets);
         for c in [z.validate(), t.validate()] {
             c.unwrap();
         }

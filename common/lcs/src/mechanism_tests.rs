@@ -538,6 +538,54 @@ fn xtcs_drop_decision_branches() {
     assert_eq!(x.population().iter().map(|c| c.p).collect::<Vec<_>>(), before);
 }
 
+/// `drop_decision = array`: a split is decided on the prediction array of the current
+/// sample's match set, not on the two sets' predictions.
+#[test]
+fn xtcs_drop_decision_on_the_prediction_array() {
+    use crate::config::DropDecision;
+    let hand = |p1: f64, rival: Option<f64>| {
+        let cfg = XtcsConfig {
+            theta_mna: 1,
+            theta_ga: 1_000_000,
+            explore: Explore::Deterministic,
+            drop_decision: DropDecision::Array,
+            ..Default::default()
+        };
+        let mut x: Xtcs<Interval> = Xtcs::new(cfg, 2, 1, 1).unwrap();
+        x.insert_classifier(xt(iv(0.2, 0.6), 0, 100.0));
+        x.insert_classifier(xt(iv(0.4, 0.2), 0, p1));
+        x.insert_classifier(xt(iv(0.5, 0.9), 1, 10.0));
+        if let Some(p) = rival {
+            x.insert_classifier(xt(iv(0.45, 0.55), 1, p));
+        }
+        x.start_trial(0.0);
+        assert_eq!(x.start_action(&[0.3], 0.0, Mode::Explore).unwrap(), 0);
+        x
+    };
+    // No split (every member of [A] still matches): the action goes on, whatever the array.
+    let mut x = hand(50.0, Some(500.0));
+    assert_eq!(x.offer(&[0.35], 1.0).unwrap(), Decision::Continue);
+    assert_eq!(x.action_set(), &[0, 1]);
+    // The drop set predicting 200 would win under `sets`; here the array at 0.5 holds
+    // action 0 at 100 (c0) against action 1 at 10 (c2): the running action stays the best.
+    let mut x = hand(200.0, None);
+    assert_eq!(x.offer(&[0.5], 1.0).unwrap(), Decision::Continue);
+    assert_eq!((x.action_set(), x.last_drop_set()), (&[0u32][..], &[1u32][..]));
+    // A rival of action 1 matching 0.5 lifts its entry to (10 + 500) / 2 = 255 > 100: drop
+    // wins, [A] = drop.
+    let mut x = hand(50.0, Some(500.0));
+    assert_eq!(x.offer(&[0.5], 1.0).unwrap(), Decision::End(EndReason::DropWon));
+    assert_eq!(x.prev_action_set(), &[1]);
+    // The array was read, not formed: [P] is unchanged (no covering).
+    assert_eq!(x.population().len(), 4);
+    // The same population under `sets`: continue (100) against drop (50): continue wins.
+    let mut y = xtcs_hand(50.0);
+    y.insert_classifier(xt(iv(0.45, 0.55), 1, 500.0));
+    y.start_trial(0.0);
+    assert_eq!(y.start_action(&[0.3], 0.0, Mode::Explore).unwrap(), 0);
+    assert_eq!(y.offer(&[0.5], 1.0).unwrap(), Decision::Continue);
+}
+
 #[test]
 fn xtcs_temporal_targets() {
     let mut x = xtcs_hand(50.0);

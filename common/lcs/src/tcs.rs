@@ -77,7 +77,7 @@ impl<C: Condition> Temporal for Tcs<C> {
 
     /// One member of \[A\] decides: the strongest (ties at random), or one drawn by roulette
     /// on strength.
-    fn drop_wins(&mut self) -> bool {
+    fn drop_wins(&mut self, _x: &C::Input) -> bool {
         let core = &mut self.core;
         let k = {
             let it = core.sets.a.iter().map(|&i| core.pop[i as usize].s);

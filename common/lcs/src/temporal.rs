@@ -22,8 +22,9 @@ pub trait Temporal: System {
     /// the action and forms \[A\]. Returns the action, the numerosity of \[M\] and the
     /// chosen action's value.
     fn form_sets(&mut self, x: &Input<Self::Core>, mode: Mode) -> (usize, u64, f64);
-    /// Both the continue set (S1) and the drop set (S2) are non-empty: whether drop wins.
-    fn drop_wins(&mut self) -> bool;
+    /// Both the continue set (S1) and the drop set (S2) of the sample `x` are non-empty:
+    /// whether drop wins.
+    fn drop_wins(&mut self, x: &Input<Self::Core>) -> bool;
     /// Reinforcement at the end of an action (all dropped, drop won, bumper), with the final
     /// set in \[A\]. Returns whether \[A\] is carried into \[A\]-1.
     fn reinforce_action_end(&mut self) -> bool;
@@ -131,7 +132,7 @@ impl<S: Temporal> TemporalLearner for S {
         if sets.s1.is_empty() {
             return Ok(Decision::End(end_action(self, t, EndReason::AllDropped)));
         }
-        if self.drop_wins() {
+        if self.drop_wins(x) {
             self.core_mut().sets_mut().copy(Set::S2, Set::A);
             Ok(Decision::End(end_action(self, t, EndReason::DropWon)))
         } else {

@@ -392,6 +392,23 @@ impl<C: Condition> XcsCore<C> {
         }
     }
 
+    /// The prediction array of the classifiers of \[P\] matching `x`, leaving \[M\], the
+    /// stored array and the population as they are (no covering): entry `a` is the
+    /// fitness-weighted mean prediction of the matching classifiers advocating `a` (0 when
+    /// their fitness sums to 0), `None` when none does.
+    pub fn prediction_array_of(&self, x: &C::Input) -> Vec<Option<f64>> {
+        let mut pf = vec![0.0; self.n_actions];
+        let mut f = vec![0.0; self.n_actions];
+        let mut present = vec![false; self.n_actions];
+        for cl in self.pop.iter().filter(|cl| cl.cond.matches(x)) {
+            let a = cl.action as usize;
+            pf[a] += cl.p * cl.f;
+            f[a] += cl.f;
+            present[a] = true;
+        }
+        (0..self.n_actions).map(|a| present[a].then(|| if f[a] > 0.0 { pf[a] / f[a] } else { 0.0 })).collect()
+    }
+
     /// max over present actions of the prediction array.
     pub fn max_pa(&self) -> f64 {
         let m = (0..self.n_actions).filter(|&a| self.present[a]).map(|a| self.pa[a]).fold(f64::NEG_INFINITY, f64::max);

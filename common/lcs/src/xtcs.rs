@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::api::Mode;
 use crate::book::TrialBook;
 use crate::condition::{Condition, Interval};
-use crate::config::{ConfigError, XtcsConfig};
+use crate::config::{ConfigError, DropDecision, XtcsConfig};
 use crate::sets::Set;
 use crate::system::system;
 use crate::temporal::{timeline_parts, Temporal};
@@ -22,7 +22,9 @@ use crate::xcs_core::{XClassifier, XcsCore, XcsParams};
 ///   runs in it; the action is chosen by roulette on the prediction array
 ///   (explore) or deterministically; \[A\] formed.
 /// - `offer`: continue/drop split; when both are non-empty the one with the
-///   higher fitness-weighted prediction wins (continue on a tie).
+///   higher fitness-weighted prediction wins (continue on a tie), or, with
+///   `drop_decision = array`, drop wins when the prediction array of the current
+///   sample's match set values another action above the running one.
 /// - action end (all dropped, drop won, bumper): the final \[A\] becomes \[A\]-1
 ///   with `t_i` = its duration; its update waits for the next \[M\].
 /// - reward: \[A\] is updated toward `exp(-sigma t') r` and the GA runs in it;
@@ -92,9 +94,23 @@ impl<C: Condition> Temporal for Xtcs<C> {
         (a, core.set_micro(Set::M), core.pa[a])
     }
 
-    /// The fitness-weighted predictions of continue and drop; a tie goes to continue.
-    fn drop_wins(&mut self) -> bool {
-        self.core.set_prediction(Set::S2) > self.core.set_prediction(Set::S1)
+    /// `sets`: the fitness-weighted predictions of continue and drop; `array`: the running
+    /// action against the best of the current sample's prediction array. A tie goes to
+    /// continue.
+    fn drop_wins(&mut self, x: &C::Input) -> bool {
+        match self.cfg.drop_decision {
+            DropDecision::Sets => self.core.set_prediction(Set::S2) > self.core.set_prediction(Set::S1),
+            DropDecision::Array => {
+                // Every member of [A] advocates the running action; continue is non-empty,
+                // so that action is present in the current match set.
+                let running = self.core.sets.a.first().map(|&i| self.core.pop[i as usize].action as usize);
+                let pa = self.core.prediction_array_of(x);
+                match running.and_then(|a| pa.get(a).copied().flatten()) {
+                    Some(v) => pa.iter().flatten().any(|&w| w > v),
+                    None => false,
+                }
+            }
+        }
     }
 
     /// Nothing is updated at an action's end: the final \[A\] becomes \[A\]-1 and its update
