@@ -26,6 +26,30 @@ pub enum Offer {
     End,
 }
 
+/// Why an agent ended an action on an offered sample, where it can say (observability:
+/// the run's action-end counts, [`crate::ActionEnds`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AgentEnd {
+    /// A continue/drop split that the drop set won (by strength, fitness or prediction).
+    DropWon,
+    /// The continue set was empty: no member of \[A\] matched the sample.
+    AllDropped,
+    /// The action ran for the action time-out.
+    ActionTimeout,
+}
+
+/// What the last [`CycleAgent::offer`] found (observability only: the protocol's decisions
+/// never depend on it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct OfferNote {
+    /// The sample left the interval of at least one member of \[A\] (the drop set was not
+    /// empty).
+    pub left_interval: bool,
+    /// Why the action ended, if it did and the agent says (`None`: it went on, or the agent
+    /// ended it for a reason of its own, such as the Q-learner's change of grid cell).
+    pub end: Option<AgentEnd>,
+}
+
 /// Statistics an agent reports after a trial (for [`msgs::LearnerStats`]).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct AgentStats {
@@ -56,6 +80,10 @@ pub trait CycleAgent: Send {
     fn start_action(&mut self, x: &[f64], t_s: f64) -> Result<usize, AgentError>;
     /// Offers the next input during the running action.
     fn offer(&mut self, x: &[f64], t_s: f64) -> Result<Offer, AgentError>;
+    /// What the last [`CycleAgent::offer`] found (default: nothing known).
+    fn last_offer(&self) -> OfferNote {
+        OfferNote::default()
+    }
     /// A bumper fired: the running action ends.
     fn bump(&mut self, t_s: f64) -> Result<(), AgentError>;
     /// The external reward `r` (undiscounted) arrived at trial time `t_s`; the trial ends.

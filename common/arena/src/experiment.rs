@@ -177,6 +177,11 @@ pub struct RunResult {
     /// The computed optimal band of time to goal, s (one-objective geometry; see
     /// [`crate::optimal`]).
     pub optimal_band_s: [f64; 2],
+    /// Why the actions of each finished trial ended, one record per trial
+    /// ([`crate::TrialProtocol::action_ends`]; empty in a run written before they were
+    /// counted).
+    #[serde(default)]
+    pub action_ends: Vec<crate::learner::ActionEnds>,
 }
 
 /// A run of a process graph as its learner finished it: what the run folder is written from
@@ -299,6 +304,7 @@ pub fn run(cfg: &RigExperiment, seed: u64) -> Result<RunResult, ExperimentError>
             let (lo, hi) = optimal_band(&cfg.sim);
             [lo, hi]
         },
+        action_ends: rig.learner().action_ends().to_vec(),
     })
 }
 

@@ -27,7 +27,11 @@
 //!    a number in [0.01, 1000]: sets `sim.physics.ambient_lux` so that the ratio is the
 //!    given value with the lamp as configured at that point — give it after any
 //!    `sim.physics.lamp_intensity` — and the ambient's drift, jumps and bounds follow as
-//!    fractions of it). When `trials` or `scale` changes the length and the captured
+//!    fractions of it), `bumper_source` (which sensors end an action as "the bumpers":
+//!    `physical`, the default, `ir` or `any`; [`crate::BumperSource`], the same field as
+//!    `protocol.bumper_source`) and `bumper_reading` (when they end it: `press_or_forward`,
+//!    the default, `press` or `level`; [`crate::BumperReading`], `protocol.bumper_reading`).
+//!    When `trials` or `scale` changes the length and the captured
 //!    trials are still the preset's first, middle and last, they follow the new length
 //!    (*choice*: so a short run still draws three paths);
 //! 3. any leaf of the rig configuration by dotted path under `protocol.` or `sim.`
@@ -87,8 +91,17 @@ pub fn parse_assignment(s: &str) -> Result<(String, String), KeyError> {
 }
 
 /// The experiment keys (beside the system's parameters and the dotted paths).
-pub const EXPERIMENT_KEYS: &[&str] =
-    &["trials", "scale", "teleport_home", "timeout_s", "capture", "sample_hz", "lamp_ratio"];
+pub const EXPERIMENT_KEYS: &[&str] = &[
+    "trials",
+    "scale",
+    "teleport_home",
+    "timeout_s",
+    "capture",
+    "sample_hz",
+    "lamp_ratio",
+    "bumper_source",
+    "bumper_reading",
+];
 
 /// Qualified keys that the rig overwrites from other fields, so they are not offered.
 const DERIVED: &[&str] = &[
@@ -250,6 +263,15 @@ pub fn apply(experiment: &str, cfg: &mut RigExperiment, key: &str, value: &str) 
             crate::build_rig(&next, 0).map_err(|e| bad(key, value, e.to_string()))?;
             *cfg = next;
         }
+        "bumper_source" | "bumper_reading" => set_dotted(cfg, &format!("protocol.{key}"), &value.to_ascii_lowercase())
+            .map_err(|_| {
+                let allowed = if key == "bumper_source" {
+                    "one of: physical ir any"
+                } else {
+                    "one of: press_or_forward press level"
+                };
+                bad(key, value, allowed)
+            })?,
         k if dotted_keys(cfg).iter().any(|d| d == k) => set_dotted(cfg, k, value)?,
         _ => {
             return Err(KeyError::UnknownKey {

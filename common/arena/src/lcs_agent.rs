@@ -4,8 +4,8 @@
 //! t' of lcs.md is the time given with the reward. Explore trials run in
 //! [`lcs::Mode::Explore`] (roulette, learning, GA); exploit trials in [`lcs::Mode::Exploit`]
 //! (deterministic, no learning, as Wilson 1995's exploit trials).
-use crate::agent::{AgentError, AgentStats, CycleAgent, Offer};
-use lcs::{Decision, Event, Interval, Mode, Persist, TemporalLearner};
+use crate::agent::{AgentEnd, AgentError, AgentStats, CycleAgent, Offer, OfferNote};
+use lcs::{Decision, EndReason, Event, Interval, Mode, Persist, TemporalLearner};
 
 /// A temporal classifier system driven through the drop-decision cycle.
 #[derive(Debug, Clone)]
@@ -15,6 +15,7 @@ pub struct LcsAgent<L> {
     sigma: f64,
     covers: u32,
     ga_runs: u32,
+    note: OfferNote,
 }
 
 impl<L> LcsAgent<L>
@@ -23,7 +24,7 @@ where
 {
     /// Wraps `sys`, whose reward discount rate is `sigma`.
     pub fn new(sys: L, sigma: f64) -> Self {
-        Self { sys, mode: Mode::Explore, sigma, covers: 0, ga_runs: 0 }
+        Self { sys, mode: Mode::Explore, sigma, covers: 0, ga_runs: 0, note: OfferNote::default() }
     }
     /// The wrapped system.
     pub fn system(&self) -> &L {
@@ -76,10 +77,24 @@ where
         self.sys.start_action(x, t_s, self.mode).map_err(err)
     }
     fn offer(&mut self, x: &[f64], t_s: f64) -> Result<Offer, AgentError> {
-        match self.sys.offer(x, t_s).map_err(err)? {
-            Decision::Continue => Ok(Offer::Continue),
-            Decision::End(_) => Ok(Offer::End),
-        }
+        let before = self.sys.action_set().len();
+        let d = self.sys.offer(x, t_s).map_err(err)?;
+        // A split that continue won leaves [A] = continue, smaller than before.
+        let (left_interval, end) = match d {
+            Decision::Continue => (self.sys.action_set().len() < before, None),
+            Decision::End(EndReason::DropWon) => (true, Some(AgentEnd::DropWon)),
+            Decision::End(EndReason::AllDropped) => (true, Some(AgentEnd::AllDropped)),
+            Decision::End(EndReason::ActionTimeout) => (false, Some(AgentEnd::ActionTimeout)),
+            Decision::End(_) => (false, None),
+        };
+        self.note = OfferNote { left_interval, end };
+        Ok(match d {
+            Decision::Continue => Offer::Continue,
+            Decision::End(_) => Offer::End,
+        })
+    }
+    fn last_offer(&self) -> OfferNote {
+        self.note
     }
     fn bump(&mut self, t_s: f64) -> Result<(), AgentError> {
         self.sys.event(Event::Bumper, t_s).map_err(err).map(|_| ())

@@ -24,10 +24,15 @@
 //!    energy level mapped into [0.2, 0.8] (`0.2 + 0.6 e`, *choice*: the same band as the
 //!    sensors, lcs.md) in the two-objective task. One drop-decision cycle per action: every
 //!    sample is offered to the running action; a **bumper event** ends it and a new action
-//!    starts on the same sample. A bumper event is a pressed bumper on a sample where the
-//!    bumpers were released on the previous sample, or where the running action is forward
-//!    (*choice*: a turn begun against a wall is not ended by the contact that lingers while
-//!    the wheels spin down).
+//!    starts on the same sample. Which sensors are "the bumpers" is [`BumperSource`]
+//!    (default: the two physical bumpers) and when they end an action is [`BumperReading`]
+//!    (default: a bumper on where the bumpers were off on the previous sample, or on while
+//!    the running action is forward; *choice*: a turn begun against a wall is not ended by
+//!    the contact that lingers while the wheels spin down).
+//!
+//! Observability: why every action of a finished trial ended, and how many offered samples
+//! left an interval of \[A\], are counted per trial ([`ActionEnds`],
+//! [`TrialProtocol::action_ends`]); the counts never feed back into a decision.
 //! 4. **End**: a reported goal tile ends the trial at the report's stamp t' (time to goal =
 //!    report stamp − start stamp), with reward `1000 e^{−σt'}` (one objective, black only)
 //!    or `10000 e^{−σt'}` / `10 e^{−σt'}` at the correct / wrong goal (two objectives). The
@@ -38,7 +43,7 @@
 //!    home, or, with `teleport_home`, wheels stopped while the simulator moves the robot
 //!    (it does so on seeing `Ended` or `Calibrated`). Emits `Home` with the return time.
 //!    After the last trial's `Home`, emits `RunFinished` and stops the wheels for good.
-use crate::agent::{AgentError, CycleAgent, Offer};
+use crate::agent::{AgentEnd, AgentError, CycleAgent, Offer};
 use crate::calib::{Calibration, CalibrationError};
 use crate::rng::StreamRng;
 use crate::schedule::{Task, TrialPlan};
@@ -71,6 +76,167 @@ pub struct WanderConfig {
 impl Default for WanderConfig {
     fn default() -> Self {
         Self { veer_inner_mps: 0.05, spin_s: [0.4, 1.6] }
+    }
+}
+
+/// Which sensors are "the bumpers" whose state ends a drop-decision cycle.
+///
+/// The study, section 3.3.3 (thesis.txt line 1209): "the drop-decision cycle is also
+/// terminated if the bumpers are on. In this case the *last* drop-set is returned as the set
+/// which will receive reinforcement to discourage the robot from walking into obstacles."
+/// Section 3.3.1 (line 1154) equips the robot with both kinds and calls both bumpers: "three
+/// IR proximity detectors, or 'IR bumpers', one facing forward, one forward and slightly to
+/// the left, and the third slightly to the right. Two physical bumpers are mounted at the
+/// front of the robot"; and section 3.2.5 (line 1079), on Hurst's robot whose only sensors
+/// were "three IR collision detectors" (line 1064), speaks of "the desired state of having
+/// the bumpers clear". Which of the five are meant the text does not say.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum BumperSource {
+    /// The two physical bumpers (on at contact). lcsbot's reading so far.
+    #[default]
+    Physical,
+    /// The three IR proximity "bumpers" (on when a wall is within range along the beam).
+    Ir,
+    /// Any of the five.
+    Any,
+}
+
+impl BumperSource {
+    /// Whether the bumpers of this source are on in `s`.
+    pub fn on(self, s: &SensorSample) -> bool {
+        match self {
+            BumperSource::Physical => s.bumped(),
+            BumperSource::Ir => s.ir_any(),
+            BumperSource::Any => s.bumped() || s.ir_any(),
+        }
+    }
+}
+
+/// When the bumpers ([`BumperSource`]) end the running action.
+///
+/// Section 3.3.3 (thesis.txt line 1209) ends the cycle "if the bumpers are on", a state,
+/// with no word on what happens while they stay on: the learner cannot see a wall (its
+/// input is the LDRs and the energy level, line 1195), and nothing in the text takes the
+/// robot off a wall during a trial.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum BumperReading {
+    /// A press (the bumpers on after a sample with them off), or the bumpers on while the
+    /// running action is forward (lcsbot's reading so far: a forward action pushing into a
+    /// wall ends on every sample; a turn begun in contact runs until the contact lifts).
+    #[default]
+    PressOrForward,
+    /// A press only: the bumpers on after a sample with them off. A contact that lasts
+    /// ends nothing further, whatever the action.
+    Press,
+    /// The bumpers' level: every sample with the bumpers on ends the running action,
+    /// whatever the action (the words "if the bumpers are on" taken as a state checked on
+    /// every presentation).
+    Level,
+}
+
+/// Why the actions of a trial (or a run) ended, and what the offered samples did to \[A\].
+///
+/// Every action ends for exactly one reason, so `drop_won + all_dropped + action_timeout +
+/// agent_other + bumper_press + bumper_contact_forward + bumper_contact_turn + goal +
+/// trial_timeout` is the number of actions. Counts only: no decision reads them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(default)]
+pub struct ActionEnds {
+    /// Trial index (per-trial records; 0 in sums).
+    pub trial: u32,
+    /// Actions started.
+    pub actions: u32,
+    /// Ended by the drop decision: a continue/drop split that drop won.
+    pub drop_won: u32,
+    /// Ended because the continue set was empty (no member of \[A\] still matched).
+    pub all_dropped: u32,
+    /// Ended by the action time-out.
+    pub action_timeout: u32,
+    /// Ended by the agent for a reason of its own (the Q-learner's change of grid cell).
+    pub agent_other: u32,
+    /// Ended by a bumper press (on after a sample with the bumpers off).
+    pub bumper_press: u32,
+    /// Ended by a bumper contact that lasted from the previous sample, the action forward.
+    pub bumper_contact_forward: u32,
+    /// Ended by a bumper contact that lasted from the previous sample, the action a turn
+    /// (only under [`BumperReading::Level`]).
+    pub bumper_contact_turn: u32,
+    /// Ended by the goal's report (the trial's last action, rewarded).
+    pub goal: u32,
+    /// Ended by the trial time-out (the trial's last action).
+    pub trial_timeout: u32,
+    /// Samples offered to a running action (the drop decision).
+    pub samples_offered: u32,
+    /// Offered samples that left the interval of at least one member of \[A\] (a non-empty
+    /// drop set).
+    pub samples_left_interval: u32,
+    /// Samples handled while the learner was in control (after the one it started on).
+    pub samples: u32,
+    /// Of those, samples with a physical bumper on (whatever `bumper_source` says).
+    pub samples_bumped: u32,
+    /// Of those, samples with an IR beam on.
+    pub samples_ir: u32,
+    /// Times a physical bumper came on after a sample with both off: the robot meeting a
+    /// wall.
+    pub wall_meetings: u32,
+}
+
+impl ActionEnds {
+    /// Adds `o`'s counts to these (the trial index is kept).
+    pub fn add(&mut self, o: &ActionEnds) {
+        self.actions += o.actions;
+        self.drop_won += o.drop_won;
+        self.all_dropped += o.all_dropped;
+        self.action_timeout += o.action_timeout;
+        self.agent_other += o.agent_other;
+        self.bumper_press += o.bumper_press;
+        self.bumper_contact_forward += o.bumper_contact_forward;
+        self.bumper_contact_turn += o.bumper_contact_turn;
+        self.goal += o.goal;
+        self.trial_timeout += o.trial_timeout;
+        self.samples_offered += o.samples_offered;
+        self.samples_left_interval += o.samples_left_interval;
+        self.samples += o.samples;
+        self.samples_bumped += o.samples_bumped;
+        self.samples_ir += o.samples_ir;
+        self.wall_meetings += o.wall_meetings;
+    }
+
+    /// The actions' ends summed: equal to `actions` in a finished trial.
+    pub fn ended(&self) -> u32 {
+        self.drop_won
+            + self.all_dropped
+            + self.action_timeout
+            + self.agent_other
+            + self.bumper_press
+            + self.bumper_contact_forward
+            + self.bumper_contact_turn
+            + self.goal
+            + self.trial_timeout
+    }
+
+    /// The counts by name, in declaration order (without `trial`).
+    pub fn named(&self) -> [(&'static str, u32); 16] {
+        [
+            ("actions", self.actions),
+            ("drop_won", self.drop_won),
+            ("all_dropped", self.all_dropped),
+            ("action_timeout", self.action_timeout),
+            ("agent_other", self.agent_other),
+            ("bumper_press", self.bumper_press),
+            ("bumper_contact_forward", self.bumper_contact_forward),
+            ("bumper_contact_turn", self.bumper_contact_turn),
+            ("goal", self.goal),
+            ("trial_timeout", self.trial_timeout),
+            ("samples_offered", self.samples_offered),
+            ("samples_left_interval", self.samples_left_interval),
+            ("samples", self.samples),
+            ("samples_bumped", self.samples_bumped),
+            ("samples_ir", self.samples_ir),
+            ("wall_meetings", self.wall_meetings),
+        ]
     }
 }
 
@@ -114,6 +280,10 @@ pub struct ProtocolConfig {
     /// updated toward 0 (an option for studying the spin-until-timeout trap: an action whose
     /// members never stop matching, e.g. a turn on the spot, is otherwise never punished).
     pub timeout_as_zero_reward: bool,
+    /// Which sensors are the bumpers that end an action ([`BumperSource`]).
+    pub bumper_source: BumperSource,
+    /// When they end it ([`BumperReading`]).
+    pub bumper_reading: BumperReading,
 }
 
 impl Default for ProtocolConfig {
@@ -135,6 +305,8 @@ impl Default for ProtocolConfig {
             turn_inner_mps: 0.10,
             wander: WanderConfig::default(),
             timeout_as_zero_reward: false,
+            bumper_source: BumperSource::Physical,
+            bumper_reading: BumperReading::PressOrForward,
         }
     }
 }
@@ -173,6 +345,7 @@ struct InFlight {
     reward: f64,
     time_to_goal_s: f64,
     timed_out: bool,
+    ends: ActionEnds,
 }
 
 /// The learner's trial protocol around a learning system.
@@ -188,7 +361,10 @@ pub struct TrialProtocol {
     trial: usize,
     action: Action,
     flight: InFlight,
+    /// Action ends of every finished trial, in order.
+    ends: Vec<ActionEnds>,
     last_bumped: bool,
+    last_physical: bool,
     spin_until_ns: u64,
     spin_dir: Action,
     wander_rng: StreamRng,
@@ -242,7 +418,9 @@ impl TrialProtocol {
             trial: 0,
             action: Action::Stop,
             flight: InFlight::default(),
+            ends: Vec::new(),
             last_bumped: false,
+            last_physical: false,
             spin_until_ns: 0,
             spin_dir: Action::Left,
             wander_rng,
@@ -270,6 +448,11 @@ impl TrialProtocol {
     /// Index of the trial in flight (or next).
     pub fn trial_index(&self) -> usize {
         self.trial
+    }
+    /// Why the actions of every finished trial ended, one record per trial in order (a
+    /// learner restarted from a checkpoint starts a new list; an abandoned trial has none).
+    pub fn action_ends(&self) -> &[ActionEnds] {
+        &self.ends
     }
     /// The learning system.
     pub fn agent(&self) -> &dyn CycleAgent {
@@ -370,7 +553,8 @@ impl TrialProtocol {
             (Action::Wheels, Some(w)) => w,
             (a, _) => self.wheels_for(a, !learner_turn),
         };
-        self.last_bumped = s.bumped();
+        self.last_bumped = self.cfg.bumper_source.on(s);
+        self.last_physical = s.bumped();
         let cmd = MotorCommand::new(Header::new(self.cmd_seq, now), action, l, r);
         self.cmd_seq += 1;
         Ok(cmd)
@@ -442,6 +626,7 @@ impl TrialProtocol {
                     self.flight.success = success;
                     self.flight.reward = r0 * (-self.agent.sigma() * t).exp();
                     self.flight.time_to_goal_s = t;
+                    self.flight.ends.goal += 1;
                     self.end_trial(now, events);
                 }
             }
@@ -467,6 +652,8 @@ impl TrialProtocol {
     }
 
     fn end_trial(&mut self, now: u64, events: &mut Vec<TrialEvent>) {
+        self.flight.ends.trial = self.trial as u32;
+        self.ends.push(self.flight.ends);
         let f = self.flight;
         self.span.in_scope(|| {
             tracing::info!(
@@ -497,6 +684,7 @@ impl TrialProtocol {
     fn start_action(&mut self, t: f64) -> Result<Action, LearnerError> {
         let a = self.agent.start_action(&self.x, t)?;
         self.flight.actions += 1;
+        self.flight.ends.actions += 1;
         Action::from_learner_index(a).ok_or_else(|| LearnerError::Agent(AgentError(format!("action {a} out of range"))))
     }
 
@@ -559,22 +747,59 @@ impl TrialProtocol {
                         self.agent.timeout(t)?;
                     }
                     self.flight.timed_out = true;
+                    self.flight.ends.trial_timeout += 1;
                     self.flight.time_to_goal_s = self.cfg.timeout_s;
                     self.end_trial(now, events);
                     return self.handle_sample(s, events);
                 }
                 self.input(s)?;
-                let bump = s.bumped() && (!self.last_bumped || self.action == Action::Forward);
+                let e = &mut self.flight.ends;
+                e.samples += 1;
+                e.samples_bumped += u32::from(s.bumped());
+                e.samples_ir += u32::from(s.ir_any());
+                e.wall_meetings += u32::from(s.bumped() && !self.last_physical);
+                let on = self.cfg.bumper_source.on(s);
+                let press = on && !self.last_bumped;
+                let forward = self.action == Action::Forward;
+                let bump = match self.cfg.bumper_reading {
+                    BumperReading::PressOrForward => press || (on && forward),
+                    BumperReading::Press => press,
+                    BumperReading::Level => on,
+                };
                 if bump {
+                    let e = &mut self.flight.ends;
+                    match (press, forward) {
+                        (true, _) => e.bumper_press += 1,
+                        (false, true) => e.bumper_contact_forward += 1,
+                        (false, false) => e.bumper_contact_turn += 1,
+                    }
                     self.agent.bump(t)?;
                     self.action = self.start_action(t)?;
-                } else if self.agent.offer(&self.x, t)? == Offer::End {
+                } else if self.offer(t)? == Offer::End {
                     self.action = self.start_action(t)?;
                 }
                 Ok((self.action, None))
             }
             Phase::Done => Ok((Action::Stop, None)),
         }
+    }
+
+    /// Offers the current input to the running action and counts what the agent found.
+    fn offer(&mut self, t: f64) -> Result<Offer, LearnerError> {
+        let o = self.agent.offer(&self.x, t)?;
+        let note = self.agent.last_offer();
+        let e = &mut self.flight.ends;
+        e.samples_offered += 1;
+        e.samples_left_interval += u32::from(note.left_interval);
+        if o == Offer::End {
+            match note.end {
+                Some(AgentEnd::DropWon) => e.drop_won += 1,
+                Some(AgentEnd::AllDropped) => e.all_dropped += 1,
+                Some(AgentEnd::ActionTimeout) => e.action_timeout += 1,
+                None => e.agent_other += 1,
+            }
+        }
+        Ok(o)
     }
 
     fn orient(

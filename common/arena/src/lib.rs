@@ -69,13 +69,13 @@ pub mod sensors;
 pub mod svg;
 pub mod world;
 
-pub use agent::{AgentError, AgentStats, CycleAgent, Offer, QConfig, QLearner};
+pub use agent::{AgentEnd, AgentError, AgentStats, CycleAgent, Offer, OfferNote, QConfig, QLearner};
 pub use calib::{Calibration, CalibrationError};
 pub use experiment::{
     build_rig, preset, run, ArenaSystem, ExperimentError, FinishedRun, RigExperiment, RunResult, PRESETS,
 };
 pub use lcs_agent::LcsAgent;
-pub use learner::{LearnerError, ProtocolConfig, TrialProtocol, WanderConfig};
+pub use learner::{ActionEnds, BumperReading, BumperSource, LearnerError, ProtocolConfig, TrialProtocol, WanderConfig};
 pub use monitor::{latency_bounds, MonitorConfig, TileMonitorSim};
 pub use motor::{MotorConfig, MotorDriver, WheelTargets};
 pub use optimal::{optimal_band, optimal_band_for};

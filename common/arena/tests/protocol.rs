@@ -501,3 +501,92 @@ fn an_abandoned_trial_rolls_the_agent_back_and_runs_again_once_home() {
     let kinds: Vec<_> = b.events.iter().map(|e| (e.kind(), e.trial)).collect();
     assert_eq!(kinds, [(TrialEventKind::Started, 0), (TrialEventKind::Ended, 0)]);
 }
+
+/// Which sensors end an action (`bumper_source`) and when (`bumper_reading`), counted by
+/// cause in [`arena::ActionEnds`]: one scripted trial, the same six samples under each
+/// reading, with the agent's action forward or a left turn.
+#[test]
+fn bumper_source_and_reading_decide_which_contacts_end_an_action() {
+    use arena::{ActionEnds, BumperReading as R, BumperSource as S};
+    // (physical bumpers, IR beams) of the six samples after the start.
+    let script: [([u8; 2], [u8; 3]); 6] = [
+        ([0, 0], [0, 0, 0]),
+        ([1, 0], [0, 0, 0]),
+        ([1, 1], [0, 0, 0]),
+        ([0, 0], [0, 0, 0]),
+        ([0, 0], [0, 1, 0]),
+        ([1, 0], [1, 0, 0]),
+    ];
+    let run = |source: S, reading: R, action: usize| -> (usize, ActionEnds) {
+        let cfg = ProtocolConfig {
+            task: Task::One,
+            bumper_source: source,
+            bumper_reading: reading,
+            ..ProtocolConfig::default()
+        };
+        let mut b = Bench::with(cfg, action, vec![TrialPlan { explore: true, energy: 0.5 }]);
+        b.calibrate();
+        b.go_home_and_start();
+        let before = b.calls.lock().unwrap().len();
+        for (bumper, ir) in script {
+            b.k += 1;
+            let s = SensorSample { header: Header::new(b.k, b.now()), ldr_ohm: LAMP, ir, bumper, _pad: [0; 3] };
+            b.learner.on_sample(&s, &mut Vec::new()).unwrap();
+        }
+        let bumps = b.calls.lock().unwrap()[before..].iter().filter(|c| matches!(c, Call::Bump(_))).count();
+        b.tile(Tile::Black);
+        let (_, ev) = b.sample(LAMP, [0, 0]);
+        let end = ended(&ev);
+        let ends = b.learner.action_ends();
+        assert_eq!(ends.len(), 1);
+        let e = ends[0];
+        assert_eq!((e.actions, e.ended(), e.goal), (end.actions, end.actions, 1), "{e:?}");
+        assert_eq!(e.samples_offered as usize, script.len() - bumps, "{e:?}");
+        (bumps, e)
+    };
+    let counts = |e: ActionEnds| (e.bumper_press, e.bumper_contact_forward, e.bumper_contact_turn);
+    let forward = 1;
+    let left = 0;
+    // The default (physical, press or forward): a press ends any action, a held contact
+    // only a forward one.
+    assert_eq!(ProtocolConfig::default().bumper_source, S::Physical);
+    assert_eq!(ProtocolConfig::default().bumper_reading, R::PressOrForward);
+    assert_eq!(counts(run(S::Physical, R::PressOrForward, forward).1), (2, 1, 0));
+    assert_eq!(counts(run(S::Physical, R::PressOrForward, left).1), (2, 0, 0));
+    // Press only: the held contact of sample 3 ends nothing.
+    assert_eq!(counts(run(S::Physical, R::Press, forward).1), (2, 0, 0));
+    // Level: every sample with a bumper on ends the action, a turn too.
+    assert_eq!(counts(run(S::Physical, R::Level, left).1), (2, 0, 1));
+    assert_eq!(counts(run(S::Physical, R::Level, forward).1), (2, 1, 0));
+    // IR only: samples 5 (press) and 6 (held); the physical bumpers end nothing.
+    assert_eq!(counts(run(S::Ir, R::PressOrForward, forward).1), (1, 1, 0));
+    assert_eq!(counts(run(S::Ir, R::Press, forward).1), (1, 0, 0));
+    // Any of the five: presses at 2 and 5, held contacts at 3 and 6.
+    assert_eq!(counts(run(S::Any, R::Level, left).1), (2, 0, 2));
+    let (bumps, e) = run(S::Any, R::PressOrForward, forward);
+    assert_eq!((bumps, counts(e), e.actions), (4, (2, 2, 0), 5));
+}
+
+/// The readings are keys of an experiment (`--set bumper_source=ir`,
+/// `--set bumper_reading=level`), the same fields as the dotted `protocol.` paths.
+#[test]
+fn bumper_readings_are_experiment_keys() {
+    let mut cfg = arena::preset("xtcs-two").unwrap();
+    arena::keys::apply("xtcs-two", &mut cfg, "bumper_source", "IR").unwrap();
+    arena::keys::apply("xtcs-two", &mut cfg, "bumper_reading", "level").unwrap();
+    assert_eq!(
+        (cfg.protocol.bumper_source, cfg.protocol.bumper_reading),
+        (arena::BumperSource::Ir, arena::BumperReading::Level)
+    );
+    arena::keys::apply("xtcs-two", &mut cfg, "protocol.bumper_reading", "press").unwrap();
+    assert_eq!(cfg.protocol.bumper_reading, arena::BumperReading::Press);
+    let e = arena::keys::apply("xtcs-two", &mut cfg, "bumper_reading", "edge").unwrap_err().to_string();
+    assert!(e.contains("press_or_forward press level"), "{e}");
+    let e = arena::keys::apply("xtcs-two", &mut cfg, "bumper_source", "sonar").unwrap_err().to_string();
+    assert!(e.contains("physical ir any"), "{e}");
+    // X-TCS's drop decision is a parameter of the system.
+    arena::keys::apply("xtcs-two", &mut cfg, "drop_decision", "array").unwrap();
+    assert_eq!(cfg.xtcs.drop_decision, lcs::DropDecision::Array);
+    let mut tcs = arena::preset("tcs-one").unwrap();
+    assert!(arena::keys::apply("tcs-one", &mut tcs, "drop_decision", "array").is_err());
+}

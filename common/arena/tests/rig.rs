@@ -229,3 +229,28 @@ fn the_learner_follows_a_slower_sampling_rate() {
         assert!((k - k.round()).abs() < 1e-6, "start {} not on the 5 Hz grid", t.start_s);
     }
 }
+
+/// Every action of every trial is counted once by why it ended (TCS and X-TCS, both drop
+/// decisions of X-TCS): one record per trial, in order, whose sum of causes is the trial's
+/// number of actions; only a sample offered to [A] can leave an interval of it.
+#[test]
+fn every_action_end_is_counted_once_per_trial() {
+    for (name, sets) in [("xtcs-one", vec![]), ("xtcs-two", vec![("drop_decision", "array")]), ("tcs-one", vec![])] {
+        let mut cfg = small(name, 8);
+        for (k, v) in sets {
+            arena::keys::apply(name, &mut cfg, k, v).unwrap();
+        }
+        let r = arena::run(&cfg, 3).unwrap();
+        assert_eq!(r.action_ends.len(), r.trials.len(), "{name}");
+        let mut sum = arena::ActionEnds::default();
+        for (t, e) in r.trials.iter().zip(&r.action_ends) {
+            assert_eq!((e.trial, e.actions, e.ended()), (t.trial, t.actions, t.actions), "{name}: {e:?}");
+            assert_eq!(e.goal + e.trial_timeout, 1, "{name}: the last action ends the trial");
+            assert_eq!(e.goal == 1, t.goal.is_some(), "{name}");
+            assert!(e.samples_left_interval <= e.samples_offered);
+            sum.add(e);
+        }
+        assert!(sum.drop_won + sum.all_dropped > 0, "{name}: the drop decision ends actions: {sum:?}");
+        assert!(sum.samples_left_interval > 0 && sum.agent_other == 0 && sum.action_timeout == 0, "{name}: {sum:?}");
+    }
+}

@@ -115,6 +115,31 @@ fn a_short_run_writes_every_file_and_every_key() {
     };
     let want = (pct("0") + pct("1")) / 2.0;
     assert!((s["final"]["success_pct_all"].as_f64().unwrap() - want).abs() < 1e-9);
+    // Why the actions ended: per run and over runs, mean counts per trial whose causes sum to
+    // the actions per trial (the same window as actions_mean: 8 trials, all of them).
+    let causes = [
+        "drop_won",
+        "all_dropped",
+        "action_timeout",
+        "agent_other",
+        "bumper_press",
+        "bumper_contact_forward",
+        "bumper_contact_turn",
+        "goal",
+        "trial_timeout",
+    ];
+    for (ends, actions) in [
+        (&s["final"]["action_ends"], &s["final"]["actions_mean"]),
+        (&s["per_run"][0]["action_ends"], &s["per_run"][0]["final"]["all"]["actions_mean"]),
+    ] {
+        let sum: f64 = causes.iter().map(|k| ends[k].as_f64().unwrap_or_else(|| panic!("no {k}: {ends}"))).sum();
+        assert!((sum - actions.as_f64().unwrap()).abs() < 1e-9, "{sum} against {actions}: {ends}");
+        assert!((ends["goal"].as_f64().unwrap() + ends["trial_timeout"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+        let share = ends["left_interval_share"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&share));
+    }
+    assert_eq!(s["final"]["action_ends"]["trials"], 16);
+    assert!(s["final"]["action_ends_whole_run"].is_object() && s["per_run"][1]["action_ends_whole_run"].is_object());
     // Modes follow the schedule explore, exploit, explore, exploit.
     let modes: Vec<&str> = lines[1..5].iter().map(|l| l.split(',').nth(3).unwrap()).collect();
     assert_eq!(modes, ["explore", "exploit", "explore", "exploit"]);

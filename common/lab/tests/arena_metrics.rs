@@ -141,6 +141,7 @@ fn curves_average_over_runs_and_skip_undefined_points() {
         calibration: None,
         stats: Default::default(),
         optimal_band_s: [0.0, 0.0],
+        action_ends: vec![],
     };
     let rs = [run([true, false, false]), run([false, false, true])];
     let c = metrics::curve(&rs, Kind::All, 2, &metrics::success_pct);

@@ -452,6 +452,7 @@ fn finish(
             let (lo, hi) = arena::optimal::optimal_band(&spec.cfg.sim);
             [lo, hi]
         },
+        action_ends: learner.action_ends().to_vec(),
     };
     let n = result.trials.len();
     let run = FinishedRun {

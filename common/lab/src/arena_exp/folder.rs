@@ -18,6 +18,11 @@
 //! | `summary.json` | `experiment`, `system`, `task`, `runs`, `seeds`, `params`, `per_run`, `wall_s`, `sim_time_s`, `sim_to_wall`, `final`, `series_final`, `windows`, `pen`, `files` |
 //! | `summary.md` | the final figures as a Markdown table ([`summary_markdown`]) |
 //!
+//! `final.action_ends` (and `per_run[i].action_ends`) say why the actions ended, as mean
+//! counts per trial by cause over the last 20 trials, with the share of offered samples
+//! that left an interval of \[A\] ([`metrics::action_end_means`]); `action_ends_whole_run`
+//! the same over every trial.
+//!
 //! `pen` states the light and the turns of the runs: `lamp_intensity_cd`, `ambient_lux`,
 //! `lamp_lux_at_home`, `lamp_ratio_at_home` ([`arena::PhysicsConfig::lamp_ratio_at_home`]),
 //! `turn` and `sample_hz`.
@@ -294,6 +299,8 @@ fn summary_doc(experiment_name: &str, cfg: &RigExperiment, results: &[RunResult]
                 "failure_success_ratio_run": metrics::run_ratio(&r.trials),
                 "stats": r.stats,
                 "calibration": r.calibration,
+                "action_ends": metrics::action_end_means(r, FINAL_WINDOW),
+                "action_ends_whole_run": metrics::action_end_means(r, usize::MAX),
             })
         })
         .collect();
@@ -316,6 +323,13 @@ fn summary_doc(experiment_name: &str, cfg: &RigExperiment, results: &[RunResult]
         })
         .collect();
     let sim_time_s: f64 = results.iter().map(|r| r.sim_time_s).sum();
+    let mut final_figures = serde_json::to_value(metrics::final_figures(&finals, &run_ratios, band))
+        .unwrap_or_else(|_| Value::Object(Default::default()));
+    let ends = |w: usize| {
+        metrics::mean_action_ends(&results.iter().map(|r| metrics::action_end_means(r, w)).collect::<Vec<_>>())
+    };
+    final_figures["action_ends"] = ends(FINAL_WINDOW).into();
+    final_figures["action_ends_whole_run"] = ends(usize::MAX).into();
     json!({
         "experiment": experiment_name,
         "system": cfg.system.name(),
@@ -327,7 +341,7 @@ fn summary_doc(experiment_name: &str, cfg: &RigExperiment, results: &[RunResult]
         "wall_s": wall_s,
         "sim_time_s": sim_time_s,
         "sim_to_wall": if wall_s > 0.0 { Some(sim_time_s / wall_s) } else { None },
-        "final": metrics::final_figures(&finals, &run_ratios, band),
+        "final": final_figures,
         "series_final": series_final,
         "windows": { "final": FINAL_WINDOW, "curves": w },
         "pen": {

@@ -27,12 +27,18 @@
 //!   success; the standard error (sample sd / √n) is null with fewer than two defined runs.
 //! - **final figures**: over the last [`FINAL_WINDOW`] trials of each series, per run; the
 //!   figure of an experiment is the mean over the runs where it is defined.
+//! - **action ends** ([`action_end_means`]): why the actions ended ([`arena::ActionEnds`]),
+//!   each cause as a mean count per trial over the window (the last [`FINAL_WINDOW`] trials
+//!   of the all series, or the whole run), with `left_interval_share`, the window's offered
+//!   samples that left an interval of a member of \[A\] over all its offered samples; over
+//!   runs, the mean of the runs' figures.
 //! - **curves**: trailing windows over each series ([`success_window`] trials: 20 for
 //!   X-TCS and Q-learning, 50 for TCS, arena.md), averaged over runs point by point; x is
 //!   the trial number (from 1) within the whole run, so the series line up.
 use crate::curves::Band;
-use arena::{ArenaSystem, ArenaTrial, RunResult};
+use arena::{ActionEnds, ArenaSystem, ArenaTrial, RunResult};
 use serde::Serialize;
+use serde_json::{Map, Value};
 
 /// Trials per window of the final figures.
 pub const FINAL_WINDOW: usize = 20;
@@ -251,6 +257,45 @@ pub fn final_figures(per_run: &[SeriesFigures], run_ratios: &[Option<f64>], opti
         failure_success_ratio_runs_without_success: rr.runs_without_success,
         optimal_band_s,
     }
+}
+
+/// The action ends of the last `w` trials of run `r` (`usize::MAX`: every trial) as mean
+/// counts per trial by cause, plus `trials` (how many trials had a record) and
+/// `left_interval_share` (null with no offered sample); `None` when no trial of the window
+/// has a record (a run written before they were counted).
+pub fn action_end_means(r: &RunResult, w: usize) -> Option<Map<String, Value>> {
+    let tail = &r.trials[r.trials.len().saturating_sub(w)..];
+    let window: Vec<&ActionEnds> =
+        tail.iter().filter_map(|t| r.action_ends.iter().find(|e| e.trial == t.trial)).collect();
+    if window.is_empty() {
+        return None;
+    }
+    let mut sum = ActionEnds::default();
+    window.iter().for_each(|e| sum.add(e));
+    let n = window.len() as f64;
+    let mut m = Map::new();
+    m.insert("trials".into(), window.len().into());
+    for (k, v) in sum.named() {
+        m.insert(k.into(), (f64::from(v) / n).into());
+    }
+    let share =
+        (sum.samples_offered > 0).then(|| f64::from(sum.samples_left_interval) / f64::from(sum.samples_offered));
+    m.insert("left_interval_share".into(), share.into());
+    Some(m)
+}
+
+/// The runs' [`action_end_means`] averaged key by key over the runs where each is defined
+/// (`trials` is summed); `None` when no run has any.
+pub fn mean_action_ends(per_run: &[Option<Map<String, Value>>]) -> Option<Map<String, Value>> {
+    let runs: Vec<&Map<String, Value>> = per_run.iter().flatten().collect();
+    let first = runs.first()?;
+    let mut out = Map::new();
+    for k in first.keys() {
+        let vals = runs.iter().map(|m| m.get(k).and_then(Value::as_f64));
+        let v = if k == "trials" { Value::from(vals.flatten().sum::<f64>() as u64) } else { mean_defined(vals).into() };
+        out.insert(k.clone(), v);
+    }
+    Some(out)
 }
 
 /// A curve averaged over runs: the trial numbers and the band (mean, sd) at each.
