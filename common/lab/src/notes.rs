@@ -307,6 +307,14 @@ mod tests {
     use crate::findings::Verdict;
     use serde_json::json;
 
+    /// The action-length note (issue #25) writes every measured figure as a placeholder.
+    #[test]
+    fn the_action_length_note_types_no_figure_by_hand() {
+        let note = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/reproduction-notes/action-length.md"));
+        let typed = hand_typed(note);
+        assert!(typed.is_empty(), "figures typed by hand: {typed:#?}");
+    }
+
     #[test]
     fn measured_figures_are_found_and_parameter_values_are_not() {
         let typed = hand_typed(
