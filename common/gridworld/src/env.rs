@@ -17,7 +17,8 @@
 //!   combinations). Within a half the value is uniform: low e in [0, 0.5],
 //!   high e in (0.5, 1], low m in [0, 0.5), high m in [0.5, 1) (e's bit is
 //!   `e > 0.5`, m's bit is `m >= 0.5`).
-//! - Woods1e draws e uniformly in [0, 1).
+//! - Woods1e draws e uniformly in [0, 1) by default; with [`EnergyDraw::Alternate`] the
+//!   trials alternate between e in [0, 0.5] (even trials) and (0.5, 1] (odd trials).
 //! - RNG use per reset: the start cell first, then (woods1em) the block
 //!   shuffle when a block begins, then e, then m. Steps use no randomness.
 
@@ -28,7 +29,7 @@ use thiserror::Error;
 
 use crate::encoding::Perception;
 use crate::map::Pos;
-use crate::problem::{ChargeOrder, Goal, Problem};
+use crate::problem::{ChargeOrder, EnergyDraw, Goal, Problem};
 use crate::world::World;
 
 /// Number of actions: 0..7 = N, NE, E, SE, S, SW, W, NW.
@@ -206,7 +207,12 @@ impl Environment {
             e = if high_e { 1.0 - 0.5 * ue } else { 0.5 * ue };
             m = if high_m { 0.5 + 0.5 * um } else { 0.5 * um };
         } else if kind.has_energy() {
-            e = rng.random();
+            let u: f64 = rng.random();
+            e = match self.problem.energy_draw() {
+                EnergyDraw::Uniform => u,
+                EnergyDraw::Alternate if self.trials.is_multiple_of(2) => 0.5 * u,
+                EnergyDraw::Alternate => 1.0 - 0.5 * u,
+            };
         }
         self.begin(cell, e, m)
     }

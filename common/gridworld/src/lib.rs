@@ -61,7 +61,7 @@ pub use encoding::{CellWidth, Perception};
 pub use env::{EnvError, Environment, GridTrial, StepOutcome, TrialSetup, ACTIONS};
 pub use map::{Map, MapError, ParseError, ParseErrorKind, Pos, Tile, Topology};
 pub use optimum::{optimum, performance, GoalOptimum, Optimum, RewardBound, StartOptimum};
-pub use problem::{ChargeOrder, Goal, Problem, ProblemError, ProblemKind, ProblemParams, UnknownProblem};
+pub use problem::{ChargeOrder, EnergyDraw, Goal, Problem, ProblemError, ProblemKind, ProblemParams, UnknownProblem};
 
 /// (row, column) offsets of the 8 actions, clockwise from North.
 pub const DIRECTIONS: [(isize, isize); 8] = [(-1, 0), (-1, 1), (0, 1), (1, 1), (1, 0), (1, -1), (0, -1), (-1, -1)];

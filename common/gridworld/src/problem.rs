@@ -98,6 +98,28 @@ pub enum ChargeOrder {
     BeforeReward,
 }
 
+/// How the woods1e problems (energy, no maintenance need) draw a trial's starting energy.
+///
+/// Section 2.7.1 (thesis.txt line 503): "At the start of the trial, the animat's energy level
+/// is set randomly in the range \[0,1\], so that alternate trials start with energy levels of
+/// less than, or more than, 0.5." Section 2.9.2 (line 629), for type 3: "As before this
+/// internal energy level is set randomly at the start of each trial, such that approximately
+/// half the trials will start with e < 0.5." The second passage ("approximately half") reads
+/// as independent uniform draws, the spec's reading and the default; the first can also be
+/// read as strict alternation of the two halves, kept as [`EnergyDraw::Alternate`]. Either
+/// way e is uniform over \[0, 1\] in the long run, so the optimum is the same. Woods1em and
+/// Maze5em keep their own shuffled blocks of four (see [`crate::env`]) whatever this says.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum EnergyDraw {
+    /// e uniform in \[0, 1), drawn independently each trial (the spec's reading).
+    #[default]
+    Uniform,
+    /// The halves alternate: trials 0, 2, 4, ... (counted from the first reset) draw e
+    /// uniformly in \[0, 0.5\], trials 1, 3, 5, ... in (0.5, 1\] (one draw per trial either way).
+    Alternate,
+}
+
 /// Which problem of the spec.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -321,6 +343,9 @@ pub struct ProblemParams {
     pub move_cost: f64,
     /// When the cost is charged.
     pub charge_order: ChargeOrder,
+    /// How woods1e draws the starting energy (absent in files written before it existed).
+    #[serde(default)]
+    pub energy_draw: EnergyDraw,
 }
 
 /// A problem with its parameters and map, validated.
@@ -337,6 +362,7 @@ pub struct Problem {
     step_limit: u32,
     move_cost: f64,
     charge: ChargeOrder,
+    energy_draw: EnergyDraw,
 }
 
 impl Problem {
@@ -371,6 +397,7 @@ impl Problem {
             step_limit: kind.default_step_limit(),
             move_cost: kind.default_move_cost(),
             charge: ChargeOrder::AfterReward,
+            energy_draw: EnergyDraw::Uniform,
         })
     }
 
@@ -414,6 +441,17 @@ impl Problem {
         self
     }
 
+    /// Sets how woods1e draws the starting energy ([`EnergyDraw`]).
+    pub fn with_energy_draw(mut self, draw: EnergyDraw) -> Problem {
+        self.energy_draw = draw;
+        self
+    }
+
+    /// How woods1e draws the starting energy.
+    pub fn energy_draw(&self) -> EnergyDraw {
+        self.energy_draw
+    }
+
     /// Which problem.
     pub fn kind(&self) -> ProblemKind {
         self.kind
@@ -453,6 +491,7 @@ impl Problem {
             step_limit: self.step_limit,
             move_cost: self.move_cost(),
             charge_order: self.charge,
+            energy_draw: self.energy_draw,
         }
     }
 

@@ -1,7 +1,8 @@
 //! Environment behaviour: perception, movement, rewards, energy, limits, determinism.
 
 use gridworld::{
-    CellWidth, ChargeOrder, EnvError, Environment, Goal, Map, Perception, Pos, Problem, ProblemKind, Tile, TrialSetup,
+    CellWidth, ChargeOrder, EnergyDraw, EnvError, Environment, Goal, Map, Perception, Pos, Problem, ProblemKind, Tile,
+    TrialSetup,
 };
 use rand::{Rng, SeedableRng};
 use rand_pcg::Pcg64Mcg;
@@ -199,6 +200,38 @@ fn charge_after_versus_before_at_threshold() {
     at(&mut before, 0, 2, 0.505, 0.0);
     assert_eq!(after.step(SW).unwrap().reward, 1.0);
     assert_eq!(before.step(SW).unwrap().reward, 1000.0);
+}
+
+#[test]
+fn energy_draw_alternate_halves_and_uniform_default_unchanged() {
+    // Alternate (thesis line 503): even trials e in [0, 0.5], odd trials in (0.5, 1].
+    let p = Problem::new(ProblemKind::Woods1eType1).with_energy_draw(EnergyDraw::Alternate);
+    assert_eq!(p.params().energy_draw, EnergyDraw::Alternate);
+    let mut alt = Environment::new(p);
+    let mut rng = Pcg64Mcg::seed_from_u64(3);
+    for t in 0..200 {
+        let bit = alt.reset(&mut rng).bit(alt.problem().perception_len() - 1).unwrap();
+        let e = alt.record().energy_start.unwrap();
+        if t % 2 == 0 {
+            assert!((0.0..=0.5).contains(&e) && !bit, "trial {t}: e = {e}");
+        } else {
+            assert!(e > 0.5 && e <= 1.0 && bit, "trial {t}: e = {e}");
+        }
+    }
+    // The default is the uniform draw, one random number per reset either way: the same
+    // seed gives the same start cells under both draws.
+    let uni = Problem::new(ProblemKind::Woods1eType1);
+    assert_eq!(uni.energy_draw(), EnergyDraw::Uniform);
+    let (mut a, mut b) = (Environment::new(uni.clone()), Environment::new(uni.with_energy_draw(EnergyDraw::Alternate)));
+    let (mut ra, mut rb) = (Pcg64Mcg::seed_from_u64(9), Pcg64Mcg::seed_from_u64(9));
+    let mut low = 0;
+    for _ in 0..400 {
+        a.reset(&mut ra);
+        b.reset(&mut rb);
+        assert_eq!(a.record().start, b.record().start);
+        low += usize::from(a.record().energy_start.unwrap() <= 0.5);
+    }
+    assert!((150..250).contains(&low), "uniform draw: {low} of 400 low");
 }
 
 #[test]

@@ -19,6 +19,7 @@
 //! | `cell_bits` | bits per neighbour cell (2 only where the map allows it) | 2, 3 |
 //! | `move_cost` | energy per move of the problems with energy | [0, 1] |
 //! | `charge_order` | `after` (the spec's: reward assessed first) or `before` | after, before |
+//! | `energy_draw` | woods1e's starting energy: `uniform` (the spec's, independent draws) or `alternate` (the halves below and above 0.5 alternate, thesis.txt line 503; [`gridworld::EnergyDraw`]) | uniform, alternate |
 //! | `trial_csv` | write the per-trial CSV (output only, not a parameter of the run) | true, false |
 //!
 //! XCS trials stop at 50 steps by default (the `TELETRANSPORTATION` constant of the XCS code
@@ -37,7 +38,7 @@
 //! The problem keeps its rules (goals, energy, key); the map must hold the tiles those rules
 //! need and no others, and a malformed file is reported with its line and column.
 
-use gridworld::{CellWidth, ChargeOrder, Map, Problem, ProblemKind};
+use gridworld::{CellWidth, ChargeOrder, EnergyDraw, Map, Problem, ProblemKind};
 use lcs::{ConfigError, XcsConfig, ZcsConfig};
 use serde_json::{json, Value};
 
@@ -86,6 +87,7 @@ pub const EXPERIMENT_KEYS: &[&str] = &[
     "cell_bits",
     "move_cost",
     "charge_order",
+    "energy_draw",
     "trial_csv",
 ];
 
@@ -121,6 +123,8 @@ pub struct Settings {
     pub move_cost: Option<f64>,
     /// When the move cost is charged.
     pub charge_order: ChargeOrder,
+    /// How woods1e draws the starting energy.
+    pub energy_draw: EnergyDraw,
     /// Whether to write the per-trial CSV.
     pub trial_csv: bool,
     /// The lcs parameters the preset table set (key, value), in order: applied again after a
@@ -157,6 +161,7 @@ impl Settings {
             cell_bits: None,
             move_cost: None,
             charge_order: ChargeOrder::AfterReward,
+            energy_draw: EnergyDraw::Uniform,
             trial_csv: true,
             preset_lcs: Vec::new(),
         }
@@ -249,6 +254,13 @@ impl Settings {
                     _ => return Err(bad("one of: after, before")),
                 }
             }
+            "energy_draw" => {
+                self.energy_draw = match v.to_ascii_lowercase().as_str() {
+                    "uniform" => EnergyDraw::Uniform,
+                    "alternate" => EnergyDraw::Alternate,
+                    _ => return Err(bad("one of: uniform, alternate")),
+                }
+            }
             "trial_csv" => {
                 self.trial_csv = match v.to_ascii_lowercase().as_str() {
                     "true" | "on" | "yes" | "1" => true,
@@ -299,7 +311,8 @@ impl Settings {
                 })
             })?,
         }
-        .with_charge_order(self.charge_order);
+        .with_charge_order(self.charge_order)
+        .with_energy_draw(self.energy_draw);
         p = match (self.cell_bits, self.system) {
             (Some(2), _) => p.with_cell_width(CellWidth::Two).map_err(perr("cell_bits", "2".into()))?,
             (Some(_), _) | (None, GridSystem::Xcs) => p,
@@ -427,6 +440,10 @@ mod tests {
         s.set("t", "explore", "roulette").unwrap();
         s.set("t", "charge_order", "before").unwrap();
         assert_eq!((s.xcs.n, s.xcs.explore, s.charge_order), (3200, lcs::Explore::Roulette, ChargeOrder::BeforeReward));
+        assert_eq!(s.energy_draw, EnergyDraw::Uniform);
+        s.set("t", "energy_draw", "alternate").unwrap();
+        assert_eq!(s.problem().unwrap().energy_draw(), EnergyDraw::Alternate);
+        assert!(s.set("t", "energy_draw", "halves").is_err());
         match s.set("xcs-x", "rho", "0.1") {
             // rho is a ZCS parameter, not an XCS one.
             Err(LabError::Key(crate::KeyError::UnknownKey { key, valid, experiment })) => {
