@@ -184,6 +184,48 @@ fn a_run_folder_holds_the_summary_keys_and_every_file() {
 }
 
 #[test]
+fn goal_choice_figures_count_correct_goals_and_the_charge_first_mismatches() {
+    let cat = lab::grid::catalogue();
+    let final_of = |name: &str, items: &[&str]| {
+        let dir = tmp(&format!("choice-{name}-{}", items.join("-")));
+        let rep = find(&cat, name).unwrap().run(&opts(&dir, items, 2)).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        rep.summary["final"].clone()
+    };
+    // Without energy the figures are null.
+    let f = final_of("xcs-woods1", &["trials=40", "window=20"]);
+    assert!(f["correct_goal_rate"].is_null() && f["bit_mismatch_rate"].is_null() && f["reward_correct_mean"].is_null());
+    // Woods1e-type2 with a wide cost (a quarter of the energy per move): charging after the
+    // reward never mismatches; charging before does, in about a quarter of the trials. The
+    // payoff is stepwise, so a correct goal is a trial paid 1000 and the rate is the share of them.
+    let base = ["trials=200", "window=50", "move_cost=0.25"];
+    for order in ["after", "before"] {
+        let items: Vec<&str> = base
+            .iter()
+            .copied()
+            .chain([if order == "after" { "charge_order=after" } else { "charge_order=before" }])
+            .collect();
+        let f = final_of("zcs-woods1e-t2", &items);
+        let mismatch = f["bit_mismatch_rate"].as_f64().unwrap();
+        if order == "after" {
+            assert_eq!(mismatch, 0.0);
+        } else {
+            assert!(mismatch > 0.05 && mismatch < 0.5, "before: {mismatch}");
+        }
+        let rate = f["correct_goal_rate"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&rate));
+        if rate > 0.0 {
+            assert_eq!(f["reward_correct_mean"].as_f64(), Some(1000.0));
+        }
+        // The same share from the final reward: a correct goal pays 1000, a wrong one 1, a
+        // cut-off trial nothing, so reward = 1000 x rate + (1 - rate - cut).
+        let reward = f["reward_mean"].as_f64().unwrap();
+        let cut = f["cut_off_rate"].as_f64().unwrap();
+        assert!((reward - (1000.0 * rate + 1.0 - rate - cut)).abs() < 1e-6, "{order}: {reward} against {rate}");
+    }
+}
+
+#[test]
 fn a_multi_treatment_run_writes_cells_and_ttests() {
     let cat = lab::grid::catalogue();
     let dir = tmp("multi");

@@ -19,7 +19,12 @@
 //! reported trials (XCS: exploit trials; ZCS: the deterministic phase). `final.steps_mean`
 //! and `final.reward_mean` are their means over runs, `_sd` the sample sd over runs, and
 //! `final.performance` is the spec's combined score of those two means against the
-//! optimum (`performance_sd` is the sd of the per-run scores). Specificity: the mean
+//! optimum (`performance_sd` is the sd of the per-run scores). On problems with energy,
+//! `final.correct_goal_rate` is the share of the final window's trials that entered the goal
+//! paying the high reward for the energy (and need) the payoff was assessed with,
+//! `final.bit_mismatch_rate` the share whose energy bit seen before the last move differs
+//! from that energy's bit (nonzero only with `charge_order = before`), and
+//! `final.reward_correct_mean` the correct trials' mean reward (null elsewhere). Specificity: the mean
 //! specificity of the classifiers matching each state at the end of the run (states
 //! matched by nothing are left out), averaged over states (`overall`) and per state over
 //! runs. `time_course`: trials to the optimum and the last cover event, per run and over
@@ -220,6 +225,39 @@ fn final_figures(run: &RunOutput, w: usize) -> (f64, f64) {
     (mean(&steps), mean(&reward))
 }
 
+/// The goal choice in a run's final window, for problems with energy (`None` otherwise): the
+/// fraction of the `w` last reported trials that entered the goal whose target payoff is the
+/// high one for the energy (and need) the payoff was assessed with, the fraction whose energy
+/// bit before the last move differs from that energy's bit, and the correct trials' summed
+/// reward and count. The energies are recomputed from the trial's start energy and steps as
+/// the environment keeps them (`max(0, e0 - c x charges)`).
+fn goal_choice(run: &RunOutput, w: usize, problem: &gridworld::Problem) -> Option<(f64, f64, f64, usize)> {
+    if !problem.kind().has_energy() {
+        return None;
+    }
+    let rep: Vec<&TrialRow> = run.reported().collect();
+    let tail = &rep[rep.len().saturating_sub(w)..];
+    let (mut correct, mut mismatch, mut sum) = (0usize, 0usize, 0.0);
+    for t in tail {
+        let goal = match t.goal {
+            1 => gridworld::Goal::Food,
+            2 => gridworld::Goal::Energy,
+            3 => gridworld::Goal::Maintenance,
+            _ => continue,
+        };
+        let assessed = problem.energy_at_step(t.energy, t.steps);
+        let seen = (t.energy - problem.move_cost() * f64::from(t.steps.saturating_sub(1))).max(0.0);
+        let need = if t.need.is_finite() { t.need } else { 0.0 };
+        mismatch += usize::from((seen > 0.5) != (assessed > 0.5));
+        if problem.target_payoff(goal, false, assessed, need) >= gridworld::problem::REWARD_HIGH {
+            correct += 1;
+            sum += t.reward;
+        }
+    }
+    let n = tail.len().max(1) as f64;
+    Some((correct as f64 / n, mismatch as f64 / n, sum, correct))
+}
+
 fn run_specificity(run: &RunOutput) -> f64 {
     let v: Vec<f64> = run.specificity.iter().flatten().copied().collect();
     if v.is_empty() {
@@ -282,6 +320,15 @@ fn summary(
             tail.iter().filter(|t| t.cut_off).count() as f64 / tail.len().max(1) as f64
         })
         .collect();
+    let choice: Vec<(f64, f64, f64, usize)> = runs.iter().filter_map(|r| goal_choice(r, w, problem)).collect();
+    let (correct_goal_rate, bit_mismatch_rate, reward_correct_mean) = if choice.is_empty() {
+        (None, None, None)
+    } else {
+        let rate = |f: fn(&(f64, f64, f64, usize)) -> f64| mean(&choice.iter().map(f).collect::<Vec<_>>());
+        let n: usize = choice.iter().map(|c| c.3).sum();
+        let sum: f64 = choice.iter().map(|c| c.2).sum();
+        (Some(rate(|c| c.0)), Some(rate(|c| c.1)), (n > 0).then(|| sum / n as f64))
+    };
     let per_state: Vec<StateSpecificity> = states
         .iter()
         .enumerate()
@@ -325,6 +372,9 @@ fn summary(
             performance: opt.performance(mean(&reward), mean(&steps)),
             performance_sd: sd(&perf),
             cut_off_rate: mean(&cut),
+            correct_goal_rate,
+            bit_mismatch_rate,
+            reward_correct_mean,
         },
         per_run,
         specificity: Specificity {

@@ -93,6 +93,20 @@ pub struct FinalFigures {
     pub performance_sd: f64,
     /// Fraction of the final window's trials cut off at the step limit.
     pub cut_off_rate: f64,
+    /// Problems with energy (null otherwise): mean over runs of the fraction of the final
+    /// window's trials that entered the goal paying the high reward for the energy (and
+    /// need) the payoff was assessed with ([`gridworld::Problem::target_payoff`]: for
+    /// woods1e-type3 the goal correct for that energy, E at e <= 0.5, F above).
+    pub correct_goal_rate: Option<f64>,
+    /// Problems with energy (null otherwise): mean over runs of the fraction of the final
+    /// window's trials whose energy bit as perceived before the last move differs from the
+    /// bit of the energy the payoff was assessed with. Only charging the move cost before
+    /// the reward (`charge_order = before`) makes it nonzero: those are the non-Markov
+    /// trials of section 2.9.1 (thesis.txt line 643).
+    pub bit_mismatch_rate: Option<f64>,
+    /// Problems with energy (null otherwise): the mean reward of the correct-goal trials of
+    /// the final windows, pooled over runs (null when there is none).
+    pub reward_correct_mean: Option<f64>,
 }
 
 /// One run's final figures.
@@ -228,6 +242,9 @@ mod tests {
                 performance: 0.9,
                 performance_sd: 0.0,
                 cut_off_rate: 0.0,
+                correct_goal_rate: None,
+                bit_mismatch_rate: None,
+                reward_correct_mean: None,
             },
             per_run: vec![],
             specificity: Specificity { overall: None, overall_sd: None, population: 0.5, per_state: vec![] },
