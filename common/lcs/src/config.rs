@@ -70,6 +70,25 @@ pub enum Explore {
     Deterministic,
 }
 
+/// ZCS: how a deterministic (greedy) decision picks the action from \[M\].
+///
+/// The study (section 2.4, thesis.txt line 423) runs ZCS at the end of training in Bull and
+/// Hurst's "deterministic mode", in which "actions are chosen based deterministically on their
+/// strengths rather than by the use of the roulette wheel"; the roulette it replaces is "roulette
+/// selection on the strengths of the classifiers in \[M\] ... such that classifiers of higher
+/// strength are more likely to be selected" (section 2.2, line 381). Made greedy, that wheel can
+/// be read two ways: the action with the largest summed strength (lcs.md's reading, the
+/// default), or the action of the single strongest classifier of \[M\].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Greedy {
+    /// The action whose advocates' strengths sum highest (lcs.md), ties at random.
+    #[default]
+    Sum,
+    /// The action of the strongest classifier in \[M\], ties at random.
+    Strongest,
+}
+
 /// GA parent selection.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -256,6 +275,7 @@ macro_rules! enum_param {
     };
 }
 enum_param!(Explore, "random" => Explore::Random, "roulette" => Explore::Roulette, "deterministic" => Explore::Deterministic);
+enum_param!(Greedy, "sum" => Greedy::Sum, "strongest" => Greedy::Strongest);
 enum_param!(Selection, "roulette" => Selection::Roulette, "tournament" => Selection::Tournament);
 enum_param!(DropChoice, "strongest" => DropChoice::Strongest, "roulette" => DropChoice::Roulette);
 enum_param!(CutOff, "terminal" => CutOff::Terminal, "drop" => CutOff::Drop);
@@ -440,6 +460,8 @@ params! {
     mutation_step: f64, Range::Unit;
     /// Explore policy of explore trials (X-TCS never explores at random).
     explore: Explore, Range::Any;
+    /// ZCS: the deterministic phase's action: `sum` (largest summed strength, lcs.md) or `strongest` (the strongest classifier's; thesis.txt lines 381 and 423).
+    greedy: Greedy, Range::Any;
     /// sigma: reward discount rate per unit of trial time, exp(-sigma t').
     sigma: f64, Range::NonNeg;
     /// eta: pass-back discount rate per unit of action time, exp(-eta t_i).
@@ -504,7 +526,7 @@ config_struct! {
     /// ZCS parameters (defaults: Wilson 1994).
     ZcsConfig {
         n = 400, p_hash = 0.33, s0 = 20.0, beta = 0.2, gamma = 0.71, tau = 0.1, chi = 0.5, mu = 0.002, rho = 0.25,
-        phi = 0.5, c_max = 0.2, mutation_step = 0.005, explore = Explore::Roulette,
+        phi = 0.5, c_max = 0.2, mutation_step = 0.005, explore = Explore::Roulette, greedy = Greedy::Sum,
     }
     param_sets = &[],
 }

@@ -4,7 +4,7 @@ use rand::{Rng as _, SeedableRng};
 
 use crate::api::{Decision, EndReason, Event, Learner, Mode, StepLearner, TemporalLearner};
 use crate::condition::{BitInput, Condition, Interval, OperatorParams, Rng, Ternary};
-use crate::config::{Explore, TcsConfig, XcsConfig, XtcsConfig, ZcsConfig};
+use crate::config::{Explore, Greedy, TcsConfig, XcsConfig, XtcsConfig, ZcsConfig};
 use crate::sets::Set;
 use crate::system::Core as _;
 use crate::xcs_core::{XClassifier, XcsCore, XcsParams};
@@ -381,6 +381,40 @@ fn zcs_deterministic_mode_no_ga_but_reinforcement() {
     z.decide(&BitInput::parse("0101").unwrap(), Mode::Explore).unwrap();
     z.reward(0.0, true).unwrap();
     assert_eq!(z.last_step().ga_runs, 1);
+}
+
+#[test]
+fn zcs_greedy_strongest_takes_the_strongest_classifiers_action_not_the_largest_sum() {
+    // "1011": sums a0 = 10 + 5 = 15 against a1 = 12, but the strongest classifier (12) is a1's.
+    let t = |s: &str| Ternary::parse(s).unwrap();
+    let pop = || vec![zcl(t("####"), 0, 10.0), zcl(t("1###"), 1, 12.0), zcl(t("0###"), 1, 8.0), zcl(t("##11"), 0, 5.0)];
+    let x = BitInput::parse("1011").unwrap();
+    for (greedy, want) in [(Greedy::Sum, 0), (Greedy::Strongest, 1)] {
+        let cfg = ZcsConfig { n: 10, rho: 0.0, phi: 0.0, greedy, ..Default::default() };
+        let mut z: Zcs<Ternary> = Zcs::new(cfg, 2, 4, 9).unwrap();
+        z.set_population(pop());
+        z.start_trial();
+        assert_eq!(z.decide(&x, Mode::Deterministic).unwrap(), want, "{greedy:?}");
+        z.reward(0.0, true).unwrap();
+    }
+    // The default is the sum (lcs.md), and on-line (roulette) decisions ignore the option.
+    assert_eq!(ZcsConfig::default().greedy, Greedy::Sum);
+    let mut c = ZcsConfig::default();
+    c.set("greedy", "strongest").unwrap();
+    assert_eq!(c.greedy, Greedy::Strongest);
+    assert!(c.set("greedy", "mean").is_err());
+    let cfg =
+        ZcsConfig { n: 10, rho: 0.0, phi: 0.0, tau: 0.0, beta: 1e-9, greedy: Greedy::Strongest, ..Default::default() };
+    let mut z: Zcs<Ternary> = Zcs::new(cfg, 2, 4, 3).unwrap();
+    z.set_population(pop());
+    let mut zeros = 0;
+    for _ in 0..2000 {
+        z.start_trial();
+        zeros += usize::from(z.decide(&x, Mode::Explore).unwrap() == 0);
+        z.reward(0.0, true).unwrap();
+    }
+    // Roulette on the sums: a0 with probability 15/27.
+    assert!((1000..1230).contains(&zeros), "{zeros}");
 }
 
 // ---- TCS ----

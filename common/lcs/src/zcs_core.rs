@@ -10,8 +10,8 @@ use serde::{Deserialize, Serialize};
 use crate::api::{Mode, PopStats, StepRecord};
 use crate::checks::check_args;
 use crate::condition::{Condition, CrossoverKind, OperatorParams, Rng};
-use crate::config::{ConfigError, DropChoice, Explore, TcsConfig, ZcsConfig};
-use crate::select::{choose, policy, roulette};
+use crate::config::{ConfigError, DropChoice, Explore, Greedy, TcsConfig, ZcsConfig};
+use crate::select::{argmax_ties, choose, policy, roulette};
 use crate::sets::{remove_at, Set, Sets};
 use crate::system::{core_parts, Core};
 
@@ -39,6 +39,10 @@ pub struct ZcsParams {
     pub rho: f64,
     pub phi: f64,
     pub explore: Explore,
+    /// How a deterministic decision picks its action ([`Greedy`]; TCS: always the sum).
+    /// States saved before the option existed load with the sum.
+    #[serde(default)]
+    pub greedy: Greedy,
     pub sigma: f64,
     pub eta: f64,
     pub drop_choice: DropChoice,
@@ -58,6 +62,7 @@ impl ZcsParams {
             rho: c.rho,
             phi: c.phi,
             explore: c.explore,
+            greedy: c.greedy,
             sigma: 0.0,
             eta: 0.0,
             drop_choice: DropChoice::Strongest,
@@ -76,6 +81,7 @@ impl ZcsParams {
             rho: c.rho,
             phi: c.phi,
             explore: c.explore,
+            greedy: Greedy::Sum,
             sigma: c.sigma,
             eta: c.eta,
             drop_choice: c.drop_choice,
@@ -186,9 +192,18 @@ impl<C: Condition> ZcsCore<C> {
         }
     }
 
-    /// Chooses an action among those in \[M\] by the policy of `mode` and forms \[A\].
+    /// Chooses an action among those in \[M\] by the policy of `mode` and forms \[A\]. A
+    /// deterministic decision takes the largest summed strength, or with
+    /// [`Greedy::Strongest`] the action of the strongest member of \[M\].
     pub fn choose_action(&mut self, mode: Mode) -> usize {
-        let a = choose(&mut self.rng, policy(mode, self.p.explore), &self.sums, &self.present);
+        let pol = policy(mode, self.p.explore);
+        let a = if pol == Explore::Deterministic && self.p.greedy == Greedy::Strongest && !self.sets.m.is_empty() {
+            let s: Vec<f64> = self.sets.m.iter().map(|&i| self.pop[i as usize].s).collect();
+            let k = argmax_ties(&mut self.rng, &s, &vec![true; s.len()]);
+            self.pop[self.sets.m[k] as usize].action as usize
+        } else {
+            choose(&mut self.rng, pol, &self.sums, &self.present)
+        };
         let pop = &self.pop;
         self.sets.form_action_set(|i| pop[i as usize].action as usize == a);
         a
