@@ -100,9 +100,9 @@ pub enum ChargeOrder {
 
 /// How the woods1e problems (energy, no maintenance need) draw a trial's starting energy.
 ///
-/// Section 2.7.1 (thesis.txt line 503): "At the start of the trial, the animat's energy level
+/// Section 2.7.1 (thesis.txt line 504): "At the start of the trial, the animat's energy level
 /// is set randomly in the range \[0,1\], so that alternate trials start with energy levels of
-/// less than, or more than, 0.5." Section 2.9.2 (line 629), for type 3: "As before this
+/// less than, or more than, 0.5." Section 2.9.2 (line 665), for type 3: "As before this
 /// internal energy level is set randomly at the start of each trial, such that approximately
 /// half the trials will start with e < 0.5." The second passage ("approximately half") reads
 /// as independent uniform draws, the spec's reading and the default; the first can also be

@@ -204,7 +204,7 @@ fn charge_after_versus_before_at_threshold() {
 
 #[test]
 fn energy_draw_alternate_halves_and_uniform_default_unchanged() {
-    // Alternate (thesis line 503): even trials e in [0, 0.5], odd trials in (0.5, 1].
+    // Alternate (thesis line 504): even trials e in [0, 0.5], odd trials in (0.5, 1].
     let p = Problem::new(ProblemKind::Woods1eType1).with_energy_draw(EnergyDraw::Alternate);
     assert_eq!(p.params().energy_draw, EnergyDraw::Alternate);
     let mut alt = Environment::new(p);

@@ -76,7 +76,7 @@ pub enum Explore {
 /// Hurst's "deterministic mode", in which "actions are chosen based deterministically on their
 /// strengths rather than by the use of the roulette wheel"; the roulette it replaces is "roulette
 /// selection on the strengths of the classifiers in \[M\] ... such that classifiers of higher
-/// strength are more likely to be selected" (section 2.2, line 381). Made greedy, that wheel can
+/// strength are more likely to be selected" (section 2.2, line 375). Made greedy, that wheel can
 /// be read two ways: the action with the largest summed strength (lcs.md's reading, the
 /// default), or the action of the single strongest classifier of \[M\].
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -460,7 +460,7 @@ params! {
     mutation_step: f64, Range::Unit;
     /// Explore policy of explore trials (X-TCS never explores at random).
     explore: Explore, Range::Any;
-    /// ZCS: the deterministic phase's action: `sum` (largest summed strength, lcs.md) or `strongest` (the strongest classifier's; thesis.txt lines 381 and 423).
+    /// ZCS: the deterministic phase's action: `sum` (largest summed strength, lcs.md) or `strongest` (the strongest classifier's; thesis.txt lines 375 and 423).
     greedy: Greedy, Range::Any;
     /// sigma: reward discount rate per unit of trial time, exp(-sigma t').
     sigma: f64, Range::NonNeg;

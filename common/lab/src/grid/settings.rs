@@ -19,7 +19,7 @@
 //! | `cell_bits` | bits per neighbour cell (2 only where the map allows it) | 2, 3 |
 //! | `move_cost` | energy per move of the problems with energy | [0, 1] |
 //! | `charge_order` | `after` (the spec's: reward assessed first) or `before` | after, before |
-//! | `energy_draw` | woods1e's starting energy: `uniform` (the spec's, independent draws) or `alternate` (the halves below and above 0.5 alternate, thesis.txt line 503; [`gridworld::EnergyDraw`]) | uniform, alternate |
+//! | `energy_draw` | woods1e's starting energy: `uniform` (the spec's, independent draws) or `alternate` (the halves below and above 0.5 alternate, thesis.txt line 504; [`gridworld::EnergyDraw`]) | uniform, alternate |
 //! | `trial_csv` | write the per-trial CSV (output only, not a parameter of the run) | true, false |
 //!
 //! XCS trials stop at 50 steps by default (the `TELETRANSPORTATION` constant of the XCS code

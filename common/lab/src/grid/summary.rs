@@ -102,7 +102,7 @@ pub struct FinalFigures {
     /// window's trials whose energy bit as perceived before the last move differs from the
     /// bit of the energy the payoff was assessed with. Only charging the move cost before
     /// the reward (`charge_order = before`) makes it nonzero: those are the non-Markov
-    /// trials of section 2.9.1 (thesis.txt line 643).
+    /// trials of section 2.9.1 (thesis.txt line 641).
     pub bit_mismatch_rate: Option<f64>,
     /// Problems with energy (null otherwise): the mean reward of the correct-goal trials of
     /// the final windows, pooled over runs (null when there is none).
