@@ -15,5 +15,6 @@ pub fn report_sections() -> Vec<crate::report::Section> {
     let mut s = Vec::new();
     s.extend(crate::grid::report_sections());
     s.extend(crate::arena_exp::report_sections());
+    s.extend(crate::investigations::report_sections());
     s
 }

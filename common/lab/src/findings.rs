@@ -68,7 +68,8 @@ two halves holds; otherwise *not reproduced*.\n\
 - **A figure** (the study's mean): *reproduced* when lcsbot's mean, rounded to the decimals the study \
 prints, lies within the study's spread: its standard deviation where it gives one, 1.96 standard errors \
 where it gives a standard error, its stated band where it gives a band, else 5% of the figure (25% for a \
-time course, which the study reads off its plots). Where the finding names a reference (the optimum, or \
+time course, which the study reads off its plots; a time course that no run of lcsbot's reaches is not \
+reproduced). Where the finding names a reference (the optimum, or \
 chance), *direction only* when lcsbot lies outside the spread but on the same side of the reference as the \
 study. Otherwise *not reproduced*.\n\
 - **An effect** between two treatments: lcsbot's Welch two-tailed t-test over the per-run figures at 95%. \
@@ -556,6 +557,10 @@ fn optimum(f: &Finding, summary: &Value) -> Result<(String, Verdict), String> {
 
 fn value(f: &Finding, c: &Value) -> Result<(String, Verdict), String> {
     let metric = f.metric.as_deref().unwrap_or_default();
+    if f.kind == Kind::TimeCourse && path(c, metric).is_some_and(Value::is_null) {
+        // Measured, and never: no run reached the mark the time course counts to.
+        return Ok((format!("never: no run reaches the mark (`{metric}` is null)"), Verdict::NotReproduced));
+    }
     let m = number(c, metric)?;
     let default_tol = if f.kind == Kind::TimeCourse { TIME_TOLERANCE } else { VALUE_TOLERANCE };
     let (lo, hi, d) = match (f.range, f.study) {
@@ -860,6 +865,14 @@ mod tests {
         };
         assert_eq!(verdict(&f, &r(1500.0, 1900.0)), Verdict::Reproduced);
         assert_eq!(verdict(&f, &r(1500.0, 2500.0)), Verdict::NotReproduced);
+    }
+
+    #[test]
+    fn a_time_course_never_reached_is_not_reproduced_and_a_missing_one_not_run() {
+        let f = one("kind = \"time-course\"\nmetric = \"time_course.t\"\nstudy = 20.0");
+        assert_eq!(verdict(&f, &results(json!({"time_course": {"t": null}}))), Verdict::NotReproduced);
+        assert_eq!(verdict(&f, &results(json!({"time_course": {}}))), Verdict::NotRun);
+        assert_eq!(verdict(&f, &results(json!({"time_course": {"t": 22.0}}))), Verdict::Reproduced);
     }
 
     #[test]

@@ -22,6 +22,7 @@
 //! - [`grid`]: the grid-world experiments (ZCS and XCS on gridworlds.md), by name.
 //! - [`arena_exp`]: the robot-arena experiments (TCS, X-TCS, Q-learning in the simulated pen), by name.
 //! - [`findings`]: the study's reported results beside lcsbot's, one verdict rule for all.
+//! - [`investigations`]: the report's sections on what does not yet reproduce, and why.
 //! - [`notes`]: the report's hand-written notes, their figures filled from the entries.
 //! - [`report`]: `docs/reproduction.md`: every experiment run and tabulated, by sections (the
 //!   grid's and the arena's sections are in [`grid::report`] and [`arena_exp::report`]).
@@ -33,6 +34,7 @@ pub mod curves;
 pub mod experiment;
 pub mod findings;
 pub mod grid;
+pub mod investigations;
 pub mod notes;
 pub mod plot;
 pub mod report;
