@@ -236,6 +236,13 @@ pub trait Learner {
     fn stats(&self) -> PopStats;
     /// Mean specificity of the classifiers matching `x` (None if none match).
     fn match_specificity(&self, x: &<Self::Cond as Condition>::Input) -> Option<f64>;
+    /// Mean specificity of the macroclassifiers matching `x`, each counted once whatever its
+    /// numerosity (None if none match). Systems without numerosity give
+    /// [`Learner::match_specificity`].
+    fn match_specificity_macro(&self, x: &<Self::Cond as Condition>::Input) -> Option<f64>;
+    /// Numerosity-weighted mean specificity of the classifiers at population indices `set`
+    /// (as [`Learner::match_set`] and [`Learner::action_set`] give them; None if empty).
+    fn set_specificity(&self, set: &[u32]) -> Option<f64>;
     /// Readable population dump, one classifier a line.
     fn dump(&self) -> String;
     /// Learning-time counter.

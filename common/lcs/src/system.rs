@@ -51,6 +51,10 @@ pub trait Core {
     fn stats(&self) -> PopStats;
     /// Mean specificity of the classifiers matching `x`, counting numerosity.
     fn match_specificity(&self, x: &Input<Self>) -> Option<f64>;
+    /// Mean specificity of the macroclassifiers matching `x`, each counted once.
+    fn match_specificity_macro(&self, x: &Input<Self>) -> Option<f64>;
+    /// Mean specificity of the classifiers at indices `set`, counting numerosity.
+    fn set_specificity(&self, set: &[u32]) -> Option<f64>;
     /// One classifier a line.
     fn dump(&self) -> String;
     /// Consistency of a loaded state.
@@ -197,6 +201,12 @@ impl<S: System> Learner for S {
     }
     fn match_specificity(&self, x: &<Self::Cond as Condition>::Input) -> Option<f64> {
         self.core().match_specificity(x)
+    }
+    fn match_specificity_macro(&self, x: &<Self::Cond as Condition>::Input) -> Option<f64> {
+        self.core().match_specificity_macro(x)
+    }
+    fn set_specificity(&self, set: &[u32]) -> Option<f64> {
+        self.core().set_specificity(set)
     }
     fn dump(&self) -> String {
         self.core().dump()

@@ -303,6 +303,20 @@ impl<C: Condition> Core for ZcsCore<C> {
         (n > 0.0).then(|| s / n)
     }
 
+    /// ZCS classifiers have no numerosity: the same as [`Core::match_specificity`].
+    fn match_specificity_macro(&self, x: &C::Input) -> Option<f64> {
+        self.match_specificity(x)
+    }
+
+    fn set_specificity(&self, set: &[u32]) -> Option<f64> {
+        let (mut s, mut n) = (0.0, 0.0);
+        for c in set.iter().filter_map(|&i| self.pop.get(i as usize)) {
+            s += c.cond.specificity();
+            n += 1.0;
+        }
+        (n > 0.0).then(|| s / n)
+    }
+
     fn dump(&self) -> String {
         let mut s = String::new();
         let _ = writeln!(s, "# {} classifiers; condition : action  S", self.pop.len());

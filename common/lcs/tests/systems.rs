@@ -411,3 +411,43 @@ fn temporal_systems_learn_the_1d_robot() {
         assert!(c[n - 2] >= 0.9 && c[n - 1] <= 40.0, "{c:?}");
     }
 }
+
+#[test]
+fn match_specificity_counts_numerosity_or_not_and_set_specificity_reads_a_set() {
+    // 0### (specificity 1/4) with n = 3 and 01## (1/2) with n = 1 both match 0100; 1### does not.
+    let cfg = XcsConfig { n: 100, theta_mna: 1, ..Default::default() };
+    let mut s: Xcs = Xcs::new(cfg, 2, 4, 1).unwrap();
+    let cl = |c: &str, n: u32| lcs::XClassifier {
+        cond: Ternary::parse(c).unwrap(),
+        action: 0,
+        p: 10.0,
+        eps: 0.0,
+        f: 0.1,
+        exp: 0,
+        ts: 0,
+        as_size: 1.0,
+        n,
+    };
+    s.insert_classifier(cl("0###", 3));
+    s.insert_classifier(cl("01##", 1));
+    s.insert_classifier(cl("1###", 5));
+    let x = BitInput::parse("0100").unwrap();
+    let micro = s.match_specificity(&x).unwrap();
+    let macro_ = s.match_specificity_macro(&x).unwrap();
+    assert!((micro - (3.0 * 0.25 + 0.5) / 4.0).abs() < 1e-12, "{micro}");
+    assert!((macro_ - (0.25 + 0.5) / 2.0).abs() < 1e-12, "{macro_}");
+    assert!(s.match_specificity_macro(&BitInput::parse("1000").unwrap()).is_some());
+    // set_specificity over indices: the first and the third, then none.
+    let both = s.set_specificity(&[0, 2]).unwrap();
+    assert!((both - (3.0 * 0.25 + 5.0 * 0.25) / 8.0).abs() < 1e-12, "{both}");
+    assert_eq!(s.set_specificity(&[]), None);
+    // After a decision, [M] and [A] are that step's sets.
+    s.start_trial();
+    s.decide(&x, Mode::Exploit).unwrap();
+    assert!((s.set_specificity(s.match_set()).unwrap() - micro).abs() < 1e-12);
+    // ZCS has no numerosity: both readings agree.
+    let mut z: Zcs = Zcs::new(ZcsConfig::default(), 2, 4, 3).unwrap();
+    z.start_trial();
+    z.decide(&x, Mode::Explore).unwrap();
+    assert_eq!(z.match_specificity(&x), z.match_specificity_macro(&x));
+}

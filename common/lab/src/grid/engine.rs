@@ -68,6 +68,15 @@ pub struct RunOutput {
     /// Mean specificity of the classifiers matching each state of [`states`] at the end
     /// (`None` where nothing matches).
     pub specificity: Vec<Option<f64>>,
+    /// Mean specificity of the macroclassifiers matching each state of [`states`] at the end,
+    /// each counted once whatever its numerosity (`None` where nothing matches).
+    pub specificity_macro: Vec<Option<f64>>,
+    /// Numerosity-weighted mean specificity of \[M\] at every step of the final window's
+    /// reported trials, averaged over those steps (each visit of a state counts once).
+    pub visit_match_specificity: Option<f64>,
+    /// Numerosity-weighted mean specificity of \[A\] at every step of a reported trial of the
+    /// final window, averaged over the trial's steps, then over those trials.
+    pub visit_action_specificity: Option<f64>,
     /// Numerosity-weighted mean specificity of the whole population at the end.
     pub pop_specificity: f64,
     /// Macroclassifiers at the end.
@@ -145,12 +154,14 @@ pub fn run(settings: &Settings, problem: &Problem, seed: u64) -> Result<RunOutpu
             let mut l: Zcs = Zcs::new(settings.zcs.clone(), n_actions, len, learner_seed)?;
             let online = settings.scaled_trials();
             let schedule = |t: usize| if t < online { Mode::Explore } else { Mode::Deterministic };
-            drive(&mut l, problem, settings.total_trials(), schedule, &mut rng, seed, |l| l.population().len())
+            let window = settings.final_window();
+            drive(&mut l, problem, settings.total_trials(), window, schedule, &mut rng, seed, |l| l.population().len())
         }
         GridSystem::Xcs => {
             let mut l: Xcs = Xcs::new(settings.xcs.clone(), n_actions, len, learner_seed)?;
             let schedule = |t: usize| if t.is_multiple_of(2) { Mode::Explore } else { Mode::Exploit };
-            drive(&mut l, problem, settings.total_trials(), schedule, &mut rng, seed, |l| l.population().len())
+            let window = settings.final_window();
+            drive(&mut l, problem, settings.total_trials(), window, schedule, &mut rng, seed, |l| l.population().len())
         }
     }
 }
@@ -164,10 +175,19 @@ fn goal_code(g: Option<gridworld::Goal>) -> u8 {
     }
 }
 
+/// The mean of the values summed in `sum` over `n` of them (`None` when there are none).
+fn mean_of(sum: f64, n: usize) -> Option<f64> {
+    (n > 0).then(|| sum / n as f64)
+}
+
+/// Runs `trials` trials; the specificity of the sets formed is gathered over the reported
+/// trials among the last `window` of them (the final figures' window).
+#[allow(clippy::too_many_arguments)]
 fn drive<L, S, P>(
     learner: &mut L,
     problem: &Problem,
     trials: usize,
+    window: usize,
     schedule: S,
     rng: &mut Pcg64Mcg,
     seed: u64,
@@ -181,13 +201,32 @@ where
     let mut env = Environment::new(problem.clone());
     let mut rows = Vec::with_capacity(trials);
     let mut total_steps = 0u64;
+    // The first trial of the final window: the `window`-th reported trial from the end.
+    let reported: Vec<usize> =
+        (0..trials).filter(|&t| matches!(schedule(t), Mode::Exploit | Mode::Deterministic)).collect();
+    let window_start = reported.len().checked_sub(window).map_or(0, |k| reported[k]);
+    // Over the final window: [M] summed per step; [A] summed per step, then per trial.
+    let (mut m_sum, mut m_n, mut a_sum, mut a_n) = (0.0, 0usize, 0.0, 0usize);
     for t in 0..trials {
         let mode = schedule(t);
+        let gather = t >= window_start && matches!(mode, Mode::Exploit | Mode::Deterministic);
         learner.start_trial();
         let mut p = env.reset(rng);
         let mut covers = 0;
+        let (mut trial_a_sum, mut trial_a_n) = (0.0, 0usize);
         loop {
             let a = learner.decide(&to_input(p), mode)?;
+            if gather {
+                // After the decision, [M] (covers included) and [A] are this step's sets.
+                if let Some(x) = learner.set_specificity(learner.match_set()) {
+                    m_sum += x;
+                    m_n += 1;
+                }
+                if let Some(x) = learner.set_specificity(learner.action_set()) {
+                    trial_a_sum += x;
+                    trial_a_n += 1;
+                }
+            }
             let out = env.step(a)?;
             let o = if out.done && out.cut_off {
                 learner.cut_off(out.reward)?
@@ -202,6 +241,10 @@ where
                 break;
             }
             p = out.perception;
+        }
+        if let Some(x) = mean_of(trial_a_sum, trial_a_n) {
+            a_sum += x;
+            a_n += 1;
         }
         let r = env.record();
         rows.push(TrialRow {
@@ -218,13 +261,18 @@ where
             pop_macro: pop_size(learner) as u32,
         });
     }
-    let specificity = states(problem).iter().map(|s| learner.match_specificity(&to_input(s.perception))).collect();
+    let states = states(problem);
+    let specificity = states.iter().map(|s| learner.match_specificity(&to_input(s.perception))).collect();
+    let specificity_macro = states.iter().map(|s| learner.match_specificity_macro(&to_input(s.perception))).collect();
     let st = learner.stats();
     Ok(RunOutput {
         seed,
         trials: rows,
         steps: total_steps,
         specificity,
+        specificity_macro,
+        visit_match_specificity: mean_of(m_sum, m_n),
+        visit_action_specificity: mean_of(a_sum, a_n),
         pop_specificity: st.mean_specificity,
         pop_macro: st.macro_size,
     })
@@ -271,5 +319,28 @@ mod tests {
         assert_eq!(a.steps, a.trials.iter().map(|t| u64::from(t.steps)).sum::<u64>());
         let c = run(&s, &p, 4).unwrap();
         assert!(format!("{:?}", a.trials) != format!("{:?}", c.trials));
+    }
+
+    #[test]
+    fn every_specificity_reading_is_defined_where_the_classifiers_are() {
+        let mut s = Settings::xcs(ProblemKind::Woods1);
+        s.trials = 40;
+        s.window = 10;
+        let p = s.check().unwrap();
+        let r = run(&s, &p, 1).unwrap();
+        assert_eq!(r.specificity_macro.len(), r.specificity.len());
+        for (micro, mac) in r.specificity.iter().zip(&r.specificity_macro) {
+            assert_eq!(micro.is_some(), mac.is_some(), "both readings see the same matching classifiers");
+        }
+        for x in [r.visit_match_specificity, r.visit_action_specificity] {
+            assert!(x.is_some_and(|x| (0.0..=1.0).contains(&x)), "{x:?}");
+        }
+        // ZCS has no numerosity: per state, both readings are the same figure.
+        let mut z = Settings::zcs(ProblemKind::Woods1);
+        z.trials = 20;
+        let zp = z.check().unwrap();
+        let zr = run(&z, &zp, 1).unwrap();
+        assert_eq!(zr.specificity, zr.specificity_macro);
+        assert!(zr.visit_match_specificity.is_some());
     }
 }

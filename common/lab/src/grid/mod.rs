@@ -22,7 +22,12 @@
 //! optimum (`performance_sd` is the sd of the per-run scores). Specificity: the mean
 //! specificity of the classifiers matching each state at the end of the run (states
 //! matched by nothing are left out), averaged over states (`overall`) and per state over
-//! runs.
+//! runs. Beside it, the other readings the study's text admits (see
+//! [`summary::Specificity`]): `macro_unweighted` (each matching macroclassifier once),
+//! `over_visits` (\[M\] at every step of the final window's reported trials) and
+//! `action_sets` (XCS-C's own figure, \[A\] per step, then per trial), each with its `_sd`
+//! over runs and its per-run key (`specificity_macro`, `specificity_visits`,
+//! `specificity_action_sets`) for the t-tests.
 //!
 //! # Layout
 //! - [`settings`]: one treatment, `--set` keys and ranges.
@@ -218,12 +223,23 @@ fn final_figures(run: &RunOutput, w: usize) -> (f64, f64) {
 }
 
 fn run_specificity(run: &RunOutput) -> f64 {
-    let v: Vec<f64> = run.specificity.iter().flatten().copied().collect();
+    mean_over_states(&run.specificity)
+}
+
+/// The mean over the matched states of per-state figures (NaN if none is matched).
+fn mean_over_states(per_state: &[Option<f64>]) -> f64 {
+    let v: Vec<f64> = per_state.iter().flatten().copied().collect();
     if v.is_empty() {
         f64::NAN
     } else {
         mean(&v)
     }
+}
+
+/// The mean and sd over runs of the defined per-run figures (null where none is).
+fn over_runs(per_run: &[Option<f64>]) -> (Option<f64>, Option<f64>) {
+    let v: Vec<f64> = per_run.iter().flatten().copied().filter(|x| x.is_finite()).collect();
+    (finite(if v.is_empty() { f64::NAN } else { mean(&v) }), finite(sd(&v)))
 }
 
 fn num(x: f64) -> Value {
@@ -250,17 +266,24 @@ fn summary(
     let reward: Vec<f64> = figs.iter().map(|f| f.1).collect();
     let perf: Vec<f64> = figs.iter().map(|&(st, rw)| opt.performance(rw, st)).collect();
     let spec: Vec<f64> = runs.iter().map(run_specificity).collect();
+    let spec_macro: Vec<Option<f64>> = runs.iter().map(|r| finite(mean_over_states(&r.specificity_macro))).collect();
+    let spec_visits: Vec<Option<f64>> = runs.iter().map(|r| r.visit_match_specificity).collect();
+    let spec_action: Vec<Option<f64>> = runs.iter().map(|r| r.visit_action_specificity).collect();
     let per_run: Vec<RunFigures> = runs
         .iter()
         .zip(&figs)
         .zip(&perf)
         .zip(&spec)
-        .map(|(((r, &(st, rw)), &p), &sp)| RunFigures {
+        .enumerate()
+        .map(|(k, (((r, &(st, rw)), &p), &sp))| RunFigures {
             seed: r.seed,
             steps: st,
             reward: rw,
             performance: p,
             specificity: finite(sp),
+            specificity_macro: spec_macro[k],
+            specificity_visits: spec_visits[k],
+            specificity_action_sets: spec_action[k],
             population_specificity: r.pop_specificity,
             macro_size: r.pop_macro,
             env_steps: r.steps,
@@ -322,6 +345,12 @@ fn summary(
         specificity: Specificity {
             overall: finite(if spec_ok.is_empty() { f64::NAN } else { mean(&spec_ok) }),
             overall_sd: finite(sd(&spec_ok)),
+            macro_unweighted: over_runs(&spec_macro).0,
+            macro_unweighted_sd: over_runs(&spec_macro).1,
+            over_visits: over_runs(&spec_visits).0,
+            over_visits_sd: over_runs(&spec_visits).1,
+            action_sets: over_runs(&spec_action).0,
+            action_sets_sd: over_runs(&spec_action).1,
             population: mean(&runs.iter().map(|r| r.pop_specificity).collect::<Vec<_>>()),
             per_state,
         },

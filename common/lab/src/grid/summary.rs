@@ -106,6 +106,12 @@ pub struct RunFigures {
     pub performance: f64,
     /// Mean specificity over matched states (null if none).
     pub specificity: Option<f64>,
+    /// [`Specificity::macro_unweighted`] of this run (null if no state is matched).
+    pub specificity_macro: Option<f64>,
+    /// [`Specificity::over_visits`] of this run (null without a step in the window).
+    pub specificity_visits: Option<f64>,
+    /// [`Specificity::action_sets`] of this run (null without a step in the window).
+    pub specificity_action_sets: Option<f64>,
     /// Mean specificity of the population.
     pub population_specificity: f64,
     /// Macroclassifiers at the end.
@@ -114,13 +120,52 @@ pub struct RunFigures {
     pub env_steps: u64,
 }
 
-/// Specificity at the end of the runs.
+/// Specificity at the end of the runs, in each reading the study's text admits.
+///
+/// The study (thesis.txt 1844): "For each experimental treatment of increasing values of N,
+/// with p# = 0.33 and roulette-wheel exploration, the average specificity is shown for all
+/// classifiers which match in each environmental state. These figures are the end result
+/// after 15000 exploit trials, and are the average of ten runs." Then (1846): "Considered
+/// over all states in the environment, the average percentage specificity (i.e., the average
+/// percentage of non-'#' alleles in the classifiers' conditions) is;" Table 4-8 (1854):
+/// "Percentage specificity in all matching classifiers". It does not say whether a
+/// macroclassifier counts once or by its numerosity, nor whether "over all states" means
+/// each state once or as often as it is visited.
 #[derive(Clone, Debug, Serialize)]
 pub struct Specificity {
-    /// Mean over runs of the mean over matched states (null if none).
+    /// The numerosity-weighted reading, each state once: per state, the mean specificity of
+    /// the micro-classifiers matching it at the end ("all classifiers which match in each
+    /// environmental state", a macroclassifier counting as `n` classifiers, as every
+    /// specificity sum of XCS-C 1.1 does: `getMatchSet` and `getSpecAndSDev` add
+    /// `getSpecificity(cl) * cl->num`); the mean over the matched states
+    /// ("considered over all states in the environment"); the mean over runs ("the average
+    /// of ten runs"). Null if no state is matched.
     pub overall: Option<f64>,
     /// Its sd over runs.
     pub overall_sd: Option<f64>,
+    /// As [`Specificity::overall`], but each macroclassifier matching a state counts once
+    /// whatever its numerosity ("all classifiers which match", the classifiers being the
+    /// population's list entries).
+    pub macro_unweighted: Option<f64>,
+    /// Its sd over runs.
+    pub macro_unweighted_sd: Option<f64>,
+    /// Over visits: the numerosity-weighted specificity of \[M\] at every step of the
+    /// exploit trials of the final window, averaged over those steps, so that a state counts
+    /// as often as the greedy policy enters it ("the classifiers which match in each
+    /// environmental state" read as the match sets the system formed, "the end result after
+    /// 15000 exploit trials" as the last trials); the mean over runs.
+    pub over_visits: Option<f64>,
+    /// Its sd over runs.
+    pub over_visits_sd: Option<f64>,
+    /// The XCS code's own figure: the numerosity-weighted specificity of \[A\] at each step of
+    /// an exploit trial, averaged over the trial's steps, then over the exploit trials of the
+    /// final window (XCS-C's `testOneMultiStepProblem` sums `getSpecAndSDev` of \[A\]-1 and
+    /// the last \[A\] and divides by the steps; read in its 1.2 main loop, the 1.1 one is not
+    /// available). Not what the study's text describes (action sets, not "all classifiers
+    /// which match"); kept beside the readings that are.
+    pub action_sets: Option<f64>,
+    /// Its sd over runs.
+    pub action_sets_sd: Option<f64>,
     /// Mean over runs of the population's mean specificity.
     pub population: f64,
     /// Per state.
@@ -223,7 +268,18 @@ mod tests {
                 cut_off_rate: 0.0,
             },
             per_run: vec![],
-            specificity: Specificity { overall: None, overall_sd: None, population: 0.5, per_state: vec![] },
+            specificity: Specificity {
+                overall: None,
+                overall_sd: None,
+                macro_unweighted: None,
+                macro_unweighted_sd: None,
+                over_visits: None,
+                over_visits_sd: None,
+                action_sets: None,
+                action_sets_sd: None,
+                population: 0.5,
+                per_state: vec![],
+            },
             env_steps: 10,
             wall_s: 1.0,
             env_steps_per_s: 10.0,
