@@ -105,6 +105,21 @@ pub enum Mutation {
     Niche,
 }
 
+/// XCS: the set the GA runs in (selects parents from, and times by its mean time stamp).
+///
+/// The study (thesis.txt 1425): "In the version of XCS used in this chapter, the GA is
+/// restricted in its choice of parents to \[A\] rather than \[M\], as first detailed in
+/// \[Wilson1998\]." Wilson 1995's XCS ran it in \[M\]; that is the option.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum GaSet {
+    /// The action set (the study's, Butz & Wilson 2001's and XCS-C's): \[A\]-1 after its
+    /// update, the last \[A\] at the end of a trial.
+    Action,
+    /// The match set the action set was formed from (Wilson 1995): \[M\]-1, the last \[M\].
+    Match,
+}
+
 /// XCS / X-TCS: where a GA child's prediction and error come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -261,6 +276,7 @@ enum_param!(DropChoice, "strongest" => DropChoice::Strongest, "roulette" => Drop
 enum_param!(CutOff, "terminal" => CutOff::Terminal, "drop" => CutOff::Drop);
 enum_param!(Mutation, "free" => Mutation::Free, "niche" => Mutation::Niche);
 enum_param!(OffspringInit, "parents" => OffspringInit::Parents, "reward" => OffspringInit::Reward);
+enum_param!(GaSet, "action" => GaSet::Action, "match" => GaSet::Match);
 
 /// Lower-cases every key of a TOML table, rejecting case-only duplicates.
 fn lowercase_keys(t: toml::Table) -> Result<toml::Table, ConfigError> {
@@ -498,6 +514,8 @@ params! {
     tournament_size: f64, Range::OpenUnit;
     /// XCS: the last \[A\] of a trial cut off at the step limit: `drop` (no update, no GA) or `terminal`.
     cutoff: CutOff, Range::Any;
+    /// XCS: the set the GA runs in: `action` (\[A\], the study's) or `match` (\[M\], Wilson 1995).
+    ga_set: GaSet, Range::Any;
 }
 
 config_struct! {
@@ -529,7 +547,7 @@ config_struct! {
         offspring_error_factor = 0.25, offspring_init = OffspringInit::Parents, offspring_micro_fitness = false,
         distinct_parents = false, exploit_learns = true, mutation = Mutation::Free, params = String::new(),
         c_max = 0.2, mutation_step = 0.005, gradient = false, selection = Selection::Roulette,
-        tournament_size = 0.4, explore = Explore::Random, cutoff = CutOff::Drop,
+        tournament_size = 0.4, explore = Explore::Random, cutoff = CutOff::Drop, ga_set = GaSet::Action,
     }
     param_sets = &[("thesis-table", THESIS_TABLE), ("xcs-c-1.1", XCS_C_1_1)],
 }
@@ -698,6 +716,7 @@ mod tests {
             (OffspringInit::Parents, false, false)
         );
         assert!(x.ga_subsumption && !x.as_subsumption && !x.gradient);
+        assert_eq!(x.ga_set, GaSet::Action);
         assert_eq!((x.selection, x.tournament_size, x.offspring_fitness_factor), (Selection::Roulette, 0.4, 0.1));
         let t = TcsConfig::default();
         assert_eq!(
@@ -722,6 +741,9 @@ mod tests {
         c.set("Selection", "tournament").unwrap();
         c.set("gradient", "true").unwrap();
         assert_eq!((c.theta_ga, c.selection, c.gradient), (30, Selection::Tournament, true));
+        c.set("GA_SET", "Match").unwrap();
+        assert_eq!(c.ga_set, GaSet::Match);
+        assert!(matches!(c.set("ga_set", "population"), Err(ConfigError::BadValue { field: "ga_set", .. })));
         assert!(matches!(c.set("bogus", "1"), Err(ConfigError::UnknownKey { .. })));
         assert!(matches!(c.set("beta", "x"), Err(ConfigError::BadValue { field: "beta", .. })));
         let e = c.apply_overrides(&["beta=-0.1"]).unwrap_err();

@@ -82,8 +82,8 @@ pub use api::{
 };
 pub use condition::{BitInput, Condition, CrossoverKind, Interval, OperatorParams, Rng, Ternary};
 pub use config::{
-    ConfigError, CutOff, DropChoice, Explore, Mutation, OffspringInit, Selection, TcsConfig, XcsConfig, XtcsConfig,
-    ZcsConfig,
+    ConfigError, CutOff, DropChoice, Explore, GaSet, Mutation, OffspringInit, Selection, TcsConfig, XcsConfig,
+    XtcsConfig, ZcsConfig,
 };
 pub use persist::{Persist, StateError};
 pub use tcs::Tcs;

@@ -964,3 +964,52 @@ fn action_set_subsumption_needs_an_experienced_accurate_subsumer() {
     assert_eq!(run(30, 12.5), (3, 0), "eps 12.5 -> 10, not below eps0: inaccurate");
     assert_eq!(run(30, 400.0), (3, 0), "eps 320: inaccurate");
 }
+
+#[test]
+fn ga_set_match_runs_the_ga_in_the_match_set() {
+    use crate::config::GaSet;
+    // Two actions, one all-# classifier each: [M] holds both, [A] the chosen one. The GA stamps
+    // the set it runs in with the time; chi = mu = 0 children merge into their parents.
+    let input = BitInput::parse("0000").unwrap();
+    let run = |ga_set: GaSet, steps: usize| {
+        let cfg = XcsConfig {
+            n: 100,
+            theta_mna: 2,
+            theta_ga: 0,
+            chi: 0.0,
+            mu: 0.0,
+            ga_subsumption: false,
+            ga_set,
+            ..Default::default()
+        };
+        let mut x: Xcs = Xcs::new(cfg, 2, 4, 1).unwrap();
+        x.insert_classifier(xcl("####", 0, 10.0, 0.0, 0.5, 0, 10, 1.0));
+        x.insert_classifier(xcl("####", 1, 10.0, 0.0, 0.5, 0, 10, 1.0));
+        x.start_trial();
+        let mut first = None;
+        for k in 0..steps {
+            let a = x.decide(&input, Mode::Explore).unwrap();
+            first.get_or_insert(a);
+            if k + 1 < steps {
+                x.reward(0.0, false).unwrap();
+            }
+        }
+        // Before the last reward: a multi-step trial's GA in [A]-1 (or [M]-1) has run.
+        let ts_at_last_decision: Vec<u64> = x.population().iter().map(|c| c.ts).collect();
+        x.reward(1000.0, true).unwrap();
+        let ts_at_end: Vec<u64> = x.population().iter().map(|c| c.ts).collect();
+        assert_eq!(x.population().len(), 2, "children merge into their parents");
+        (first.unwrap(), ts_at_last_decision, ts_at_end)
+    };
+    // One step: the GA runs at the end of the trial in [A] (the chosen action's classifier
+    // only) or in [M] (both).
+    let (a, _, ts) = run(GaSet::Action, 1);
+    assert_eq!((ts[a], ts[1 - a]), (1, 0));
+    let (_, _, ts) = run(GaSet::Match, 1);
+    assert_eq!(ts, [1, 1]);
+    // Two steps: the second decision runs the GA in [A]-1 or [M]-1 (time 2).
+    let (a, ts, _) = run(GaSet::Action, 2);
+    assert_eq!((ts[a], ts[1 - a]), (2, 0));
+    let (_, ts, _) = run(GaSet::Match, 2);
+    assert_eq!(ts, [2, 2]);
+}

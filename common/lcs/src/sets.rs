@@ -22,6 +22,8 @@ pub enum Set {
     S2,
     /// The last non-empty drop set of the running action.
     LastDrop,
+    /// \[M\]-1, the previous step's match set (kept only where the GA runs in \[M\]).
+    PrevM,
 }
 
 /// All the index sets of one system.
@@ -33,6 +35,10 @@ pub struct Sets {
     pub s1: Vec<u32>,
     pub s2: Vec<u32>,
     pub last_drop: Vec<u32>,
+    /// Only used where the GA runs in \[M\]: absent from a saved state while empty, so states
+    /// saved before it existed load, and the default's states are unchanged.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub prev_m: Vec<u32>,
 }
 
 impl Sets {
@@ -44,6 +50,7 @@ impl Sets {
             Set::S1 => &self.s1,
             Set::S2 => &self.s2,
             Set::LastDrop => &self.last_drop,
+            Set::PrevM => &self.prev_m,
         }
     }
     pub fn get_mut(&mut self, s: Set) -> &mut Vec<u32> {
@@ -54,6 +61,7 @@ impl Sets {
             Set::S1 => &mut self.s1,
             Set::S2 => &mut self.s2,
             Set::LastDrop => &mut self.last_drop,
+            Set::PrevM => &mut self.prev_m,
         }
     }
     /// Copies set `from` into set `to` (no allocation once sized).
@@ -88,14 +96,22 @@ impl Sets {
     }
     /// Whether every index is below `len` (checked on load).
     pub fn valid(&self, len: usize) -> bool {
-        [&self.m, &self.a, &self.prev, &self.s1, &self.s2, &self.last_drop]
+        [&self.m, &self.a, &self.prev, &self.s1, &self.s2, &self.last_drop, &self.prev_m]
             .iter()
             .all(|v| v.iter().all(|&i| (i as usize) < len))
     }
     /// Patches every set after `swap_remove(removed)` on a population whose
     /// last index was `last`.
     pub fn patch_removal(&mut self, removed: u32, last: u32) {
-        for v in [&mut self.m, &mut self.a, &mut self.prev, &mut self.s1, &mut self.s2, &mut self.last_drop] {
+        for v in [
+            &mut self.m,
+            &mut self.a,
+            &mut self.prev,
+            &mut self.s1,
+            &mut self.s2,
+            &mut self.last_drop,
+            &mut self.prev_m,
+        ] {
             v.retain(|&j| j != removed);
             if removed != last {
                 for j in v.iter_mut() {

@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use crate::api::Mode;
 use crate::book::TrialBook;
 use crate::condition::{Condition, Ternary};
-use crate::config::{ConfigError, CutOff, XcsConfig};
+use crate::config::{ConfigError, CutOff, GaSet, XcsConfig};
 use crate::discrete::Discrete;
 use crate::sets::Set;
 use crate::system::system;
@@ -103,6 +103,14 @@ impl<C: Condition> Xcs<C> {
     fn learns(&self, mode: Mode) -> bool {
         mode.learns() || (mode == Mode::Exploit && self.cfg.exploit_learns)
     }
+
+    /// The sets the GA runs in for \[A\]-1 and for the last \[A\] (`ga_set`).
+    fn ga_sets(&self) -> (Set, Set) {
+        match self.cfg.ga_set {
+            GaSet::Action => (Set::Prev, Set::A),
+            GaSet::Match => (Set::PrevM, Set::M),
+        }
+    }
 }
 
 system!(Xcs, XcsCore, XcsConfig, "xcs");
@@ -114,6 +122,7 @@ impl<C: Condition> Discrete for Xcs<C> {
 
     fn form_sets(&mut self, x: &C::Input, mode: Mode) -> (usize, u64, f64) {
         let reinforce = self.learns(mode) && self.learns(self.prev_mode);
+        let (ga_prev, _) = self.ga_sets();
         let core = &mut self.core;
         core.match_set(x);
         core.prediction_array();
@@ -126,7 +135,7 @@ impl<C: Condition> Discrete for Xcs<C> {
                 // What XCS-C hands its GA here (its children's prediction under
                 // `offspring_init = reward`) is previousReward * gamma * max PA, a product.
                 let ga_reward = self.prev_reward * core.p.gamma * max_pa;
-                core.ga(Set::Prev, self.prev_input.borrow(), ga_reward);
+                core.ga(ga_prev, self.prev_input.borrow(), ga_reward);
             }
         }
         C::store(x, &mut self.cur_input);
@@ -135,17 +144,22 @@ impl<C: Condition> Discrete for Xcs<C> {
 
     fn reinforce(&mut self, mode: Mode, r: f64, end_of_trial: bool, update_last: bool) {
         let learns = self.learns(mode);
+        let (_, ga_last) = self.ga_sets();
         let core = &mut self.core;
         if end_of_trial {
             if update_last && learns {
                 core.update(Set::A, r);
                 if mode.evolves() {
-                    core.ga(Set::A, self.cur_input.borrow(), r);
+                    core.ga(ga_last, self.cur_input.borrow(), r);
                 }
             }
             core.sets.prev.clear();
+            core.sets.prev_m.clear();
         } else {
             core.sets.copy(Set::A, Set::Prev);
+            if ga_last == Set::M {
+                core.sets.copy(Set::M, Set::PrevM);
+            }
             self.prev_reward = r;
             self.prev_mode = mode;
             std::mem::swap(&mut self.prev_input, &mut self.cur_input);
