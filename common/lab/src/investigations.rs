@@ -111,7 +111,30 @@ pub fn report_sections() -> Vec<Section> {
     ]
     .map(String::from)
     .to_vec();
+    let specificity: Vec<String> = [
+        "xcs-specificity",
+        "xcs-specificity@p_hash=0.1",
+        "xcs-specificity@ga_subsumption=false",
+        "xcs-specificity@p_hash=0.1@ga_subsumption=false",
+        "xcs-specificity@mutation=niche",
+        "xcs-specificity@p_hash=0.1@mutation=niche",
+        "xcs-specificity@ga_set=match",
+        "xcs-specificity@p_hash=0.1@ga_set=match",
+        "xcs-specificity@eps0=0.01",
+        "xcs-specificity@p_hash=0.1@eps0=0.01",
+        "xcs-specificity@ga_set=match@ga_subsumption=false",
+    ]
+    .map(String::from)
+    .to_vec();
     vec![
+        section(
+            "Investigation: specificity",
+            "Why lcsbot's populations on Maze5em are equally general under random and roulette explore, where \
+             the study's random ones are far more specific (Table 4-8): each reading of the measurement \
+             (`specificity.overall`, `macro_unweighted`, `over_visits`, `action_sets`) on each mechanism \
+             alternative, as a named option, at N = 6400 and 15,000 exploit trials.",
+            &specificity,
+        ),
         section(
             "Investigation: action length",
             "Why TCS and X-TCS take many short actions where the study's take a few long ones: each reading of \

@@ -479,10 +479,10 @@ pub fn build(
         for e in &s.entries {
             let exp = find(catalogue, e.name())?;
             let (report, wall_s, scale, reused) = run_entry(exp, e, opts, &mut unreadable)?;
+            let lead = if e.note.is_empty() { String::new() } else { format!("{} ", e.note) };
             body.push_str(&format!(
-                "### {}\n\n{} {} (`{}`; run folder `{}`; {:.0} s.)\n\n",
+                "### {}\n\n{lead}{} (`{}`; run folder `{}`; {:.0} s.)\n\n",
                 e.label(),
-                e.note,
                 exp.describe(),
                 exp.system(),
                 report.out_dir.display(),

@@ -133,7 +133,17 @@ mod tests {
             trials.push(row(2 * i as u32, Mode::Explore, 9, c));
             trials.push(row(2 * i as u32 + 1, Mode::Exploit, s, 0));
         }
-        RunOutput { seed: 0, trials, steps: 0, specificity: vec![], pop_specificity: 0.0, pop_macro: 0 }
+        RunOutput {
+            seed: 0,
+            trials,
+            steps: 0,
+            specificity: vec![],
+            specificity_macro: vec![],
+            visit_match_specificity: None,
+            visit_action_specificity: None,
+            pop_specificity: 0.0,
+            pop_macro: 0,
+        }
     }
 
     #[test]
