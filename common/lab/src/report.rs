@@ -616,7 +616,8 @@ fn header(
              deterministic; XCS counts are exploit trials, with as many explore trials). To go on to full \
              length (release build; the cache keeps every experiment already finished at full length, the \
              notes the hand-written sections): `lcsbot lab report --out docs/reproduction.md --runs-dir \
-             out/report-full --cache docs/reproduction-cache --notes docs/reproduction-notes --resume`.\n\n",
+             out/report-full --cache docs/reproduction-cache --notes docs/reproduction-notes --findings \
+             docs/study-findings.toml --resume`.\n\n",
         );
         if !scaled.is_empty() {
             md.push_str("| experiment | scale | trials run | default trials |\n|---|---|---|---|\n");
