@@ -156,16 +156,44 @@ fn a_shard_out_of_range_is_an_error() {
     assert!(!o.status.success() && text(&o).contains("shard.json"), "{}", text(&o));
 }
 
+/// `report` with every wall time in seconds replaced by `_`: the figure after the run folder in
+/// each entry's line and the last column of the overview's rows (five columns).
+fn wall_times_masked(report: &str) -> String {
+    let mask = |l: &str| -> String {
+        if let (true, Some(i)) = (l.ends_with(" s.)"), l.rfind("; ")) {
+            return format!("{}; _ s.)", &l[..i]);
+        }
+        if l.starts_with("| ") && l.ends_with(" |") && l.matches('|').count() == 6 {
+            if let Some(j) = l[..l.len() - 2].rfind("| ") {
+                return format!("{}| _ |", &l[..j]);
+            }
+        }
+        l.to_string()
+    };
+    report.lines().map(mask).collect::<Vec<_>>().join("\n")
+}
+
 #[test]
 fn two_report_shards_merged_give_the_unsharded_report() {
     let dir = Scratch::new("report-shards");
     let d = |p: &str| dir.0.join(p).display().to_string();
     let base = |extra: &[String]| -> Vec<String> {
-        let mut v: Vec<String> =
-            ["lab", "report", "--only", "ZCS", "--scale", "0.02", "--runs", "1", "--threads", "1", "--quiet"]
-                .iter()
-                .map(|s| s.to_string())
-                .collect();
+        let mut v: Vec<String> = [
+            "lab",
+            "report",
+            "--only",
+            "ZCS in the grid",
+            "--scale",
+            "0.02",
+            "--runs",
+            "1",
+            "--threads",
+            "1",
+            "--quiet",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
         v.extend(["--runs-dir".to_string(), d("runs")]);
         v.extend(extra.iter().cloned());
         v
@@ -179,10 +207,11 @@ fn two_report_shards_merged_give_the_unsharded_report() {
             spawn_lcsbot(&a)
         })
         .collect();
-    for c in children {
+    // The ZCS section's 13 entries, round robin: 7 to shard 0, 6 to shard 1.
+    for (c, held) in children.into_iter().zip(["7 of 13 entries", "6 of 13 entries"]) {
         let o = wait_with_watchdog(c, LIMIT, "report shard");
         assert!(o.status.success(), "{}", text(&o));
-        assert!(text(&o).contains("6 of 12 entries"), "{}", text(&o));
+        assert!(text(&o).contains(held), "{}", text(&o));
     }
     let o = lcsbot(&["lab".into(), "merge".into(), d("merged"), d("c1"), d("c0")]);
     assert!(o.status.success(), "{}", text(&o));
@@ -190,9 +219,11 @@ fn two_report_shards_merged_give_the_unsharded_report() {
     let merged = std::fs::read_to_string(dir.0.join("merged/report.md")).unwrap();
     // Everything from the overview on is the same text; the header names the merge command
     // and says the entries came from the shards.
-    let body = |t: &str| t[t.find("## Overview").expect("overview")..].to_string();
+    // Wall times are the one thing two runs of the same entries may print differently (the
+    // shards ran side by side): each entry's "; N s.)" and the overview's last column.
+    let body = |t: &str| wall_times_masked(&t[t.find("## Overview").expect("overview")..]);
     assert_eq!(body(&whole), body(&merged));
-    assert!(merged.contains("Command: `lcsbot lab merge") && merged.contains("Resumed: 12 of 12"));
+    assert!(merged.contains("Command: `lcsbot lab merge") && merged.contains("Resumed: 13 of 13"));
     // A missing shard is refused before anything runs.
     let o = lcsbot(&["lab".into(), "merge".into(), d("m2"), d("c0")]);
     assert!(!o.status.success() && text(&o).contains("1/2 missing"), "{}", text(&o));
