@@ -341,6 +341,14 @@ pub fn matches(cell: &Value, selector: &str) -> bool {
     })
 }
 
+/// A cell's treatment as `key=value` pairs joined by `sep` (empty for a single treatment).
+pub fn point_text(cell: &Value, sep: &str) -> String {
+    cell["point"]
+        .as_object()
+        .map(|p| p.iter().map(|(k, v)| format!("{k}={}", v.as_str().unwrap_or(""))).collect::<Vec<_>>().join(sep))
+        .unwrap_or_default()
+}
+
 /// The cells of an entry's summary: its `cells`, or the summary itself.
 pub fn cells_of(summary: &Value) -> Vec<&Value> {
     match summary["cells"].as_array() {
@@ -665,10 +673,7 @@ fn best(f: &Finding, summary: &Value) -> Result<(String, Verdict), String> {
         }
     }
     let (c, x) = top.ok_or_else(|| format!("no treatment {among}"))?;
-    let point = c["point"]
-        .as_object()
-        .map(|p| p.iter().map(|(k, v)| format!("{k}={}", v.as_str().unwrap_or(""))).collect::<Vec<_>>().join(","))
-        .unwrap_or_default();
+    let point = point_text(c, ",");
     let inside = f.best.iter().flatten().any(|sel| matches(c, sel));
     let v = if inside { Verdict::Reproduced } else { Verdict::NotReproduced };
     Ok((format!("best {point} ({} `{metric}`)", show(x, 2)), v))

@@ -27,12 +27,8 @@ pub fn render_line(rep: &RunReport) -> String {
     }
     let mut out = String::new();
     for c in crate::findings::cells_of(s) {
-        let point = c["point"]
-            .as_object()
-            .map(|p| p.iter().map(|(k, v)| format!("{k}={}", v.as_str().unwrap_or(""))).collect::<Vec<_>>().join(", "))
-            .filter(|p| !p.is_empty())
-            .map(|p| format!("{p}: "))
-            .unwrap_or_default();
+        let point = crate::findings::point_text(c, ", ");
+        let point = if point.is_empty() { point } else { format!("{point}: ") };
         out.push_str(&format!(
             "- {point}steps {} (optimum {}), reward {} (optimum {}), specificity {}\n",
             n(&c["final"]["steps_mean"], 2),
