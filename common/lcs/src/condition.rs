@@ -609,3 +609,15 @@ impl Condition for Interval {
         }
     }
 }
+
+/// The mean specificity of (specificity, weight) pairs — numerosity, or 1 for a
+/// macroclassifier counted once — summed in order; `None` when the weights sum to 0 (nothing
+/// matched).
+pub(crate) fn mean_specificity(items: impl Iterator<Item = (f64, f64)>) -> Option<f64> {
+    let (mut s, mut n) = (0.0, 0.0);
+    for (spec, w) in items {
+        s += spec * w;
+        n += w;
+    }
+    (n > 0.0).then(|| s / n)
+}

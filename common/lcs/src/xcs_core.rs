@@ -763,30 +763,21 @@ impl<C: Condition> Core for XcsCore<C> {
     }
 
     fn match_specificity(&self, x: &C::Input) -> Option<f64> {
-        let (mut s, mut n) = (0.0, 0.0);
-        for c in self.pop.iter().filter(|c| c.cond.matches(x)) {
-            s += c.cond.specificity() * c.n as f64;
-            n += c.n as f64;
-        }
-        (n > 0.0).then(|| s / n)
+        crate::condition::mean_specificity(
+            self.pop.iter().filter(|c| c.cond.matches(x)).map(|c| (c.cond.specificity(), c.n as f64)),
+        )
     }
 
     fn match_specificity_macro(&self, x: &C::Input) -> Option<f64> {
-        let (mut s, mut n) = (0.0, 0.0);
-        for c in self.pop.iter().filter(|c| c.cond.matches(x)) {
-            s += c.cond.specificity();
-            n += 1.0;
-        }
-        (n > 0.0).then(|| s / n)
+        crate::condition::mean_specificity(
+            self.pop.iter().filter(|c| c.cond.matches(x)).map(|c| (c.cond.specificity(), 1.0)),
+        )
     }
 
     fn set_specificity(&self, set: &[u32]) -> Option<f64> {
-        let (mut s, mut n) = (0.0, 0.0);
-        for c in set.iter().filter_map(|&i| self.pop.get(i as usize)) {
-            s += c.cond.specificity() * c.n as f64;
-            n += c.n as f64;
-        }
-        (n > 0.0).then(|| s / n)
+        crate::condition::mean_specificity(
+            set.iter().filter_map(|&i| self.pop.get(i as usize)).map(|c| (c.cond.specificity(), c.n as f64)),
+        )
     }
 
     fn dump(&self) -> String {
