@@ -29,8 +29,8 @@
 //!    `sim.physics.lamp_intensity` — and the ambient's drift, jumps and bounds follow as
 //!    fractions of it), `bumper_source` (which sensors end an action as "the bumpers":
 //!    `physical`, the default, `ir` or `any`; [`crate::BumperSource`], the same field as
-//!    `protocol.bumper_source`) and `bumper_reading` (when they end it: `press_or_forward`,
-//!    the default, `press` or `level`; [`crate::BumperReading`], `protocol.bumper_reading`).
+//!    `protocol.bumper_source`) and `bumper_reading` (when they end it: `level`, the
+//!    default, `press_or_forward` or `press`; [`crate::BumperReading`], `protocol.bumper_reading`).
 //!    When `trials` or `scale` changes the length and the captured
 //!    trials are still the preset's first, middle and last, they follow the new length
 //!    (*choice*: so a short run still draws three paths);
@@ -268,7 +268,7 @@ pub fn apply(experiment: &str, cfg: &mut RigExperiment, key: &str, value: &str) 
                 let allowed = if key == "bumper_source" {
                     "one of: physical ir any"
                 } else {
-                    "one of: press_or_forward press level"
+                    "one of: level press_or_forward press"
                 };
                 bad(key, value, allowed)
             })?,

@@ -26,9 +26,8 @@
 //!    sample is offered to the running action; a **bumper event** ends it and a new action
 //!    starts on the same sample. Which sensors are "the bumpers" is [`BumperSource`]
 //!    (default: the two physical bumpers) and when they end an action is [`BumperReading`]
-//!    (default: a bumper on where the bumpers were off on the previous sample, or on while
-//!    the running action is forward; *choice*: a turn begun against a wall is not ended by
-//!    the contact that lingers while the wheels spin down).
+//!    (default: every sample with the bumpers on, whatever the action, as line 1209 of the
+//!    thesis words it: "the drop-decision cycle is also terminated if the bumpers are on").
 //!
 //! Observability: why every action of a finished trial ended, and how many offered samples
 //! left an interval of \[A\], are counted per trial ([`ActionEnds`],
@@ -115,24 +114,30 @@ impl BumperSource {
 
 /// When the bumpers ([`BumperSource`]) end the running action.
 ///
-/// Section 3.3.3 (thesis.txt line 1209) ends the cycle "if the bumpers are on", a state,
-/// with no word on what happens while they stay on: the learner cannot see a wall (its
-/// input is the LDRs and the energy level, line 1195), and nothing in the text takes the
-/// robot off a wall during a trial.
+/// Section 3.3.3 (thesis.txt line 1209): "In addition to the conditions of the drop
+/// decision described by Hurst et al. and detailed here in Section 3.2.6, the drop-decision
+/// cycle is also terminated if the bumpers are on." That is a condition on the bumpers'
+/// state, checked as the cycle presents each sample, and it exempts no action: the default
+/// is therefore [`BumperReading::Level`] (results version 3 of the pen; the reading before,
+/// [`BumperReading::PressOrForward`], stays as a named option). The text says nothing of
+/// what happens while the bumpers stay on: the learner cannot see a wall (its input is the
+/// LDRs and the energy level, line 1195), and nothing in the text takes the robot off a
+/// wall during a trial (docs/reproduction-notes/investigation-action-length.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum BumperReading {
     /// A press (the bumpers on after a sample with them off), or the bumpers on while the
-    /// running action is forward (lcsbot's reading so far: a forward action pushing into a
-    /// wall ends on every sample; a turn begun in contact runs until the contact lifts).
-    #[default]
+    /// running action is forward (lcsbot's default before results version 3: a forward
+    /// action pushing into a wall ends on every sample; a turn begun in contact runs until
+    /// the contact lifts, an exemption the text does not make).
     PressOrForward,
     /// A press only: the bumpers on after a sample with them off. A contact that lasts
     /// ends nothing further, whatever the action.
     Press,
     /// The bumpers' level: every sample with the bumpers on ends the running action,
     /// whatever the action (the words "if the bumpers are on" taken as a state checked on
-    /// every presentation).
+    /// every presentation). The default (line 1209, above).
+    #[default]
     Level,
 }
 
@@ -306,7 +311,7 @@ impl Default for ProtocolConfig {
             wander: WanderConfig::default(),
             timeout_as_zero_reward: false,
             bumper_source: BumperSource::Physical,
-            bumper_reading: BumperReading::PressOrForward,
+            bumper_reading: BumperReading::Level,
         }
     }
 }

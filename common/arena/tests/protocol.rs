@@ -547,10 +547,11 @@ fn bumper_source_and_reading_decide_which_contacts_end_an_action() {
     let counts = |e: ActionEnds| (e.bumper_press, e.bumper_contact_forward, e.bumper_contact_turn);
     let forward = 1;
     let left = 0;
-    // The default (physical, press or forward): a press ends any action, a held contact
-    // only a forward one.
+    // The default (physical, level: line 1209's "if the bumpers are on").
     assert_eq!(ProtocolConfig::default().bumper_source, S::Physical);
-    assert_eq!(ProtocolConfig::default().bumper_reading, R::PressOrForward);
+    assert_eq!(ProtocolConfig::default().bumper_reading, R::Level);
+    // Press or forward (the default before): a press ends any action, a held contact only
+    // a forward one.
     assert_eq!(counts(run(S::Physical, R::PressOrForward, forward).1), (2, 1, 0));
     assert_eq!(counts(run(S::Physical, R::PressOrForward, left).1), (2, 0, 0));
     // Press only: the held contact of sample 3 ends nothing.
@@ -581,7 +582,7 @@ fn bumper_readings_are_experiment_keys() {
     arena::keys::apply("xtcs-two", &mut cfg, "protocol.bumper_reading", "press").unwrap();
     assert_eq!(cfg.protocol.bumper_reading, arena::BumperReading::Press);
     let e = arena::keys::apply("xtcs-two", &mut cfg, "bumper_reading", "edge").unwrap_err().to_string();
-    assert!(e.contains("press_or_forward press level"), "{e}");
+    assert!(e.contains("level press_or_forward press"), "{e}");
     let e = arena::keys::apply("xtcs-two", &mut cfg, "bumper_source", "sonar").unwrap_err().to_string();
     assert!(e.contains("physical ir any"), "{e}");
     // X-TCS's drop decision is a parameter of the system.

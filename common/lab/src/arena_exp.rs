@@ -177,6 +177,9 @@ impl Experiment for ArenaExperiment {
     fn system(&self) -> &str {
         self.cfg.system.name()
     }
+    fn results_version(&self) -> u32 {
+        crate::report::PEN_RESULTS_VERSION
+    }
     fn describe(&self) -> String {
         describe_config(&self.cfg, self.runs)
     }

@@ -92,6 +92,12 @@ pub trait Experiment: Sync {
     fn describe(&self) -> String;
     /// Runs it and writes the run folder.
     fn run(&self, opts: &RunOptions<'_>) -> Result<RunReport, LabError>;
+    /// The version of what it measures, part of the request a cached report entry must
+    /// match ([`crate::report::RESULTS_VERSION`] for the grid worlds; the pen's experiments
+    /// have [`crate::report::PEN_RESULTS_VERSION`], so a change to the pen reruns only them).
+    fn results_version(&self) -> u32 {
+        crate::report::RESULTS_VERSION
+    }
 }
 
 /// Finds an experiment by name in a catalogue, or lists the valid names.

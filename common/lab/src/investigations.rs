@@ -1,6 +1,6 @@
 //! The report's investigations: one section per question of the study that lcsbot does not
 //! yet reproduce (issue #25), each holding the entries its note measures with (every reading
-//! a named option, run by label: `xtcs-two@bumper_reading=level`) and, at its end, the note
+//! a named option, run by label: `xtcs-two@bumper_reading=press`) and, at its end, the note
 //! itself (`docs/reproduction-notes/<section slug>.md`: what the text says, each hypothesis,
 //! the measurement, the conclusion). The entries render as one short line each; their whole
 //! tables are in their run folders.
@@ -62,11 +62,11 @@ fn each(names: &[&str], variants: &[&str]) -> Vec<String> {
 pub fn report_sections() -> Vec<Section> {
     let bumpers = [
         "",
+        "@bumper_reading=press_or_forward",
         "@bumper_reading=press",
-        "@bumper_reading=level",
         "@bumper_source=ir",
         "@bumper_source=any",
-        "@bumper_reading=level@bumper_source=any",
+        "@bumper_reading=press_or_forward@bumper_source=any",
         "@sim.sensors.ldr_noise=0",
         "@sample_hz=5",
     ];
@@ -76,9 +76,9 @@ pub fn report_sections() -> Vec<Section> {
             "xtcs-one@drop_decision=array",
             "xtcs-two@drop_decision=array",
             "xtcs-two@sim.physics.turn=spin",
-            "xtcs-two@bumper_reading=level@sim.physics.turn=spin",
+            "xtcs-two@bumper_reading=press_or_forward@sim.physics.turn=spin",
             "tcs-one@sim.physics.turn=spin",
-            "tcs-one@bumper_reading=level@sim.physics.turn=spin",
+            "tcs-one@bumper_reading=press_or_forward@sim.physics.turn=spin",
             "xtcs-two@lamp_ratio=1",
             "xtcs-two@lamp_ratio=20",
             "tcs-one@lamp_ratio=1",

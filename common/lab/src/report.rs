@@ -176,13 +176,19 @@ struct Done {
 pub const ENTRY_FILE: &str = "report-entry.json";
 
 /// The version of what the experiments measure, part of every report entry's request (see
-/// the module docs): bump it with any change that alters an experiment's numbers.
+/// the module docs): bump it with any change that alters an experiment's numbers. The pen's
+/// experiments carry [`PEN_RESULTS_VERSION`] instead ([`Experiment::results_version`]).
 pub const RESULTS_VERSION: u32 = 2;
 
+/// [`RESULTS_VERSION`] of the pen's experiments (TCS, X-TCS and the Q-learner in the
+/// simulated pen), kept apart so that a change to the pen does not rerun the grid worlds.
+/// 3: the default bumper reading became `level` (section 3.3.3, thesis.txt line 1209).
+pub const PEN_RESULTS_VERSION: u32 = 3;
+
 /// What was asked of an experiment: the key a cached result must match.
-fn request(label: &str, overrides: &[Override], runs: Option<usize>) -> Value {
+fn request(label: &str, overrides: &[Override], runs: Option<usize>, version: u32) -> Value {
     let o: Vec<String> = overrides.iter().map(|o| format!("{}={}", o.key, o.value)).collect();
-    serde_json::json!({ "experiment": label, "overrides": o, "runs": runs, "results_version": RESULTS_VERSION })
+    serde_json::json!({ "experiment": label, "overrides": o, "runs": runs, "results_version": version })
 }
 
 /// The cache file of the experiment labelled `label` run at length multiplier `scale`:
@@ -282,7 +288,7 @@ fn run_entry(
         threads: opts.threads,
         progress: &progress,
     };
-    let req = request(&name, &ro.overrides, ro.runs);
+    let req = request(&name, &ro.overrides, ro.runs, exp.results_version());
     let hit = if opts.resume {
         let from_cache = match opts.cache.as_deref() {
             Some(c) => cached_or_note(&cache_file(c, &name, scale), &ro.out_dir, &req, unreadable),
@@ -318,7 +324,7 @@ fn report_request(sections: &[Section], opts: &ReportOptions<'_>) -> Value {
         "runs_dir": opts.runs_dir.display().to_string(),
         "notes": opts.notes.as_ref().map(|n| n.display().to_string()),
         "findings": opts.findings.as_ref().map(|n| n.display().to_string()),
-        "results_version": RESULTS_VERSION,
+        "results_version": [RESULTS_VERSION, PEN_RESULTS_VERSION],
     })
 }
 
@@ -590,7 +596,7 @@ fn header(
         let summed: f64 = done.iter().map(|d| d.wall_s).sum();
         md.push_str(&format!(
             "Resumed: {} of {} experiments were taken from earlier runs of the same request (and results version \
-             {RESULTS_VERSION}) in {place} ({}); their wall times are those of the runs that produced them, \
+             {RESULTS_VERSION}, the pen's {PEN_RESULTS_VERSION}) in {place} ({}); their wall times are those of the runs that produced them, \
              {summed:.0} s summed over all experiments.\n\n",
             reused.len(),
             done.len(),

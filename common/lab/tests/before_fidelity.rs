@@ -8,8 +8,9 @@
 //! no children's error reduction (`offspring_error_factor=1`), niche mutation
 //! (`mutation=niche`), the last \[A\] of a cut-off trial updated (`cutoff=terminal`) and the
 //! problem's own step limit (`step_limit=problem`); X-TCS in the pen: the first three, turns
-//! on the spot (`sim.physics.turn=spin`) and the old lamp (`sim.physics.lamp_intensity=100`,
-//! `sim.physics.ambient_lux=20`).
+//! on the spot (`sim.physics.turn=spin`), the old lamp (`sim.physics.lamp_intensity=100`,
+//! `sim.physics.ambient_lux=20`) and the bumper reading before the pen's results version 3
+//! (`bumper_reading=press_or_forward`).
 
 use std::path::{Path, PathBuf};
 
@@ -31,6 +32,7 @@ const ARENA_OLD: &[&str] = &[
     "sim.physics.turn=spin",
     "sim.physics.lamp_intensity=100",
     "sim.physics.ambient_lux=20",
+    "bumper_reading=press_or_forward",
 ];
 
 fn run(name: &str, own: &[&str], old: &[&str]) -> (String, String) {

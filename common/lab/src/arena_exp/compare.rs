@@ -166,6 +166,9 @@ impl Experiment for CompareExperiment {
     fn system(&self) -> &str {
         "xtcs"
     }
+    fn results_version(&self) -> u32 {
+        crate::report::PEN_RESULTS_VERSION
+    }
     fn describe(&self) -> String {
         format!(
             "X-TCS (xtcs-two) against TCS (tcs-two) on the same seeds, Welch t-tests; explore vs exploit for X-TCS; {} runs each",

@@ -48,6 +48,9 @@ impl Experiment for SensitivityExperiment {
     fn system(&self) -> &str {
         "tcs,xtcs"
     }
+    fn results_version(&self) -> u32 {
+        crate::report::PEN_RESULTS_VERSION
+    }
     fn describe(&self) -> String {
         format!(
             "the robot results across turn model, lamp ratio, sampling rate, exploit learning and action time-out: {} settings x {} on 5 runs",
