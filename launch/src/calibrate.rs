@@ -45,8 +45,11 @@ fn readings(supply: &mut Supply, samples: usize, tile: &str) -> Result<Vec<f64>>
 /// Runs the calibration, asking the operator through `input` / `out`; returns the file written.
 pub fn tiles(opts: &Options, input: &mut dyn BufRead, out: &mut dyn Write) -> Result<PathBuf> {
     let g = Graph::load(&opts.graph)?;
-    let monitors: Vec<_> =
-        g.processes.iter().filter(|p| p.kind == ProcessKind::TileMonitor && p.backend == "serial").collect();
+    let monitors: Vec<_> = g
+        .processes
+        .iter()
+        .filter(|p| p.kind == ProcessKind::TileMonitor && p.backend == graph::Backend::Serial)
+        .collect();
     let p = match &opts.process {
         Some(name) => *monitors
             .iter()

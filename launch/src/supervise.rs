@@ -77,6 +77,13 @@ fn signal(child: &Child, sig: i32) {
 pub fn run(opts: LaunchOptions) -> Result<i32> {
     let g = Graph::load(&opts.graph)?;
     let machine = opts.machine.clone().unwrap_or_else(|| g.graph.machines[0].clone());
+    // Everything a process would read of the graph is checked before any starts: `[run]`
+    // against the experiments (each error at its line) and every process's bus settings.
+    service::lockstep::RunSpec::from_graph(&g)?;
+    for p in g.processes_on(&machine) {
+        service::bus_config(&g, p)
+            .with_context(|| format!("{}: [bus] of process '{}'", opts.graph.display(), p.name.get_ref()))?;
+    }
     let mut procs = processes(&opts, &g, &machine)?;
     let (run_dir, graph_copy, finished) = prepare_run_dir(&opts, &g, &machine)?;
     let stop = Arc::new(AtomicBool::new(false));

@@ -325,3 +325,47 @@ fn an_unknown_machine_is_a_clear_error_before_anything_starts() {
     assert!(rig.started().is_empty(), "something started: {:?}", rig.started());
     assert!(!rig.run_dir().exists(), "a run folder was made");
 }
+
+/// A bad `[run]` (an unknown key, an experiment or a `set` key the experiments do not know,
+/// a bad value) or a back-end name no service has is refused by `lcsbot run` before any
+/// process starts, naming the graph file and the line at fault, within a second.
+#[test]
+fn a_bad_run_section_or_backend_is_refused_at_its_line_before_anything_starts() {
+    let procs = [
+        "name = \"arena\"\nkind = \"arena\"\nargs = [\"run\"]",
+        "name = \"learner\"\nkind = \"learner\"\nargs = [\"run\"]",
+    ];
+    let cases: [(&str, &str, &str, &str); 5] = [
+        ("run-key", "[run]\nexperiment = \"xtcs-two\"\ntrails = 20\n", "trails = 20", "unknown field `trails`"),
+        (
+            "run-experiment",
+            "[run]\nexperiment = \"xtcs-three\"\n",
+            "experiment = \"xtcs-three\"",
+            "unknown arena experiment 'xtcs-three'",
+        ),
+        ("run-set-key", "[run]\nset = [\n  \"beta=0.2\",\n  \"betta=0.2\",\n]\n", "  \"betta=0.2\",", "betta"),
+        ("run-set-value", "[run]\nset = [\"beta=fast\"]\n", "set = [\"beta=fast\"]", "fast"),
+        ("backend", "", "backend = \"gpio\"", "unknown variant `gpio`"),
+    ];
+    for (name, run, at, says) in cases {
+        let rig = Rig::new(name, &procs);
+        let g = rig.scratch.0.join("graph.toml");
+        let mut text_g = std::fs::read_to_string(&g).unwrap();
+        if name == "backend" {
+            text_g = text_g.replace("kind = \"learner\"", "kind = \"learner\"\nbackend = \"gpio\"");
+        }
+        text_g.push_str(&format!("\n{run}"));
+        std::fs::write(&g, &text_g).unwrap();
+        let line = text_g.lines().position(|l| l == at).unwrap_or_else(|| panic!("{name}: no line {at:?}")) + 1;
+        let t = Instant::now();
+        let out = rig.run(&[]);
+        let took = t.elapsed();
+        let e = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{name}: {}", text(&out));
+        let place = format!("{}:{line}", g.display());
+        assert!(e.contains(&place) && e.contains(says), "{name}: want {place:?} and {says:?}\n{e}");
+        assert!(took < Duration::from_secs(1), "{name}: refused after {took:?}");
+        assert!(rig.started().is_empty(), "{name}: something started: {:?}", rig.started());
+        assert!(!rig.run_dir().exists(), "{name}: a run folder was made");
+    }
+}

@@ -136,6 +136,50 @@ impl ProcessKind {
     }
 }
 
+/// Which back-end of its kind a process runs (`backend = "..."`; each kind offers some,
+/// [`ProcessKind::backends`]). An unknown name is a parse error at its place; a name its kind
+/// does not offer is refused by the graph's check, so a service dispatches on this enum with
+/// no fallback (`service::dispatch`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Backend {
+    /// The simulated rig (the default).
+    #[default]
+    Sim,
+    /// The hardware over serial lines (`[process.serial]`).
+    Serial,
+    /// A recording played back (`params = { recording = "FILE.mcap" }`).
+    Replay,
+}
+
+impl Backend {
+    /// The name written in a graph file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Backend::Sim => "sim",
+            Backend::Serial => "serial",
+            Backend::Replay => "replay",
+        }
+    }
+}
+
+impl std::fmt::Display for Backend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl ProcessKind {
+    /// The back-ends this kind of process offers.
+    pub fn backends(self) -> &'static [Backend] {
+        match self {
+            ProcessKind::Sensors | ProcessKind::TileMonitor => &[Backend::Sim, Backend::Serial, Backend::Replay],
+            ProcessKind::MotorDriver => &[Backend::Sim, Backend::Serial],
+            ProcessKind::Learner | ProcessKind::Arena | ProcessKind::Bridge => &[Backend::Sim],
+        }
+    }
+}
+
 /// When the launcher restarts a process that exited.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -212,9 +256,9 @@ pub struct ProcessSpec {
     /// Machine it belongs to (default: the first of `graph.machines`).
     #[serde(default)]
     pub machine: Option<toml::Spanned<String>>,
-    /// Back-end: `sim`, `serial`, `replay` (per kind).
-    #[serde(default = "default_backend")]
-    pub backend: String,
+    /// Back-end (per kind, [`ProcessKind::backends`]; default `sim`).
+    #[serde(default)]
+    pub backend: Backend,
     /// Restart policy.
     #[serde(default)]
     pub restart: RestartPolicy,
@@ -233,9 +277,6 @@ pub struct ProcessSpec {
     pub serial: Option<SerialSection>,
 }
 
-fn default_backend() -> String {
-    "sim".into()
-}
 fn default_max_restarts() -> u32 {
     3
 }
@@ -249,7 +290,7 @@ impl ProcessSpec {
     /// The checked settings of the `serial` back-end, with the kind's defaults for what the
     /// graph leaves out; `None` unless `backend = "serial"` (a parsed graph has checked them).
     pub fn serial_settings(&self) -> Option<SerialSettings> {
-        (self.backend == "serial").then(|| SerialSettings::resolve(self.kind, self.serial.as_ref()))
+        (self.backend == Backend::Serial).then(|| SerialSettings::resolve(self.kind, self.serial.as_ref()))
     }
 }
 
@@ -262,9 +303,11 @@ pub struct Graph {
     /// `[bus]`: transport settings (zenoh endpoints, lease, TLS, auth), read by the bus.
     #[serde(default)]
     pub bus: toml::Table,
-    /// `[run]`: experiment settings, read by the learner (trials, system, parameters).
+    /// `[run]`: which experiment the rig runs, read by the learner and the simulated
+    /// services (the launcher checks it against the experiments before starting any
+    /// process).
     #[serde(default)]
-    pub run: toml::Table,
+    pub run: RunSection,
     /// `[topics]`: transport per topic (topics not listed use iceoryx2).
     #[serde(default)]
     pub topics: BTreeMap<String, TopicSpec>,
@@ -276,6 +319,51 @@ pub struct Graph {
     /// is shared memory on the robot and zenoh on the learner's machine).
     #[serde(default)]
     pub machine: BTreeMap<String, MachineSection>,
+    /// The file's name and text, for placing later checks' errors ([`Graph::place`]).
+    #[serde(skip)]
+    source: Source,
+}
+
+/// Where a parsed graph came from.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct Source {
+    file: String,
+    text: String,
+}
+
+/// The `[run]` section: which experiment the rig runs. Its keys are checked when the graph
+/// is parsed (an unknown key is an error at its line); what they name (the experiment, the
+/// `set` keys and values) is checked against the experiments by the launcher before any
+/// process starts (`service::lockstep::RunSpec::from_graph`), with [`Graph::place`] giving
+/// each error its line.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RunSection {
+    /// An arena experiment preset (`lcsbot lab list`), e.g. `xtcs-two`.
+    pub experiment: toml::Spanned<String>,
+    /// Number of trials (default: the preset's).
+    pub trials: Option<usize>,
+    /// Teleport the robot home instead of the wander (default: the preset's, i.e. wander).
+    pub teleport_home: Option<bool>,
+    /// Parameter overrides as in `lcsbot lab run --set K=V`.
+    pub set: Vec<toml::Spanned<String>>,
+    /// How long (wall clock) a lockstep wait lasts before a silent participant is skipped.
+    pub lockstep_timeout_ms: u64,
+    /// Checkpoint the learner's population every this many trials (0 = never).
+    pub checkpoint_every: usize,
+}
+
+impl Default for RunSection {
+    fn default() -> Self {
+        Self {
+            experiment: toml::Spanned::new(0..0, "xtcs-two".into()),
+            trials: None,
+            teleport_home: None,
+            set: Vec::new(),
+            lockstep_timeout_ms: 1000,
+            checkpoint_every: 1,
+        }
+    }
 }
 
 /// One `[machine.NAME]` overlay.
@@ -364,7 +452,14 @@ impl Graph {
             GraphError::Parse { file: file.to_string(), line, column, message }
         })?;
         g.check(text, file)?;
-        Ok(g)
+        Ok(Graph { source: Source { file: file.to_string(), text: text.to_string() }, ..g })
+    }
+
+    /// `file:line` of a span of the parsed text (a value's [`toml::Spanned::span`]); a span
+    /// of nothing written (a default) places the `[run]` header, or the file's first line.
+    pub fn place(&self, span: Range<usize>) -> String {
+        let span = if span.is_empty() && span.start == 0 { key_span(&self.source.text, "run", "") } else { span };
+        format!("{}:{}", self.source.file, line_of(&self.source.text, span))
     }
 
     fn check(&self, text: &str, file: &str) -> Result<(), GraphError> {
@@ -442,16 +537,13 @@ impl Graph {
                     ));
                 }
             }
-            let backends: &[&str] = match p.kind {
-                ProcessKind::Sensors | ProcessKind::TileMonitor => &["sim", "serial", "replay"],
-                ProcessKind::MotorDriver => &["sim", "serial"],
-                ProcessKind::Learner | ProcessKind::Arena | ProcessKind::Bridge => &["sim"],
-            };
-            if !backends.contains(&p.backend.as_str()) {
+            let backends = p.kind.backends();
+            if !backends.contains(&p.backend) {
+                let valid: Vec<&str> = backends.iter().map(|b| b.name()).collect();
                 return Err(invalid(
                     p.name.span(),
                     format!("process '{name}'.backend"),
-                    format!("'{}' is not a back-end of {} (valid: {})", p.backend, p.kind.name(), backends.join(", ")),
+                    format!("'{}' is not a back-end of {} (valid: {})", p.backend, p.kind.name(), valid.join(", ")),
                 ));
             }
             serial::check(p, self.graph.clock, &|span, key, message| {

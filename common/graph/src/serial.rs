@@ -160,7 +160,7 @@ pub(crate) fn check<E>(
     invalid: &dyn Fn(Range<usize>, String, String) -> E,
 ) -> Result<(), E> {
     let kind = p.kind.name();
-    if p.backend == "serial" && clock != ClockMode::Monotonic {
+    if p.backend == crate::Backend::Serial && clock != ClockMode::Monotonic {
         // A real device does not wait for a lockstep round, nor follow simulated time.
         return Err(invalid(
             p.name.span(),
@@ -169,7 +169,7 @@ pub(crate) fn check<E>(
         ));
     }
     let Some(s) = &p.serial else {
-        if p.backend == "serial" {
+        if p.backend == crate::Backend::Serial {
             let want =
                 if p.kind == ProcessKind::TileMonitor { "ports = [home, black, white]" } else { "port = \"/dev/...\"" };
             return Err(invalid(
@@ -180,7 +180,7 @@ pub(crate) fn check<E>(
         }
         return Ok(());
     };
-    if p.backend != "serial" {
+    if p.backend != crate::Backend::Serial {
         return Err(invalid(
             p.name.span(),
             "serial".into(),

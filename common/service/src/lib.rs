@@ -26,6 +26,7 @@ pub mod lockstep;
 use anyhow::{Context as _, Result};
 use bus::{Backend, Bus, BusConfig};
 use graph::{Graph, ProcessSpec, Transport};
+use serde::Deserialize as _;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -157,15 +158,6 @@ impl Context {
             .process(&args.name)
             .with_context(|| format!("{}: no process named '{}'", path.display(), args.name))?
             .clone();
-        // A back-end the services do not have is refused rather than run as the simulation.
-        if !["sim", "serial", "replay"].contains(&process.backend.as_str()) {
-            anyhow::bail!(
-                "{}: process '{}': back-end '{}' is not available in this version (only 'sim', 'serial' and 'replay')",
-                path.display(),
-                args.name,
-                process.backend
-            );
-        }
         let run_dir = args.run_dir.clone().unwrap_or_else(|| PathBuf::from("runs").join(&graph.graph.name));
         std::fs::create_dir_all(&run_dir).with_context(|| format!("creating {}", run_dir.display()))?;
         let cfg = bus_config(&graph, &process).with_context(|| format!("{}: [bus]", path.display()))?;
@@ -193,19 +185,33 @@ impl Context {
     /// The process's `params` table deserialised into its typed config (unknown keys are
     /// errors naming the process).
     pub fn params<T: serde::de::DeserializeOwned>(&self) -> Result<T> {
-        let text = toml::to_string(&self.process.params).context("re-encoding params")?;
-        toml::from_str(&text).with_context(|| format!("process '{}': params", self.process.name.get_ref()))
-    }
-
-    /// The graph's `[run]` table deserialised into a typed config.
-    pub fn run_params<T: serde::de::DeserializeOwned>(&self) -> Result<T> {
-        let text = toml::to_string(&self.graph.run).context("re-encoding [run]")?;
-        toml::from_str(&text).context("[run]")
+        T::deserialize(toml::Value::Table(self.process.params.clone()))
+            .with_context(|| format!("process '{}': params", self.process.name.get_ref()))
     }
 
     /// This process's name.
     pub fn name(&self) -> &str {
         self.process.name.get_ref()
+    }
+}
+
+/// A back-end's entry point: what a service runs for one value of `backend`.
+pub type BackendRun = fn(&Context, &Shutdown) -> Result<()>;
+
+/// Runs the back-end of `ctx`'s process from the service's table of back-ends (one entry
+/// per back-end it offers, [`graph::ProcessKind::backends`]). The graph's check refuses a
+/// back-end the process's kind does not offer, so a missing entry is this service's own
+/// error, reported as such, never a silent fall-back to another back-end.
+pub fn dispatch(ctx: &Context, stop: &Shutdown, backends: &[(graph::Backend, BackendRun)]) -> Result<()> {
+    let want = ctx.process.backend;
+    match backends.iter().find(|(b, _)| *b == want) {
+        Some((_, run)) => run(ctx, stop),
+        None => anyhow::bail!(
+            "process '{}' ({}): this service has no '{want}' back-end (it has: {})",
+            ctx.name(),
+            ctx.process.kind.name(),
+            backends.iter().map(|(b, _)| b.name()).collect::<Vec<_>>().join(", ")
+        ),
     }
 }
 
@@ -220,8 +226,7 @@ pub fn bus_config(g: &Graph, p: &ProcessSpec) -> Result<BusConfig> {
 /// recorder and the topic tools), named `node_name`.
 pub fn bus_config_on(g: &Graph, machine: &str, node_name: &str) -> Result<BusConfig> {
     let table = g.bus_on(machine);
-    let text = toml::to_string(&table).context("re-encoding [bus]")?;
-    let mut cfg: BusConfig = toml::from_str(&text)?;
+    let mut cfg = BusConfig::deserialize(toml::Value::Table(table.clone()))?;
     if !table.contains_key("default_backend") {
         cfg.default_backend = Backend::Iceoryx2;
     }
@@ -255,10 +260,10 @@ pub fn bus_config_on(g: &Graph, machine: &str, node_name: &str) -> Result<BusCon
 
 /// The default `[run]` section, as TOML (for `--print-default-config`).
 pub fn default_run_section() -> String {
-    let d = lockstep::RunSection::default();
+    let d = graph::RunSection::default();
     format!(
         "[run]\n# An arena experiment preset (lcsbot lab list).\nexperiment = {:?}\n# trials = 200\n# teleport_home = false\n# Overrides as in `lcsbot lab run --set K=V`.\nset = []\nlockstep_timeout_ms = {}\ncheckpoint_every = {}\n",
-        d.experiment, d.lockstep_timeout_ms, d.checkpoint_every
+        d.experiment.get_ref(), d.lockstep_timeout_ms, d.checkpoint_every
     )
 }
 

@@ -36,8 +36,9 @@
 use crate::{Context, Shutdown};
 use anyhow::{bail, Context as _, Result};
 use arena::experiment::RigExperiment;
+use graph::Graph;
+pub use graph::RunSection;
 use msgs::{ClockTick, LockstepAck};
-use serde::Deserialize;
 use std::time::Duration;
 
 /// The `tick` of a start-up "ready" acknowledgement.
@@ -80,72 +81,47 @@ pub fn announce<F: bus::Flavour>(
     Ok(None)
 }
 
-/// The graph's `[run]` section: which experiment the rig runs.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RunSection {
-    /// An arena experiment preset (`lcsbot lab list`), e.g. `xtcs-two`.
-    pub experiment: String,
-    /// Number of trials (default: the preset's).
-    pub trials: Option<usize>,
-    /// Teleport the robot home instead of the wander (default: the preset's, i.e. wander).
-    pub teleport_home: Option<bool>,
-    /// Parameter overrides as in `lcsbot lab run --set K=V`.
-    pub set: Vec<String>,
-    /// How long (wall clock) a lockstep wait lasts before a silent participant is skipped.
-    pub lockstep_timeout_ms: u64,
-    /// Checkpoint the learner's population every this many trials (0 = never).
-    pub checkpoint_every: usize,
-}
-
-impl Default for RunSection {
-    fn default() -> Self {
-        Self {
-            experiment: "xtcs-two".into(),
-            trials: None,
-            teleport_home: None,
-            set: Vec::new(),
-            lockstep_timeout_ms: 1000,
-            checkpoint_every: 1,
-        }
+/// The experiment of a graph's `[run]` section (`experiment` with `trials`, `teleport_home`
+/// and `set` applied), as `lcsbot lab run --set` applies them, so a graph and the lab
+/// configure an experiment identically: a named parameter set (`set = ["params=..."]`)
+/// first, then `trials` and `teleport_home` (typed values, set directly), then the rest of
+/// `set` in order. Every error names the graph file and the line of the value at fault.
+pub fn experiment_config(g: &Graph) -> Result<RigExperiment> {
+    let run = &g.run;
+    let name = run.experiment.get_ref();
+    let mut cfg = arena::preset(name).with_context(|| {
+        format!(
+            "{}: [run] experiment: unknown arena experiment '{name}' (valid: {})",
+            g.place(run.experiment.span()),
+            arena::experiment::PRESETS.join(", ")
+        )
+    })?;
+    let sets = run
+        .set
+        .iter()
+        .map(|s| {
+            let kv = arena::keys::parse_assignment(s.get_ref())
+                .with_context(|| format!("{}: [run] set", g.place(s.span())))?;
+            Ok((kv, s.span()))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let (named, rest): (Vec<_>, Vec<_>) = sets.iter().partition(|((k, _), _)| k == "params");
+    let apply = |cfg: &mut RigExperiment, ((k, v), span): &((String, String), std::ops::Range<usize>)| {
+        arena::keys::apply(name, cfg, k, v).with_context(|| format!("{}: [run] set", g.place(span.clone())))
+    };
+    for kv in named {
+        apply(&mut cfg, kv)?;
     }
-}
-
-impl RunSection {
-    /// The experiment of `experiment` with `trials`, `teleport_home` and `set` applied, as
-    /// `lcsbot lab run --set` applies them, so a graph and the lab configure an experiment
-    /// identically: a named parameter set (`set = ["params=..."]`) first, then `trials` and
-    /// `teleport_home` (typed values, set directly), then the rest of `set` in order.
-    pub fn experiment_config(&self) -> Result<RigExperiment> {
-        let name = &self.experiment;
-        let mut cfg = arena::preset(name).with_context(|| {
-            format!(
-                "[run] experiment: unknown arena experiment '{name}' (valid: {})",
-                arena::experiment::PRESETS.join(", ")
-            )
-        })?;
-        let sets = self
-            .set
-            .iter()
-            .map(|s| arena::keys::parse_assignment(s))
-            .collect::<Result<Vec<_>, _>>()
-            .context("[run] set")?;
-        let (named, rest): (Vec<_>, Vec<_>) = sets.iter().partition(|(k, _)| k == "params");
-        let apply = |cfg: &mut RigExperiment, (k, v): &(String, String)| arena::keys::apply(name, cfg, k, v);
-        for kv in named {
-            apply(&mut cfg, kv).context("[run]")?;
-        }
-        if let Some(n) = self.trials {
-            arena::keys::set_trials(&mut cfg, n).context("[run] trials")?;
-        }
-        if let Some(t) = self.teleport_home {
-            cfg.teleport_home = t;
-        }
-        for kv in rest {
-            apply(&mut cfg, kv).context("[run]")?;
-        }
-        Ok(cfg)
+    if let Some(n) = run.trials {
+        arena::keys::set_trials(&mut cfg, n).with_context(|| format!("{}: [run] trials", g.place(0..0)))?;
     }
+    if let Some(t) = run.teleport_home {
+        cfg.teleport_home = t;
+    }
+    for kv in rest {
+        apply(&mut cfg, kv)?;
+    }
+    Ok(cfg)
 }
 
 /// Everything a simulated service needs to know about the run.
@@ -190,29 +166,39 @@ impl RunSpec {
     /// only gives the sensor period, which must be the sensor board's, and the robot's
     /// speeds and turning rate, which should be the rebuild's).
     pub fn load_any_clock(ctx: &Context) -> Result<RunSpec> {
-        let section: RunSection = ctx.run_params()?;
-        let cfg = section.experiment_config()?;
+        Self::from_graph(&ctx.graph)
+    }
+
+    /// The run of a parsed graph, on any clock: the launcher calls it before starting any
+    /// process, so a bad `[run]` is refused with its file and line, and every service
+    /// reading the run then reads a checked one.
+    pub fn from_graph(g: &Graph) -> Result<RunSpec> {
+        let section = g.run.clone();
+        let cfg = experiment_config(g)?;
         let dt_ns = cfg.sim.physics.dt_ns;
         let period = cfg.sim.sensors.period_ns;
         if dt_ns == 0 || period == 0 || period % dt_ns != 0 {
-            bail!("[run]: sensor period {period} ns is not a whole number of physics steps of {dt_ns} ns");
+            bail!(
+                "{}: [run]: sensor period {period} ns is not a whole number of physics steps of {dt_ns} ns",
+                g.place(0..0)
+            );
         }
-        let (lockstep, speed) = match ctx.graph.graph.clock {
+        let (lockstep, speed) = match g.graph.clock {
             graph::ClockMode::Lockstep => (true, 1.0),
             graph::ClockMode::Realtime => (false, 1.0),
-            graph::ClockMode::Speed => (false, ctx.graph.graph.speed),
+            graph::ClockMode::Speed => (false, g.graph.speed),
             graph::ClockMode::Monotonic => (false, 1.0),
         };
         Ok(RunSpec {
-            section: section.clone(),
+            timeout: Duration::from_millis(section.lockstep_timeout_ms.max(1)),
+            section,
             cfg,
-            seed: ctx.graph.graph.seed,
+            seed: g.graph.seed,
             dt_ns,
             period_ticks: period / dt_ns,
             lockstep,
             speed,
-            timeout: Duration::from_millis(section.lockstep_timeout_ms.max(1)),
-            monotonic: ctx.graph.graph.clock == graph::ClockMode::Monotonic,
+            monotonic: g.graph.clock == graph::ClockMode::Monotonic,
         })
     }
 

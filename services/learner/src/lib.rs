@@ -456,7 +456,7 @@ fn finish(
     };
     let n = result.trials.len();
     let run = FinishedRun {
-        experiment: spec.section.experiment.clone(),
+        experiment: spec.section.experiment.get_ref().clone(),
         cfg: spec.cfg.clone(),
         result,
         wall_s,

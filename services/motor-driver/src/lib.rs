@@ -26,10 +26,8 @@ use tracing::{info, warn};
 
 /// Runs the driver of the process's back-end until a stop is requested.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
-    match ctx.process.backend.as_str() {
-        "serial" => serial::run(ctx, stop),
-        _ => run_sim(ctx, stop),
-    }
+    use graph::Backend;
+    service::dispatch(ctx, stop, &[(Backend::Sim, run_sim), (Backend::Serial, serial::run)])
 }
 
 /// The `sim` back-end, in the lockstep protocol of [`service::lockstep`].

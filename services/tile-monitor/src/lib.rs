@@ -25,11 +25,12 @@ use tracing::{debug, info};
 
 /// Runs the monitor of the process's back-end until a stop is requested.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
-    match ctx.process.backend.as_str() {
-        "serial" => serial::run(ctx, stop),
-        "replay" => replay::run(ctx, stop),
-        _ => run_sim(ctx, stop),
-    }
+    use graph::Backend;
+    service::dispatch(
+        ctx,
+        stop,
+        &[(Backend::Sim, run_sim), (Backend::Serial, serial::run), (Backend::Replay, replay::run)],
+    )
 }
 
 /// The `sim` back-end, in the lockstep protocol of [`service::lockstep`].
