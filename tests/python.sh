@@ -4,7 +4,8 @@
 # then pytest over the package's tests and the repository's Python checks.
 #
 # Run from anywhere: bash tests/python.sh. Needs python3 (3.9 or later) with venv and pip,
-# and the registry for numpy, gymnasium, pytest and mcap.
+# and the registry for numpy, gymnasium, pytest, mcap, mcap-protobuf-support, jsonschema and
+# websockets (the decoders of the view channels and a Foxglove WebSocket client).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
@@ -15,7 +16,7 @@ echo "== python: fresh venv at $venv"
 rm -rf "$venv"
 "$python" -m venv "$venv"
 "$venv/bin/pip" install --quiet --upgrade pip
-"$venv/bin/pip" install --quiet pytest mcap
+"$venv/bin/pip" install --quiet pytest mcap mcap-protobuf-support jsonschema websockets
 
 echo "== python: pip install ./common/python"
 CARGO_TARGET_DIR="$root/target" "$venv/bin/pip" install --quiet "$root/common/python"

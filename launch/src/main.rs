@@ -1,10 +1,12 @@
 //! `lcsbot`: run the study's experiments by name (`lab`) and the process graph (`run`),
-//! record a live graph (`record`, MCAP) and look at its topics (`topic list | echo | hz`;
-//! both in the `lcsbot-rec` crate).
+//! record a live graph (`record`, MCAP, with the view channels Foxglove decodes), add those
+//! to an older recording (`export-view`), serve them live to Foxglove (`view`) and look at
+//! a graph's topics (`topic list | echo | hz`; all in the `lcsbot-rec` crate).
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use lab::sweep::Axis;
 use lab::{Experiment, Override, RunOptions};
+use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -58,6 +60,31 @@ enum Cmd {
         /// Only these topics (default: all of them).
         #[arg(long, num_args = 1..)]
         topics: Vec<String>,
+        /// Without the view channels Foxglove decodes (the postcard channels only, as
+        /// recordings were before them).
+        #[arg(long)]
+        no_view: bool,
+    },
+    /// Add the view channels (what Foxglove decodes) to a recording made without them.
+    ExportView {
+        /// The recording to read (`lcsbot record`, any version of this wire protocol).
+        input: PathBuf,
+        /// The recording to write: the input's channels unchanged, plus the view channels.
+        output: PathBuf,
+    },
+    /// Serve a running graph's view channels to Foxglove over its WebSocket protocol.
+    View {
+        /// The graph file of the running graph.
+        graph: PathBuf,
+        /// Which machine of the graph to join (default: the graph's first).
+        #[arg(long)]
+        machine: Option<String>,
+        /// Where to listen; Foxglove connects to ws://HOST:PORT. Loopback unless told.
+        #[arg(long, default_value = "127.0.0.1:8765")]
+        listen: String,
+        /// Seconds to wait for the graph's first message before calling it not running.
+        #[arg(long, default_value_t = 5.0)]
+        wait: f64,
     },
     /// Look at a live graph's topics.
     Topic {
@@ -275,15 +302,47 @@ fn real_main() -> Result<()> {
             }
             Ok(())
         }
-        Cmd::Record { graph, machine, out, topics } => {
+        Cmd::Record { graph, machine, out, topics, no_view } => {
             let stop = service::Shutdown::install()?;
-            let opts = rec::record::RecordOptions { graph, machine, out: out.clone(), topics };
+            let opts = rec::record::RecordOptions { graph, machine, out: out.clone(), topics, view: !no_view };
             let summary = rec::record::record(&opts, &stop, |topics| {
                 eprintln!("recording {} topics to {}", topics.len(), out.display());
             })?;
             let how = if summary.run_ended { "the run ended" } else { "stopped" };
             eprintln!("{how}; wrote {}", out.display());
             summary.write_table(&mut std::io::stdout().lock())?;
+            Ok(())
+        }
+        Cmd::ExportView { input, output } => {
+            let s = rec::export::export_view(&input, &output, rec::view::ViewConfig::default())?;
+            eprintln!("wrote {}", output.display());
+            let w = s.copied.keys().chain(s.view.keys()).map(String::len).max().unwrap_or(5);
+            let out = &mut std::io::stdout().lock();
+            for (t, n) in s.copied.iter().chain(s.view.iter()) {
+                writeln!(out, "{t:w$}  {n}")?;
+            }
+            Ok(())
+        }
+        Cmd::View { graph, machine, listen, wait } => {
+            anyhow::ensure!(wait.is_finite() && wait > 0.0, "--wait must be a positive number of seconds");
+            // The server's own warnings (a client's garbage) go to stderr.
+            service::init_tracing("lcsbot-view");
+            let stop = service::Shutdown::install()?;
+            let opts = rec::serve::ServeOptions { graph, machine, listen, wait: std::time::Duration::from_secs_f64(wait) };
+            let summary = rec::serve::serve(&opts, &stop, |s| {
+                eprintln!(
+                    "serving {} view channels of {} topics on ws://{} (Foxglove: open connection, Foxglove WebSocket)",
+                    s.channels.len(),
+                    s.topics.len(),
+                    s.addr
+                );
+            })?;
+            let how = if summary.run_ended { "the run ended" } else { "stopped" };
+            eprintln!("{how}");
+            let out = &mut std::io::stdout().lock();
+            for (t, n) in &summary.sent {
+                writeln!(out, "{t}  {n}")?;
+            }
             Ok(())
         }
         Cmd::Topic { cmd } => topic_cmd(cmd),

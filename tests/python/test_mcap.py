@@ -93,12 +93,13 @@ def test_a_recording_opens_with_the_python_mcap_reader(tmp_path):
         reader = make_reader(f)
         summary = reader.get_summary()
         assert summary is not None, "no summary section"
-        channels = {c.topic: c for c in summary.channels.values()}
+        # The postcard channels (the view channels beside them: test_view.py).
+        channels = {c.topic: c for c in summary.channels.values() if not c.topic.startswith("/view/")}
         expected = {"sensors", "tile", "motor/cmd", "motor/state", "trial", "learner/stats", "clock",
                     "world/pose", "world/state", "peers"}
         expected |= {f"clock/ack/{p}" for p in ("arena", "sensors", "tile-monitor", "motor-driver", "learner")}
         assert set(channels) == expected
-        assert set(counts) == expected
+        assert {t for t in counts if not t.startswith("/view/")} == expected
         for c in channels.values():
             assert c.message_encoding == "postcard"
             schema = summary.schemas[c.schema_id]

@@ -114,7 +114,9 @@ fn a_replayed_recording_gives_a_fresh_learner_the_same_decisions() {
     assert!(text(&rec_out).contains("the run ended"), "{}", text(&rec_out));
     let recorded = Recording::open(&file).expect("the recording opens");
     assert_eq!(recorded.metadata()["graph"], std::fs::read_to_string(&g).unwrap());
-    assert_eq!(recorded.topics().len(), msgs::topics::ALL.len() - 1 + 5, "{:?}", recorded.topics());
+    let postcard = recorded.topics().keys().filter(|t| !t.starts_with("/view/")).count();
+    assert_eq!(postcard, msgs::topics::ALL.len() - 1 + 5, "{:?}", recorded.topics());
+    assert_eq!(recorded.topics().len(), postcard + rec::view::CHANNEL_COUNT, "{:?}", recorded.topics());
     let samples = recorded.messages::<msgs::SensorSample>("sensors").unwrap();
     assert!(samples.len() > 100, "{} samples", samples.len());
 

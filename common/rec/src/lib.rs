@@ -13,7 +13,10 @@
 //!   Unix epoch), `publish_time` the message header's stamp (the graph's clock), `sequence`
 //!   the header's sequence number (low 32 bits);
 //! - one **metadata** record named [`METADATA_NAME`] with the graph file's text and path,
-//!   the machine recorded on, the robot, `protocol_version` and the lcsbot version.
+//!   the machine recorded on, the robot, `protocol_version` and the lcsbot version;
+//! - beside them, unless left out, the **view channels** (`/view/scene`, `/view/ldr`, ...;
+//!   [`view`]) in encodings Foxglove decodes, and a metadata record [`VIEW_METADATA_NAME`];
+//! - zstd-compressed chunks, message and chunk indexes, a summary with statistics.
 //!
 //! ```
 //! use msgs::{Header, SensorSample};
@@ -39,13 +42,21 @@
 //! - [`replay`]: what the `replay` back-ends of the sensors and tile-monitor services share
 //!   (their parameters, pacing).
 //! - [`tools`]: `lcsbot topic list | echo | hz`.
+//! - [`view`]: the view channels Foxglove decodes (scene, transforms, logs, plottable
+//!   channels), made from the wire messages.
+//! - [`export`]: `lcsbot export-view`, the view channels added to an older recording.
+//! - [`serve`]: `lcsbot view`, the view channels of a running graph over Foxglove's
+//!   WebSocket protocol.
 #![deny(missing_docs)]
 
+pub mod export;
 pub mod live;
 pub mod record;
 pub mod recording;
 pub mod replay;
+pub mod serve;
 pub mod tools;
+pub mod view;
 
 /// The message encoding of every channel: postcard, as `msgs::encode` writes it.
 pub const MESSAGE_ENCODING: &str = "postcard";
@@ -54,6 +65,9 @@ pub const MESSAGE_ENCODING: &str = "postcard";
 pub const SCHEMA_ENCODING: &str = "lcsbot-msgs";
 /// The name of the metadata record the recorder writes.
 pub const METADATA_NAME: &str = "lcsbot";
+/// The name of the metadata record that says the view channels are there (their version,
+/// the scene's period, the calibration length the scaled LDRs assumed).
+pub const VIEW_METADATA_NAME: &str = "lcsbot.view";
 
 /// What the recorder writes into a recording's metadata.
 #[derive(Debug, Clone)]

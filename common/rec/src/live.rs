@@ -90,6 +90,8 @@ pub trait AnyMessage: std::fmt::Debug + Send {
     fn postcard(&self) -> Result<Vec<u8>, msgs::EncodeError>;
     /// Its fields as JSON (the serde names of the type).
     fn json(&self) -> serde_json::Value;
+    /// The message itself, to be downcast to its wire type (the view's conversions).
+    fn as_any(&self) -> &dyn std::any::Any;
 }
 
 impl<M: msgs::Message> AnyMessage for M {
@@ -104,6 +106,9 @@ impl<M: msgs::Message> AnyMessage for M {
     }
     fn json(&self) -> serde_json::Value {
         serde_json::to_value(self).unwrap_or(serde_json::Value::Null)
+    }
+    fn as_any(&self) -> &dyn std::any::Any {
+        self
     }
 }
 

@@ -10,7 +10,8 @@
 //! `mcap recover` tool reads what the completed chunks hold, and [`crate::recording`]
 //! refuses it.
 use crate::live::{self, AnyMessage, AnySubscriber, TopicInfo};
-use crate::{RecError, RecordingInfo, MESSAGE_ENCODING, METADATA_NAME, SCHEMA_ENCODING};
+use crate::view::{self, View, ViewConfig, ViewMessage};
+use crate::{RecError, RecordingInfo, MESSAGE_ENCODING, METADATA_NAME, SCHEMA_ENCODING, VIEW_METADATA_NAME};
 use anyhow::Context as _;
 use std::collections::BTreeMap;
 use std::io::BufWriter;
@@ -24,35 +25,43 @@ pub const QUIET_AFTER_END: Duration = Duration::from_millis(300);
 /// a lockstep graph's queues of 256 take well over a millisecond to fill).
 const IDLE: Duration = Duration::from_micros(500);
 
-/// An MCAP file being written: one channel per topic.
+/// An MCAP file being written: one postcard channel per topic and, with
+/// [`McapSink::with_view`], the view channels beside them (zstd chunks, message and chunk
+/// indexes, summary with statistics: what rosbag2's MCAP storage writes).
 pub struct McapSink {
     file: String,
     writer: mcap::Writer<BufWriter<std::fs::File>>,
     channels: Vec<u16>,
+    view: Option<ViewSink>,
+}
+
+/// The view channels of a sink and the view that fills them.
+struct ViewSink {
+    view: View,
+    ids: Vec<u16>,
+    seq: Vec<u32>,
+    counts: Vec<u64>,
+    buf: Vec<ViewMessage>,
 }
 
 impl std::fmt::Debug for McapSink {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("McapSink").field("file", &self.file).field("channels", &self.channels.len()).finish()
+        f.debug_struct("McapSink")
+            .field("file", &self.file)
+            .field("channels", &self.channels.len())
+            .field("view", &self.view.is_some())
+            .finish()
     }
 }
 
 impl McapSink {
-    /// Creates `path` with the metadata of `info` and a channel per `(topic, type name)`;
-    /// [`McapSink::write`]'s index is the place in `channels`.
+    /// Creates `path` with the metadata of `info` and a postcard channel per `(topic, type
+    /// name)`; [`McapSink::write`]'s index is the place in `channels`.
     pub fn create(
         path: &Path,
         info: &RecordingInfo,
         channels: &[(String, &'static str)],
     ) -> Result<McapSink, RecError> {
-        let file = path.display().to_string();
-        let mcap_err = |e: mcap::McapError| RecError::Mcap { file: file.clone(), reason: e.to_string() };
-        let f = std::fs::File::create(path).map_err(|source| RecError::Io { file: file.clone(), source })?;
-        let opts = mcap::WriteOptions::new()
-            .compression(None)
-            .profile("")
-            .library(format!("lcsbot {} (mcap-rs)", env!("CARGO_PKG_VERSION")));
-        let mut writer = opts.create(BufWriter::new(f)).map_err(mcap_err)?;
         let meta: BTreeMap<String, String> = [
             ("graph", info.graph_text.clone()),
             ("graph_file", info.graph_file.clone()),
@@ -65,8 +74,26 @@ impl McapSink {
         .into_iter()
         .map(|(k, v)| (k.to_string(), v))
         .collect();
+        McapSink::create_with_metadata(path, &meta, channels)
+    }
+
+    /// As [`McapSink::create`], with the `lcsbot` metadata given whole (`export-view` copies
+    /// a recording's own).
+    pub fn create_with_metadata(
+        path: &Path,
+        meta: &BTreeMap<String, String>,
+        channels: &[(String, &'static str)],
+    ) -> Result<McapSink, RecError> {
+        let file = path.display().to_string();
+        let mcap_err = |e: mcap::McapError| RecError::Mcap { file: file.clone(), reason: e.to_string() };
+        let f = std::fs::File::create(path).map_err(|source| RecError::Io { file: file.clone(), source })?;
+        let opts = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            .profile("")
+            .library(format!("lcsbot {} (mcap-rs)", env!("CARGO_PKG_VERSION")));
+        let mut writer = opts.create(BufWriter::new(f)).map_err(mcap_err)?;
         writer
-            .write_metadata(&mcap::records::Metadata { name: METADATA_NAME.into(), metadata: meta })
+            .write_metadata(&mcap::records::Metadata { name: METADATA_NAME.into(), metadata: meta.clone() })
             .map_err(mcap_err)?;
         let mut ids = Vec::with_capacity(channels.len());
         for (topic, ty) in channels {
@@ -77,7 +104,37 @@ impl McapSink {
             let schema = writer.add_schema(ty, SCHEMA_ENCODING, desc.as_bytes()).map_err(mcap_err)?;
             ids.push(writer.add_channel(schema, topic, MESSAGE_ENCODING, &BTreeMap::new()).map_err(mcap_err)?);
         }
-        Ok(McapSink { file, writer, channels: ids })
+        Ok(McapSink { file, writer, channels: ids, view: None })
+    }
+
+    /// Adds the view channels ([`crate::view`]): from now on every message written also goes
+    /// through a [`View`], and what it makes is written on those channels, their `log_time`
+    /// the view time of their stamp, `publish_time` the stamp.
+    pub fn with_view(mut self, cfg: ViewConfig) -> Result<McapSink, RecError> {
+        let file = self.file.clone();
+        let mcap_err = |e: mcap::McapError| RecError::Mcap { file: file.clone(), reason: e.to_string() };
+        let chans = view::channels();
+        let mut ids = Vec::with_capacity(chans.len());
+        for c in &chans {
+            let schema =
+                self.writer.add_schema(&c.schema_name, &c.schema_encoding, &c.schema).map_err(mcap_err)?;
+            ids.push(self.writer.add_channel(schema, c.topic, &c.message_encoding, &BTreeMap::new()).map_err(mcap_err)?);
+        }
+        let meta: BTreeMap<String, String> = [
+            ("view_version", "1".to_string()),
+            ("scene_period_ns", view::SCENE_PERIOD_NS.to_string()),
+            ("calib_readings", cfg.calib_readings.to_string()),
+            ("channels", chans.iter().map(|c| c.topic).collect::<Vec<_>>().join(",")),
+        ]
+        .into_iter()
+        .map(|(k, v)| (k.to_string(), v))
+        .collect();
+        self.writer
+            .write_metadata(&mcap::records::Metadata { name: VIEW_METADATA_NAME.into(), metadata: meta })
+            .map_err(mcap_err)?;
+        let n = chans.len();
+        self.view = Some(ViewSink { view: View::new(cfg), ids, seq: vec![0; n], counts: vec![0; n], buf: Vec::new() });
+        Ok(self)
     }
 
     /// Writes one message on the channel at `index` (of [`McapSink::create`]'s list),
@@ -86,15 +143,53 @@ impl McapSink {
         let data = m
             .postcard()
             .map_err(|e| RecError::Mcap { file: self.file.clone(), reason: format!("encoding a message: {e}") })?;
+        let h = m.header();
+        self.write_recorded(index, m, h.seq as u32, log_time_ns, h.stamp_ns, &data)
+    }
+
+    /// Writes a message as recorded elsewhere: its postcard bytes `data` with the given
+    /// sequence and times, unchanged; `m` is the same message decoded (for the view).
+    pub fn write_recorded(
+        &mut self,
+        index: usize,
+        m: &dyn AnyMessage,
+        sequence: u32,
+        log_time_ns: u64,
+        publish_time_ns: u64,
+        data: &[u8],
+    ) -> Result<(), RecError> {
         let header = mcap::records::MessageHeader {
             channel_id: self.channels[index],
-            sequence: m.header().seq as u32,
+            sequence,
             log_time: log_time_ns,
-            publish_time: m.header().stamp_ns,
+            publish_time: publish_time_ns,
         };
-        self.writer
-            .write_to_known_channel(&header, &data)
-            .map_err(|e| RecError::Mcap { file: self.file.clone(), reason: e.to_string() })
+        let file = &self.file;
+        let mcap_err = |e: mcap::McapError| RecError::Mcap { file: file.clone(), reason: e.to_string() };
+        self.writer.write_to_known_channel(&header, data).map_err(mcap_err)?;
+        if let Some(v) = &mut self.view {
+            v.view.on_message(m, log_time_ns, &mut v.buf);
+            for vm in v.buf.drain(..) {
+                let header = mcap::records::MessageHeader {
+                    channel_id: v.ids[vm.channel],
+                    sequence: v.seq[vm.channel],
+                    log_time: v.view.view_time(vm.stamp_ns),
+                    publish_time: vm.stamp_ns,
+                };
+                v.seq[vm.channel] = v.seq[vm.channel].wrapping_add(1);
+                v.counts[vm.channel] += 1;
+                self.writer.write_to_known_channel(&header, &vm.data).map_err(mcap_err)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Messages written per view channel (empty without the view).
+    pub fn view_counts(&self) -> BTreeMap<String, u64> {
+        match &self.view {
+            Some(v) => view::channels().iter().map(|c| c.topic.to_string()).zip(v.counts.iter().copied()).collect(),
+            None => BTreeMap::new(),
+        }
     }
 
     /// Writes the summary section and syncs the file.
@@ -121,12 +216,15 @@ pub struct RecordOptions {
     pub out: PathBuf,
     /// Only these topics (default: all).
     pub topics: Vec<String>,
+    /// Write the view channels beside the postcard ones ([`crate::view`]; `lcsbot record`
+    /// does unless `--no-view`).
+    pub view: bool,
 }
 
 /// What a recording holds: messages per topic.
 #[derive(Debug, Clone, Default)]
 pub struct RecordSummary {
-    /// Messages written, per topic.
+    /// Messages written, per topic (the view channels' too).
     pub counts: BTreeMap<String, u64>,
     /// Whether the run's end was seen (the recorder stopped by itself).
     pub run_ended: bool,
@@ -155,6 +253,9 @@ pub fn record(
     };
     let chans: Vec<(String, &'static str)> = topics.iter().map(|t| (t.name.clone(), t.type_name)).collect();
     let mut sink = McapSink::create(&opts.out, &info, &chans)?;
+    if opts.view {
+        sink = sink.with_view(ViewConfig::default())?;
+    }
     on_ready(&topics);
     let trial = topics.iter().position(|t| t.name == msgs::topics::TRIAL.name());
     let mut counts = vec![0u64; topics.len()];
@@ -200,6 +301,7 @@ pub fn record(
         std::thread::sleep(IDLE);
     }
     // Finalise whatever happened: a recording cut short by an error is still readable.
+    let view_counts = sink.view_counts();
     let fin = sink.finish();
     result?;
     fin?;
@@ -209,8 +311,10 @@ pub fn record(
             tracing::warn!(topic = %t.name, gaps = st.gaps, decode_errors = st.decode_errors, "messages missed");
         }
     }
+    let mut counts: BTreeMap<String, u64> = topics.iter().map(|t| t.name.clone()).zip(counts).collect();
+    counts.extend(view_counts);
     Ok(RecordSummary {
-        counts: topics.iter().map(|t| t.name.clone()).zip(counts).collect(),
+        counts,
         run_ended: ended.is_some(),
     })
 }

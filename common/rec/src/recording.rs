@@ -19,6 +19,8 @@ pub struct Recording {
     metadata: BTreeMap<String, String>,
     /// Channel topic → its schema's name (the type name).
     channels: BTreeMap<String, String>,
+    /// The same, in the order of the channel ids.
+    channel_list: Vec<(String, String)>,
 }
 
 impl Recording {
@@ -51,20 +53,22 @@ impl Recording {
                 msgs::PROTOCOL_VERSION
             )));
         }
-        let channels = summary
-            .channels
-            .values()
+        let mut ids: Vec<&u16> = summary.channels.keys().collect();
+        ids.sort_unstable();
+        let channel_list: Vec<(String, String)> = ids
+            .into_iter()
+            .map(|id| &summary.channels[id])
             .map(|c| (c.topic.clone(), c.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default()))
             .collect();
+        let channels = channel_list.iter().cloned().collect();
         // Every record once, with the chunks' CRCs checked, and what the stream holds compared
         // with what the summary says (channels, message counts): a corrupt file fails here.
         let mut seen: BTreeMap<u16, (String, String, u64)> = BTreeMap::new();
-        for m in mcap::MessageStream::new(&bytes).map_err(|e| bad(e.to_string()))? {
+        let mut stream = Stream::new(&bytes);
+        while let Some(m) = stream.next() {
             let m = m.map_err(|e| bad(e.to_string()))?;
-            let c = &m.channel;
-            let e = seen
-                .entry(c.id)
-                .or_insert_with(|| (c.topic.clone(), c.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(), 0));
+            let c = stream.channel(m.channel_id).unwrap_or(&NO_CHANNEL);
+            let e = seen.entry(m.channel_id).or_insert_with(|| (c.topic.clone(), c.schema.clone(), 0));
             e.2 += 1;
         }
         let counts = summary.stats.as_ref().map(|s| &s.channel_message_counts);
@@ -80,7 +84,7 @@ impl Recording {
         if seen.keys().any(|id| !summary.channels.contains_key(id)) {
             return Err(bad("messages on a channel the summary does not list".into()));
         }
-        Ok(Recording { file, bytes, metadata, channels })
+        Ok(Recording { file, bytes, metadata, channels, channel_list })
     }
 
     /// The file, as named in errors.
@@ -96,6 +100,16 @@ impl Recording {
     /// The recorded topics with their type names.
     pub fn topics(&self) -> &BTreeMap<String, String> {
         &self.channels
+    }
+
+    /// The recorded topics with their schemas' names, in the order of their channel ids.
+    pub fn channel_list(&self) -> &[(String, String)] {
+        &self.channel_list
+    }
+
+    /// The file's bytes (checked by [`Recording::open`]).
+    pub fn bytes(&self) -> &[u8] {
+        &self.bytes
     }
 
     /// Every message of `topic` (a typed topic, whose type gives `M`, or a name), in the
@@ -117,9 +131,10 @@ impl Recording {
         }
         let bad = |e: mcap::McapError| RecError::Mcap { file: self.file.clone(), reason: e.to_string() };
         let mut out = Vec::new();
-        for m in mcap::MessageStream::new(&self.bytes).map_err(bad)? {
+        let mut stream = Stream::new(&self.bytes);
+        while let Some(m) = stream.next() {
             let m = m.map_err(bad)?;
-            if m.channel.topic != topic {
+            if stream.channel(m.channel_id).is_none_or(|c| c.topic != topic) {
                 continue;
             }
             let v = msgs::decode::<M>(&m.data).map_err(|source| RecError::Decode {
@@ -131,6 +146,112 @@ impl Recording {
             out.push(v);
         }
         Ok(out)
+    }
+}
+
+/// The longest record (or decompressed chunk) a recording may hold: far above what lcsbot
+/// writes (chunks of about 1 MiB), and the most a corrupt length field can make the reader
+/// allocate.
+pub const RECORD_LIMIT: usize = 64 << 20;
+
+/// A channel as [`Stream`] knows it.
+#[derive(Debug, Clone, Default)]
+pub struct StreamChannel {
+    /// The topic.
+    pub topic: String,
+    /// The schema's name (empty without a schema).
+    pub schema: String,
+}
+
+static NO_CHANNEL: StreamChannel = StreamChannel { topic: String::new(), schema: String::new() };
+
+/// One message of a [`Stream`].
+#[derive(Debug, Clone)]
+pub struct StreamMessage {
+    /// Its channel (look it up with [`Stream::channel`]).
+    pub channel_id: u16,
+    /// Sequence, log and publish time.
+    pub header: mcap::records::MessageHeader,
+    /// Its bytes.
+    pub data: Vec<u8>,
+}
+
+/// Every message of an MCAP file in file order, read defensively: each chunk is
+/// decompressed whole and its CRC checked before any of its records is looked at, and no
+/// record or chunk longer than [`RECORD_LIMIT`] is read, so a corrupt or hostile file is an
+/// error, never a huge allocation (the `mcap` crate's own `MessageStream` trusts the length
+/// fields inside a compressed chunk).
+pub struct Stream<'a> {
+    buf: &'a [u8],
+    reader: mcap::sans_io::LinearReader,
+    channels: std::collections::HashMap<u16, StreamChannel>,
+    schemas: std::collections::HashMap<u16, String>,
+    failed: bool,
+}
+
+impl<'a> Stream<'a> {
+    /// A stream over the whole file `buf`.
+    pub fn new(buf: &'a [u8]) -> Stream<'a> {
+        let opts = mcap::sans_io::LinearReaderOptions::default()
+            .with_prevalidate_chunk_crcs(true)
+            .with_record_length_limit(RECORD_LIMIT);
+        Stream {
+            buf,
+            reader: mcap::sans_io::LinearReader::new_with_options(opts),
+            channels: Default::default(),
+            schemas: Default::default(),
+            failed: false,
+        }
+    }
+
+    /// The channel of `id`, once its record has been read.
+    pub fn channel(&self, id: u16) -> Option<&StreamChannel> {
+        self.channels.get(&id)
+    }
+
+    /// The next message, an error (after which the stream ends), or the end.
+    #[allow(clippy::should_implement_trait)] // a lending iterator: `channel` borrows the stream
+    pub fn next(&mut self) -> Option<Result<StreamMessage, mcap::McapError>> {
+        use mcap::records::Record;
+        use mcap::sans_io::LinearReadEvent;
+        if self.failed {
+            return None;
+        }
+        while let Some(event) = self.reader.next_event() {
+            let rec = match event {
+                Ok(LinearReadEvent::ReadRequest(need)) => {
+                    let n = need.min(self.buf.len());
+                    self.reader.insert(n).copy_from_slice(&self.buf[..n]);
+                    self.reader.notify_read(n);
+                    self.buf = &self.buf[n..];
+                    continue;
+                }
+                Ok(LinearReadEvent::Record { data, opcode }) => mcap::parse_record(opcode, data),
+                Err(e) => Err(e),
+            };
+            match rec {
+                Ok(Record::Schema { header, .. }) => {
+                    self.schemas.insert(header.id, header.name);
+                }
+                Ok(Record::Channel(c)) => {
+                    let schema = self.schemas.get(&c.schema_id).cloned().unwrap_or_default();
+                    self.channels.insert(c.id, StreamChannel { topic: c.topic, schema });
+                }
+                Ok(Record::Message { header, data }) => {
+                    if !self.channels.contains_key(&header.channel_id) {
+                        self.failed = true;
+                        return Some(Err(mcap::McapError::UnknownChannel(header.sequence, header.channel_id)));
+                    }
+                    return Some(Ok(StreamMessage { channel_id: header.channel_id, header, data: data.into_owned() }));
+                }
+                Ok(_) => {}
+                Err(e) => {
+                    self.failed = true;
+                    return Some(Err(e));
+                }
+            }
+        }
+        None
     }
 }
 
