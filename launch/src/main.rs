@@ -328,7 +328,8 @@ fn real_main() -> Result<()> {
             // The server's own warnings (a client's garbage) go to stderr.
             service::init_tracing("lcsbot-view");
             let stop = service::Shutdown::install()?;
-            let opts = rec::serve::ServeOptions { graph, machine, listen, wait: std::time::Duration::from_secs_f64(wait) };
+            let opts =
+                rec::serve::ServeOptions { graph, machine, listen, wait: std::time::Duration::from_secs_f64(wait) };
             let summary = rec::serve::serve(&opts, &stop, |s| {
                 eprintln!(
                     "serving {} view channels of {} topics on ws://{} (Foxglove: open connection, Foxglove WebSocket)",

@@ -1,7 +1,9 @@
 """A Foxglove WebSocket client against `lcsbot view` on a running lockstep graph.
 
 The viewer is started before the graph (it waits for the graph's first message); the
-client connects mid-run with the `foxglove.websocket.v1` subprotocol, receives the server
+client connects mid-run with the `foxglove.sdk.v1` subprotocol (the Foxglove WebSocket
+protocol under the name Foxglove's SDK and app use now; the protocol of the older name
+`foxglove.websocket.v1`, which the SDK's server refuses), receives the server
 info and the channel advertisements (the view channels, with their schemas), sends garbage
 and an unknown op (the server answers with an error status and carries on), subscribes to
 the scene and the LDR channel, and decodes what arrives: the scene with the protobuf
@@ -25,7 +27,7 @@ from websockets.sync.client import connect
 from test_mcap import BIN, LIMIT_S, ROOT, graph
 from test_view import VIEW_CHANNELS
 
-SUBPROTOCOL = "foxglove.websocket.v1"
+SUBPROTOCOL = "foxglove.sdk.v1"
 
 
 def free_port():

@@ -90,12 +90,17 @@ fn bad_input_is_a_clear_error_with_exit_code_2_and_nothing_started() {
     // Nothing runs this graph.
     let t = refused(&["view", gs, "--listen", &format!("127.0.0.1:{}", free_port()), "--wait", "0.5"], "not running");
     assert!(t.contains("machine 'local'"), "{t}");
-    assert!(shm_files("lcsbot_tv2_").is_empty(), "the refused viewer left shared memory: {:?}", shm_files("lcsbot_tv2_"));
+    assert!(
+        shm_files("lcsbot_tv2_").is_empty(),
+        "the refused viewer left shared memory: {:?}",
+        shm_files("lcsbot_tv2_")
+    );
     refused(&["view", gs, "--machine", "robot"], "machine 'robot' is not one of graph.machines");
     // A port in use (held here).
     let held = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let addr = held.local_addr().unwrap().to_string();
-    let t = refused(&["view", gs, "--listen", &addr, "--wait", "0.5"], &format!("--listen {addr}: cannot listen there"));
+    let t =
+        refused(&["view", gs, "--listen", &addr, "--wait", "0.5"], &format!("--listen {addr}: cannot listen there"));
     assert!(!t.contains("not running"), "the port was checked after joining the graph: {t}");
     refused(&["view", gs, "--listen", "nonsense"], "--listen nonsense: not HOST:PORT");
     refused(&["view", &s.0.join("none.toml").display().to_string()], "none.toml");

@@ -46,7 +46,10 @@ pub fn export_view(input: &Path, output: &Path, cfg: ViewConfig) -> Result<Expor
             continue;
         }
         let Some(ty) = msgs::with_type!(ty.as_str(), M => Some(<M as msgs::Message>::TYPE_NAME), else None) else {
-            return Err(RecError::Foreign { file, reason: format!("channel '{topic}' holds {ty}, not an lcsbot wire type") });
+            return Err(RecError::Foreign {
+                file,
+                reason: format!("channel '{topic}' holds {ty}, not an lcsbot wire type"),
+            });
         };
         chans.push((topic.clone(), ty));
     }
@@ -98,7 +101,12 @@ mod tests {
 
     /// A small run: poses every 10 ms, a sample every 50 ms, a trial started and ended.
     fn write(path: &Path, view: bool) {
-        let info = RecordingInfo { graph_text: "g".into(), graph_file: "g.toml".into(), machine: "m".into(), robot: "r1".into() };
+        let info = RecordingInfo {
+            graph_text: "g".into(),
+            graph_file: "g.toml".into(),
+            machine: "m".into(),
+            robot: "r1".into(),
+        };
         let chans = [
             ("world/pose".to_string(), "lcsbot::RobotPose"),
             ("sensors".to_string(), "lcsbot::SensorSample"),
@@ -110,7 +118,13 @@ mod tests {
         }
         for k in 0..200u64 {
             let t = k * 10_000_000;
-            let p = RobotPose { header: Header::new(k, t), x_m: 0.5 + k as f32 * 0.003, y_m: 0.4, heading_rad: 0.1, _pad: 0 };
+            let p = RobotPose {
+                header: Header::new(k, t),
+                x_m: 0.5 + k as f32 * 0.003,
+                y_m: 0.4,
+                heading_rad: 0.1,
+                _pad: 0,
+            };
             w.write(0, &p, 1_700_000_000_000_000_000 + k * 1_000).unwrap();
             if k % 5 == 0 {
                 let s = SensorSample { header: Header::new(k / 5, t), ldr_ohm: [1e3, 2e3, 3e3], ..Default::default() };

@@ -116,9 +116,10 @@ impl McapSink {
         let chans = view::channels();
         let mut ids = Vec::with_capacity(chans.len());
         for c in &chans {
-            let schema =
-                self.writer.add_schema(&c.schema_name, &c.schema_encoding, &c.schema).map_err(mcap_err)?;
-            ids.push(self.writer.add_channel(schema, c.topic, &c.message_encoding, &BTreeMap::new()).map_err(mcap_err)?);
+            let schema = self.writer.add_schema(&c.schema_name, &c.schema_encoding, &c.schema).map_err(mcap_err)?;
+            ids.push(
+                self.writer.add_channel(schema, c.topic, &c.message_encoding, &BTreeMap::new()).map_err(mcap_err)?,
+            );
         }
         let meta: BTreeMap<String, String> = [
             ("view_version", "1".to_string()),
@@ -313,10 +314,7 @@ pub fn record(
     }
     let mut counts: BTreeMap<String, u64> = topics.iter().map(|t| t.name.clone()).zip(counts).collect();
     counts.extend(view_counts);
-    Ok(RecordSummary {
-        counts,
-        run_ended: ended.is_some(),
-    })
+    Ok(RecordSummary { counts, run_ended: ended.is_some() })
 }
 
 impl RecordSummary {

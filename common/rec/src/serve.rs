@@ -1,6 +1,7 @@
 //! `lcsbot view GRAPH [--machine M] [--listen HOST:PORT]`: the view channels of a running
-//! graph, live, over Foxglove's WebSocket protocol (`foxglove.websocket.v1`, the server of
-//! Foxglove's own SDK).
+//! graph, live, over Foxglove's WebSocket protocol (the server of Foxglove's own SDK, whose
+//! subprotocol is `foxglove.sdk.v1`: the protocol once named `foxglove.websocket.v1`, which
+//! it no longer accepts; the Foxglove app offers the new name).
 //!
 //! The viewer joins the graph as `lcsbot record` does (one more node of machine M: iceoryx2
 //! on the graph's machine, zenoh on a machine that gets topics through a bridge), runs every
@@ -107,10 +108,14 @@ pub fn serve(
     let machine = live::machine_of(&g, &graph_file, opts.machine.as_deref())?;
     let addr = resolve(&opts.listen)?;
     // The port is checked before the graph is joined, so a port in use leaves nothing behind.
-    drop(std::net::TcpListener::bind(addr).map_err(|e| ServeError::Listen {
-        addr: opts.listen.clone(),
-        reason: format!("cannot listen there: {e}"),
-    })?);
+    drop(
+        std::net::TcpListener::bind(addr).map_err(|e| ServeError::Listen {
+            addr: opts.listen.clone(),
+            reason: format!("cannot listen there: {e}"),
+        })?,
+    );
+    let prefix = service::bus_config_on(&g, &machine, "viewer")?.iceoryx2.prefix;
+    let before = iox_files(&prefix);
     let (bus, topics) = live::join(&g, &machine, "viewer", &[]).with_context(|| graph_file.clone())?;
     let mut subs: Vec<Box<dyn AnySubscriber>> = Vec::with_capacity(topics.len());
     for t in &topics {
@@ -127,6 +132,9 @@ pub fn serve(
         }
         if early.is_empty() {
             if Instant::now() >= deadline || stop.requested() {
+                drop(subs);
+                drop(bus);
+                remove_own_leftovers(&prefix, &before);
                 return Err(ServeError::NotRunning {
                     graph: graph_file,
                     machine,
@@ -236,6 +244,35 @@ impl Live<'_> {
         for vm in self.buf.drain(..) {
             let lt = self.view.view_time(vm.stamp_ns);
             self.out.offer(vm, lt);
+        }
+    }
+}
+
+/// The iceoryx2 files under `prefix` (shared memory and iceoryx2's folders).
+fn iox_files(prefix: &str) -> std::collections::BTreeSet<PathBuf> {
+    let mut out = std::collections::BTreeSet::new();
+    for dir in ["/dev/shm", "/tmp/iceoryx2", "/tmp/iceoryx2/services"] {
+        let Ok(rd) = std::fs::read_dir(dir) else { continue };
+        for e in rd.flatten() {
+            if e.file_name().to_str().is_some_and(|n| n.starts_with(prefix)) {
+                out.insert(e.path());
+            }
+        }
+    }
+    out
+}
+
+/// A viewer that found no graph leaves nothing behind: what iceoryx2 created under the
+/// prefix for it (the prefix's management segment outlives its nodes by design) is removed,
+/// provided no node of the prefix is alive (a graph starting at that moment keeps its files).
+fn remove_own_leftovers(prefix: &str, before: &std::collections::BTreeSet<PathBuf>) {
+    if !bus::cleanup(prefix).is_ok_and(|r| r.alive == 0) {
+        return;
+    }
+    for p in iox_files(prefix).difference(before) {
+        let r = if p.is_dir() { std::fs::remove_dir_all(p) } else { std::fs::remove_file(p) };
+        if let Err(e) = r {
+            tracing::warn!(file = %p.display(), error = %e, "could not remove a viewer's iceoryx2 file");
         }
     }
 }

@@ -505,7 +505,8 @@ impl View {
         match e.kind() {
             TrialEventKind::Calibrated => {
                 self.calibrate(stamp);
-                let how = if self.calib.is_some() { "" } else { " (the view could not rebuild it: LDRs stay unscaled)" };
+                let how =
+                    if self.calib.is_some() { "" } else { " (the view could not rebuild it: LDRs stay unscaled)" };
                 self.push_log(out, stamp, Level::Info, "learner", format!("calibrated{how}"));
             }
             TrialEventKind::Started => {
@@ -651,7 +652,11 @@ impl View {
         // The robot: a disc with its heading.
         if let Some(p) = self.pose {
             let (x, y, h) = (f64::from(p.x_m), f64::from(p.y_m), f64::from(p.heading_rad));
-            let meta = vec![("x_m", p.x_m.to_string()), ("y_m", p.y_m.to_string()), ("heading_rad", p.heading_rad.to_string())];
+            let meta = vec![
+                ("x_m", p.x_m.to_string()),
+                ("y_m", p.y_m.to_string()),
+                ("heading_rad", p.heading_rad.to_string()),
+            ];
             let mut robot = entity("robot", meta);
             robot.cylinders.push(fg::CylinderPrimitive {
                 pose: Some(pose(x, y, 0.05, h)),
@@ -772,7 +777,12 @@ fn cube(c: (f64, f64, f64), s: (f64, f64, f64), color: fg::Color) -> fg::CubePri
     }
 }
 
-fn line(kind: fg::line_primitive::Type, points: Vec<fg::Point3>, thickness: f64, color: fg::Color) -> fg::LinePrimitive {
+fn line(
+    kind: fg::line_primitive::Type,
+    points: Vec<fg::Point3>,
+    thickness: f64,
+    color: fg::Color,
+) -> fg::LinePrimitive {
     fg::LinePrimitive {
         r#type: kind as i32,
         pose: Some(pose(0.0, 0.0, 0.0, 0.0)),
@@ -855,7 +865,10 @@ mod tests {
                 .collect()
         };
         assert!(lit(&s[2]).is_empty());
-        feed(&mut v, &TileReport { header: Header::new(0, 250_000_000), tile: Tile::White as u8, ..Default::default() });
+        feed(
+            &mut v,
+            &TileReport { header: Header::new(0, 250_000_000), tile: Tile::White as u8, ..Default::default() },
+        );
         let s = scenes(&feed(&mut v, &pose(300_000_000, 1.0, 2.4, 0.0)));
         assert_eq!(lit(&s[0]), vec!["tile/white".to_string()]);
         let ids: Vec<&str> = s[0].entities.iter().map(|e| e.id.as_str()).collect();
@@ -915,8 +928,9 @@ mod tests {
         let out = feed(&mut v, &ev);
         let log = fg::Log::decode(&out[0].data[..]).unwrap();
         assert_eq!(log.message, "calibrated");
-        let expect = arena::Calibration::from_readings(&[[100.0, 200.0, 300.0]; 4], &[[10_000.0, 20_000.0, 30_000.0]; 4])
-            .unwrap();
+        let expect =
+            arena::Calibration::from_readings(&[[100.0, 200.0, 300.0]; 4], &[[10_000.0, 20_000.0, 30_000.0]; 4])
+                .unwrap();
         let got = ldr(&feed(&mut v, &sample(k, 5_050.0)));
         let want = expect.scale_all(&[5_050.0, 10_100.0, 15_150.0]);
         assert_eq!(got["scaled"]["left"].as_f64().unwrap(), want[0]);
@@ -938,13 +952,23 @@ mod tests {
             ..Default::default()
         };
         let logs = |out: &[ViewMessage]| -> Vec<fg::Log> {
-            out.iter().filter(|m| m.channel == Ch::Log as usize).map(|m| fg::Log::decode(&m.data[..]).unwrap()).collect()
+            out.iter()
+                .filter(|m| m.channel == Ch::Log as usize)
+                .map(|m| fg::Log::decode(&m.data[..]).unwrap())
+                .collect()
         };
-        assert_eq!(logs(&feed(&mut v, &ev(TrialEventKind::Started, Tile::None, 0)))[0].message, "trial 7 started (explore)");
+        assert_eq!(
+            logs(&feed(&mut v, &ev(TrialEventKind::Started, Tile::None, 0)))[0].message,
+            "trial 7 started (explore)"
+        );
         let out = feed(&mut v, &ev(TrialEventKind::Ended, Tile::Black, 0));
         assert!(logs(&out)[0].message.starts_with("trial 7 ended (explore): wrong goal, goal black, reward 12.5"));
-        let r: Value = serde_json::from_slice(&out.iter().find(|m| m.channel == Ch::Reward as usize).unwrap().data).unwrap();
-        assert_eq!((r["outcome"].as_str(), r["goal"].as_str(), r["reward"].as_f64()), (Some("wrong goal"), Some("black"), Some(12.5)));
+        let r: Value =
+            serde_json::from_slice(&out.iter().find(|m| m.channel == Ch::Reward as usize).unwrap().data).unwrap();
+        assert_eq!(
+            (r["outcome"].as_str(), r["goal"].as_str(), r["reward"].as_f64()),
+            (Some("wrong goal"), Some("black"), Some(12.5))
+        );
         let out = feed(&mut v, &ev(TrialEventKind::Ended, Tile::None, 0));
         assert!(logs(&out)[0].message.contains("timeout"));
         assert!(feed(&mut v, &ClockTick { header: Header::new(1, 5), tick: 1, skips: 0 }).is_empty());
