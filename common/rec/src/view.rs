@@ -42,7 +42,7 @@ use std::collections::VecDeque;
 /// How often the scene and the robot's transform go out, ns of the graph's clock (10 Hz).
 pub const SCENE_PERIOD_NS: u64 = 100_000_000;
 /// A point is added to the trial's path when the robot has moved this far from the last, m.
-pub const PATH_STEP_M: f64 = 0.02;
+pub const PATH_STEP_M: f64 = 0.05;
 /// Samples without any pose for this long (graph clock) mean there is no arena (hardware):
 /// the samples then time the scene. Before it, a sample that merely arrived before the
 /// arena's first pose makes no scene.
