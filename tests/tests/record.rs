@@ -178,7 +178,11 @@ fn a_truncated_recording_is_refused_naming_the_file() {
     let out = rec.finish(Duration::from_secs(60), "recorder after SIGINT");
     assert!(out.status.success(), "{}", text(&out));
     let r = Recording::open(&good).expect("a stopped recorder's file opens");
-    assert_eq!(r.topics().keys().collect::<Vec<_>>(), ["sensors", "tile"]);
+    // The postcard channels asked for; the view channels are in every recording (--no-view
+    // leaves them out).
+    let postcard: Vec<_> = r.topics().keys().filter(|t| !t.starts_with("/view/")).collect();
+    assert_eq!(postcard, ["sensors", "tile"]);
+    assert_eq!(r.topics().len(), 2 + rec::view::CHANNEL_COUNT, "{:?}", r.topics());
     let bytes = std::fs::read(&good).unwrap();
     let cut = s.0.join("cut.mcap");
     std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
