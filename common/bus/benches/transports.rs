@@ -18,7 +18,7 @@
 //! share of one core over the run. The bridged case counts from the second second (the
 //! zenoh subscriber's link may come up after the first samples are bridged).
 
-use bus::{Backend, Bus, BusConfig, WhenFull};
+use bus::{Bus, BusConfig, Transport, WhenFull};
 use iceoryx2::prelude::*;
 use msgs::{Header, SensorSample};
 use std::io::{BufRead, BufReader};
@@ -257,7 +257,7 @@ fn raw_zenoh(name: &str, key_prefix: &str, topic: &str, connect: &str, n: usize)
 /// Every iceoryx2 prefix [`cfg`] handed out, purged at the end (killed peers leave files).
 static PREFIXES: std::sync::Mutex<Vec<String>> = std::sync::Mutex::new(Vec::new());
 
-fn cfg(tag: &str, backend: Backend) -> BusConfig {
+fn cfg(tag: &str, backend: Transport) -> BusConfig {
     let mut c = BusConfig::with_backend(backend);
     c.node_name = format!("bench{tag}");
     c.iceoryx2.prefix = format!("bench{}{tag}_", std::process::id());
@@ -378,18 +378,18 @@ fn load(seconds: u64, port: u16) {
     println!();
     println!("load: sensor topic at 1 kHz for {seconds} s");
     {
-        let c = cfg("l1", Backend::Iceoryx2);
+        let c = cfg("l1", Transport::Iceoryx2);
         let sub = Lined::spawn("lat-sub", "load", n, &c, &[]);
         let publ = Lined::spawn("rate-pub", "load", n, &c, &[("RATE_HZ", "1000")]);
         let (p, s) = (publ.line_starting("RESULT", limit), sub.line_starting("RESULT", limit));
         row("iceoryx2 (process → process)", &p, &s, None);
     }
     {
-        let mut bc = cfg("l2", Backend::Iceoryx2);
+        let mut bc = cfg("l2", Transport::Iceoryx2);
         bc.zenoh.listen = vec![format!("tcp/127.0.0.1:{port}")];
         let mut bridge = Lined::spawn("bridge", "load", 0, &bc, &[]);
         let mut zc = bc.clone();
-        zc.default_backend = Backend::Zenoh;
+        zc.default_backend = Transport::Zenoh;
         zc.zenoh.listen.clear();
         zc.zenoh.connect = vec![format!("tcp/127.0.0.1:{port}")];
         zc.node_name = "remote".into();
@@ -415,28 +415,28 @@ fn main() {
 
     // iceoryx2, busy-poll.
     {
-        let c = cfg("a", Backend::Iceoryx2);
+        let c = cfg("a", Transport::Iceoryx2);
         let _peer = Peer::spawn("raw-iox-echo", "raw", n + WARMUP, &c, &[("RAW_EVENTS", "0")]);
         rows.push(raw_iox("raw iceoryx2, busy-poll (64 B)", &c.iceoryx2.prefix, "raw", n, false));
     }
     {
-        let c = cfg("b", Backend::Iceoryx2);
+        let c = cfg("b", Transport::Iceoryx2);
         let _peer = Peer::spawn("echo-spin", "bench", n + WARMUP, &c, &[("BUS_LOCAL", "1")]);
         rows.push(ours_local("bus iceoryx2 local, busy-poll (SensorSample)", &Bus::new(c).unwrap(), "bench", n, true));
     }
     {
-        let c = cfg("b2", Backend::Iceoryx2);
+        let c = cfg("b2", Transport::Iceoryx2);
         let _peer = Peer::spawn("echo-spin", "bench", n + WARMUP, &c, &[]);
         rows.push(ours("bus iceoryx2 shared, busy-poll (SensorSample)", &Bus::new(c).unwrap(), "bench", n, true));
     }
     // iceoryx2, event wake-up.
     {
-        let c = cfg("c", Backend::Iceoryx2);
+        let c = cfg("c", Transport::Iceoryx2);
         let _peer = Peer::spawn("raw-iox-echo", "raw", n + WARMUP, &c, &[("RAW_EVENTS", "1")]);
         rows.push(raw_iox("raw iceoryx2, event wake-up (64 B)", &c.iceoryx2.prefix, "raw", n, true));
     }
     {
-        let c = cfg("d", Backend::Iceoryx2);
+        let c = cfg("d", Transport::Iceoryx2);
         let _peer = Peer::spawn("echo", "bench", n + WARMUP, &c, &[("BUS_LOCAL", "1")]);
         rows.push(ours_local(
             "bus iceoryx2 local, event wake-up (SensorSample)",
@@ -447,20 +447,20 @@ fn main() {
         ));
     }
     {
-        let c = cfg("d2", Backend::Iceoryx2);
+        let c = cfg("d2", Transport::Iceoryx2);
         let _peer = Peer::spawn("echo", "bench", n + WARMUP, &c, &[]);
         rows.push(ours("bus iceoryx2 shared, event wake-up (SensorSample)", &Bus::new(c).unwrap(), "bench", n, false));
     }
     // zenoh, peer to peer over loopback TCP.
     {
-        let mut c = cfg("e", Backend::Zenoh);
+        let mut c = cfg("e", Transport::Zenoh);
         c.zenoh.listen = vec![format!("tcp/127.0.0.1:{}", port[0])];
         let _peer = Peer::spawn("raw-zenoh-echo", "raw", nz + WARMUP, &c, &[]);
         let ep = format!("tcp/127.0.0.1:{}", port[0]);
         rows.push(raw_zenoh("raw zenoh, loopback TCP (64 B)", &c.zenoh.key_prefix, "raw", &ep, nz));
     }
     {
-        let mut c = cfg("f", Backend::Zenoh);
+        let mut c = cfg("f", Transport::Zenoh);
         c.zenoh.listen = vec![format!("tcp/127.0.0.1:{}", port[1])];
         let _peer = Peer::spawn("echo", "bench", nz + WARMUP, &c, &[]);
         let mut me = c.clone();
@@ -471,11 +471,11 @@ fn main() {
     }
     // Through the bridge: iceoryx2 here ⇄ bridge ⇄ zenoh peer.
     {
-        let mut bc = cfg("g", Backend::Iceoryx2);
+        let mut bc = cfg("g", Transport::Iceoryx2);
         bc.zenoh.listen = vec![format!("tcp/127.0.0.1:{}", port[2])];
         let _bridge = Peer::spawn("bridge", "bench/ping,bench/pong", 0, &bc, &[]);
         let mut zc = bc.clone();
-        zc.default_backend = Backend::Zenoh;
+        zc.default_backend = Transport::Zenoh;
         zc.zenoh.listen.clear();
         zc.zenoh.connect = vec![format!("tcp/127.0.0.1:{}", port[2])];
         zc.node_name = "remote".into();
@@ -507,9 +507,9 @@ fn main() {
     }
     println!();
     let tn = n * 5;
-    let c = cfg("h", Backend::Iceoryx2);
+    let c = cfg("h", Transport::Iceoryx2);
     println!("{}", throughput("bus iceoryx2 throughput", c.clone(), c, tn));
-    let mut sc = cfg("i", Backend::Zenoh);
+    let mut sc = cfg("i", Transport::Zenoh);
     sc.zenoh.listen = vec![format!("tcp/127.0.0.1:{}", port[3])];
     let mut pc = sc.clone();
     pc.zenoh.listen.clear();

@@ -27,7 +27,7 @@
 //! bridge.stop();
 //! ```
 
-use crate::{zen::ZPub, Backend, Bus, BusError, Payload, Publisher, Subscriber};
+use crate::{zen::ZPub, Bus, BusError, Payload, Publisher, Subscriber, Transport};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
@@ -215,9 +215,9 @@ impl Legs {
         let topic = t.topic.as_str();
         let to_z = matches!(t.direction, Direction::ToZenoh | Direction::Both);
         let from_z = matches!(t.direction, Direction::FromZenoh | Direction::Both);
-        let iox_pub = if from_z { Some(bus.publisher_on::<M>(topic, Backend::Iceoryx2)?) } else { None };
+        let iox_pub = if from_z { Some(bus.publisher_on::<M>(topic, Transport::Iceoryx2)?) } else { None };
         if to_z {
-            let mut sub = bus.subscriber_on::<M>(topic, Backend::Iceoryx2)?;
+            let mut sub = bus.subscriber_on::<M>(topic, Transport::Iceoryx2)?;
             sub.skip_origin = iox_pub.as_ref().and_then(|p| p.iox_origin());
             let zpub = Publisher::<M> {
                 topic: topic.to_string(),
@@ -230,7 +230,7 @@ impl Legs {
             self.to_zenoh.push(Box::new(Way { sub, publ: zpub, to_zenoh: true }));
         }
         if let Some(publ) = iox_pub {
-            let sub = bus.subscriber_impl::<M, crate::Shared>(bus, topic, Backend::Zenoh, true)?;
+            let sub = bus.subscriber_impl::<M, crate::Shared>(bus, topic, Transport::Zenoh, true)?;
             self.from_zenoh.push(Box::new(Way { sub, publ, to_zenoh: false }));
         }
         Ok(())

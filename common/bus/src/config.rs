@@ -12,28 +12,17 @@
 //!     listen = ["tcp/127.0.0.1:7447"]
 //!     lease_ms = 1000
 //! "#).unwrap();
-//! assert_eq!(cfg.backend_for("motor/cmd"), bus::Backend::Both);
-//! assert_eq!(cfg.backend_for("sensors"), bus::Backend::Iceoryx2);
+//! assert_eq!(cfg.backend_for("motor/cmd"), bus::Transport::Both);
+//! assert_eq!(cfg.backend_for("sensors"), bus::Transport::Iceoryx2);
 //! cfg.validate().unwrap();
 //! ```
 use crate::BusError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
-/// Which transport carries a topic.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Backend {
-    /// Zero-copy shared memory between processes on one machine.
-    Iceoryx2,
-    /// Postcard-encoded payloads over the network (or loopback).
-    Zenoh,
-    /// Both: a publisher sends on both, a subscriber listens on both (do not combine with a
-    /// bridge on the same topic, which would deliver twice).
-    Both,
-    /// Channels inside this process (and its clones of the [`crate::Bus`]).
-    InProcess,
-}
+/// Which transport carries a topic: the one enum of the bus and the graph files, defined
+/// beside the topics it is for.
+pub use msgs::topics::Transport;
 
 /// What a publisher does when a subscriber's queue is full.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -55,9 +44,9 @@ pub struct BusConfig {
     /// (`<zenoh.key_prefix>/_alive/<node_name>`).
     pub node_name: String,
     /// Back-end of every topic not listed in `topics`.
-    pub default_backend: Backend,
+    pub default_backend: Transport,
     /// Per-topic back-end, keyed by the topic name relative to the robot (e.g. `"sensors"`).
-    pub topics: BTreeMap<String, Backend>,
+    pub topics: BTreeMap<String, Transport>,
     /// Queue depth of each subscriber (all back-ends).
     pub queue_depth: usize,
     /// What a publisher does when a subscriber's queue is full.
@@ -72,7 +61,7 @@ impl Default for BusConfig {
     fn default() -> Self {
         Self {
             node_name: "node".into(),
-            default_backend: Backend::InProcess,
+            default_backend: Transport::InProcess,
             topics: BTreeMap::new(),
             queue_depth: 64,
             when_full: WhenFull::DropOldest,
@@ -84,12 +73,12 @@ impl Default for BusConfig {
 
 impl BusConfig {
     /// A configuration carrying every topic on one back-end.
-    pub fn with_backend(backend: Backend) -> Self {
+    pub fn with_backend(backend: Transport) -> Self {
         Self { default_backend: backend, ..Self::default() }
     }
 
     /// The back-end a topic uses.
-    pub fn backend_for(&self, topic: &str) -> Backend {
+    pub fn backend_for(&self, topic: &str) -> Transport {
         self.topics.get(topic).copied().unwrap_or(self.default_backend)
     }
 

@@ -31,7 +31,7 @@
 //! ```
 //!
 //! # Layout
-//! - [`config`]: [`BusConfig`] and its sections, [`Backend`], [`WhenFull`].
+//! - [`config`]: [`BusConfig`] and its sections, [`Transport`], [`WhenFull`].
 //! - [`stats`]: [`ReceiverStats`] and the sequence tracker.
 //! - `inproc`: the in-process broker and the blocking mailbox.
 //! - `iox`: the iceoryx2 back-end and [`cleanup`].
@@ -56,7 +56,7 @@ mod iox;
 pub mod stats;
 mod zen;
 
-pub use config::{AuthConfig, Backend, BusConfig, Iceoryx2Config, TlsConfig, WhenFull, ZenohConfig, ZenohMode};
+pub use config::{AuthConfig, BusConfig, Iceoryx2Config, TlsConfig, Transport, WhenFull, ZenohConfig, ZenohMode};
 pub use iox::{cleanup, CleanupReport};
 pub use stats::{ReceiverStats, SeqTracker};
 pub use zen::{Liveliness, PeerEvent};
@@ -265,7 +265,11 @@ impl Bus {
     }
 
     /// Opens a publisher on an explicit back-end, whatever the config says for the topic.
-    pub fn publisher_on<M: Payload>(&self, topic: impl AsTopic<M>, backend: Backend) -> Result<Publisher<M>, BusError> {
+    pub fn publisher_on<M: Payload>(
+        &self,
+        topic: impl AsTopic<M>,
+        backend: Transport,
+    ) -> Result<Publisher<M>, BusError> {
         self.open_publisher(self, topic.topic_name(), backend)
     }
 
@@ -273,21 +277,21 @@ impl Bus {
         &self,
         nodes: &impl NodeSource<F::Svc>,
         topic: &str,
-        backend: Backend,
+        backend: Transport,
     ) -> Result<Publisher<M, F>, BusError> {
         Self::check_topic::<M>(topic)?;
         let cfg = &self.inner.cfg;
         let mut p =
             Publisher { topic: topic.to_string(), seq: 0, inproc: None, iox: None, zenoh: None, _flavour: PhantomData };
         match backend {
-            Backend::InProcess => p.inproc = Some(self.inner.broker.publisher::<M>(topic)?),
-            Backend::Iceoryx2 | Backend::Both => {
+            Transport::InProcess => p.inproc = Some(self.inner.broker.publisher::<M>(topic)?),
+            Transport::Iceoryx2 | Transport::Both => {
                 let svc = self.iox_service(topic);
                 p.iox = Some(nodes.with_node(|n| IoxPub::new(n, cfg, &svc))?);
             }
-            Backend::Zenoh => {}
+            Transport::Zenoh => {}
         }
-        if matches!(backend, Backend::Zenoh | Backend::Both) {
+        if matches!(backend, Transport::Zenoh | Transport::Both) {
             p.zenoh = Some(ZPub::new(&self.zenoh()?, topic, cfg.when_full, false)?);
         }
         Ok(p)
@@ -303,7 +307,7 @@ impl Bus {
     pub fn subscriber_on<M: Payload>(
         &self,
         topic: impl AsTopic<M>,
-        backend: Backend,
+        backend: Transport,
     ) -> Result<Subscriber<M>, BusError> {
         self.subscriber_impl(self, topic.topic_name(), backend, false)
     }
@@ -313,14 +317,14 @@ impl Bus {
         &self,
         nodes: &impl NodeSource<F::Svc>,
         topic: &str,
-        backend: Backend,
+        backend: Transport,
         bridge: bool,
     ) -> Result<Subscriber<M, F>, BusError> {
         Self::check_topic::<M>(topic)?;
         let cfg = &self.inner.cfg;
         let mut s = Subscriber {
             topic: topic.to_string(),
-            tracker: if backend == Backend::Both { SeqTracker::for_two_transports() } else { SeqTracker::new() },
+            tracker: if backend == Transport::Both { SeqTracker::for_two_transports() } else { SeqTracker::new() },
             inproc: None,
             iox: None,
             zenoh: None,
@@ -330,20 +334,20 @@ impl Bus {
         };
         let mut waker = None;
         match backend {
-            Backend::InProcess => {
+            Transport::InProcess => {
                 s.inproc = Some(self.inner.broker.subscriber::<M>(topic, cfg.queue_depth, cfg.when_full)?)
             }
-            Backend::Iceoryx2 | Backend::Both => {
+            Transport::Iceoryx2 | Transport::Both => {
                 let svc = self.iox_service(topic);
                 s.iox = Some(nodes.with_node(|n| IoxSub::new(n, cfg, &svc))?);
-                if backend == Backend::Both {
+                if backend == Transport::Both {
                     // zenoh's threads wake the subscriber: a shared-flavour notifier.
                     waker = Some(self.with_node(|n| Waker::new(n, cfg, &svc))?);
                 }
             }
-            Backend::Zenoh => {}
+            Transport::Zenoh => {}
         }
-        if matches!(backend, Backend::Zenoh | Backend::Both) {
+        if matches!(backend, Transport::Zenoh | Transport::Both) {
             // A "both" subscriber sleeps on its iceoryx2 listener; zenoh arrivals wake it.
             let on_arrival: Option<Box<dyn Fn() + Send + Sync>> =
                 waker.map(|w| Box::new(move || w.wake()) as Box<dyn Fn() + Send + Sync>);
@@ -413,7 +417,7 @@ impl LocalBus {
     pub fn publisher_on<M: Payload>(
         &self,
         topic: impl AsTopic<M>,
-        backend: Backend,
+        backend: Transport,
     ) -> Result<Publisher<M, Local>, BusError> {
         self.bus.open_publisher(self, topic.topic_name(), backend)
     }
@@ -428,7 +432,7 @@ impl LocalBus {
     pub fn subscriber_on<M: Payload>(
         &self,
         topic: impl AsTopic<M>,
-        backend: Backend,
+        backend: Transport,
     ) -> Result<Subscriber<M, Local>, BusError> {
         self.bus.subscriber_impl(self, topic.topic_name(), backend, false)
     }

@@ -1,7 +1,7 @@
 //! `bus::cleanup` against what a process killed at the wrong moment leaves behind: services it
 //! was creating (iceoryx2 writes a new service's file owner-read-write and makes it read-only
 //! once filled in). Left there, the topic can never be opened again.
-use bus::{Backend, Bus, BusConfig};
+use bus::{Bus, BusConfig, Transport};
 use msgs::SensorSample;
 use std::os::unix::fs::PermissionsExt;
 use std::path::PathBuf;
@@ -37,7 +37,7 @@ fn set_mode(files: &[PathBuf], mode: u32) {
 #[test]
 fn a_service_a_dead_process_left_half_created_is_removed_and_the_topic_opens_again() {
     let prefix = format!("cln{}_", std::process::id());
-    let mut cfg = BusConfig::with_backend(Backend::Iceoryx2);
+    let mut cfg = BusConfig::with_backend(Transport::Iceoryx2);
     cfg.node_name = "cleanup".into();
     cfg.iceoryx2.prefix = prefix.clone();
     cfg.iceoryx2.cleanup_at_start = false;

@@ -1,9 +1,9 @@
 //! One conformance suite, run against every back-end: each test is a function taking a
-//! [`Backend`] and a fresh, isolated [`BusConfig`]; the macro at the end instantiates it per
+//! [`Transport`] and a fresh, isolated [`BusConfig`]; the macro at the end instantiates it per
 //! back-end. Publisher and subscriber live in this one process here (the process tests are
 //! in `processes.rs`).
 
-use bus::{Backend, Bus, BusConfig, WhenFull};
+use bus::{Bus, BusConfig, Transport, WhenFull};
 use msgs::{Header, MotorCommand, SensorSample};
 use std::sync::atomic::{AtomicU16, Ordering};
 use std::time::{Duration, Instant};
@@ -14,7 +14,7 @@ const PATIENCE: Duration = Duration::from_secs(10);
 
 /// A config of its own for every test: own iceoryx2 prefix, zenoh key prefix and loopback
 /// port (a free one from the OS).
-fn isolated(backend: Backend, name: &str) -> BusConfig {
+fn isolated(backend: Transport, name: &str) -> BusConfig {
     static NEXT: AtomicU16 = AtomicU16::new(0);
     let n = NEXT.fetch_add(1, Ordering::Relaxed);
     let port = systest::free_port();
@@ -241,7 +241,7 @@ fn local_and_shared_ports_talk_both_ways(cfg: &BusConfig) {
 }
 
 /// Runs one conformance test, then removes its iceoryx2 files (even when it failed).
-fn run(test: fn(&BusConfig), backend: Backend, name: &str) {
+fn run(test: fn(&BusConfig), backend: Transport, name: &str) {
     let cfg = isolated(backend, name);
     let r = std::panic::catch_unwind(|| test(&cfg));
     common::purge_prefix(&cfg.iceoryx2.prefix);
@@ -254,14 +254,14 @@ macro_rules! conformance {
     ($($backend:ident => $modname:ident),*) => {$(
         mod $modname {
             use super::*;
-            #[test] fn delivers_in_order() { run(delivers_in_order_and_stamps_sequence, Backend::$backend, "order") }
-            #[test] fn times_out() { run(recv_timeout_times_out_when_silent, Backend::$backend, "silent") }
-            #[test] fn tiny_wait() { run(a_sub_microsecond_wait_returns, Backend::$backend, "tiny") }
-            #[test] fn wakes() { run(wakes_a_sleeping_subscriber, Backend::$backend, "wake") }
-            #[test] fn in_place() { run(send_with_builds_in_place, Backend::$backend, "inplace") }
-            #[test] fn fan_out() { run(fan_out_to_two_subscribers, Backend::$backend, "fanout") }
-            #[test] fn overflow() { run(overflow_drops_oldest_and_counts_the_gap, Backend::$backend, "overflow") }
-            #[test] fn local_ports() { run(local_and_shared_ports_talk_both_ways, Backend::$backend, "local") }
+            #[test] fn delivers_in_order() { run(delivers_in_order_and_stamps_sequence, Transport::$backend, "order") }
+            #[test] fn times_out() { run(recv_timeout_times_out_when_silent, Transport::$backend, "silent") }
+            #[test] fn tiny_wait() { run(a_sub_microsecond_wait_returns, Transport::$backend, "tiny") }
+            #[test] fn wakes() { run(wakes_a_sleeping_subscriber, Transport::$backend, "wake") }
+            #[test] fn in_place() { run(send_with_builds_in_place, Transport::$backend, "inplace") }
+            #[test] fn fan_out() { run(fan_out_to_two_subscribers, Transport::$backend, "fanout") }
+            #[test] fn overflow() { run(overflow_drops_oldest_and_counts_the_gap, Transport::$backend, "overflow") }
+            #[test] fn local_ports() { run(local_and_shared_ports_talk_both_ways, Transport::$backend, "local") }
         }
     )*};
 }

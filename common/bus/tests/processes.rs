@@ -3,7 +3,7 @@
 //! prefix and loopback ports, a watchdog on every wait (a hung peer fails the test instead of
 //! hanging CI), no maximum-runtime assertion, and kills and cleans what it started.
 
-use bus::{Backend, Bus, BusConfig, PeerEvent};
+use bus::{Bus, BusConfig, PeerEvent, Transport};
 use msgs::{Header, SensorSample};
 use rand::{Rng, SeedableRng};
 use std::io::{BufRead, BufReader, Write};
@@ -39,7 +39,7 @@ impl Iso {
     fn prefix(&self) -> String {
         format!("{}_", self.tag)
     }
-    fn config(&self, node: &str, backend: Backend) -> BusConfig {
+    fn config(&self, node: &str, backend: Transport) -> BusConfig {
         let mut c = BusConfig::with_backend(backend);
         c.node_name = node.to_string();
         c.iceoryx2.prefix = self.prefix();
@@ -149,7 +149,7 @@ fn assert_clean_stream(r: &std::collections::BTreeMap<String, i64>, n: i64) {
 #[test]
 fn ten_thousand_samples_over_iceoryx2() {
     let iso = Iso::new("iox10k");
-    let cfg = iso.config("a", Backend::Iceoryx2);
+    let cfg = iso.config("a", Transport::Iceoryx2);
     let mut sub = Probe::spawn("sub", "sensors", 10_000, &cfg);
     let mut publ = Probe::spawn("pub", "sensors", 10_000, &cfg);
     assert_eq!(publ.result().get("sent"), Some(&10_000));
@@ -161,10 +161,10 @@ fn ten_thousand_samples_over_iceoryx2() {
 #[test]
 fn local_ports_echo_between_processes() {
     let iso = Iso::new("ioxlocal");
-    let cfg = iso.config("a", Backend::Iceoryx2);
+    let cfg = iso.config("a", Transport::Iceoryx2);
     let n = 2000;
     let mut echo = Probe::spawn_with_env("echo", "bench", n, &cfg, &[("BUS_LOCAL", "1")]);
-    let bus = bus::Bus::new(iso.config("b", Backend::Iceoryx2)).unwrap();
+    let bus = bus::Bus::new(iso.config("b", Transport::Iceoryx2)).unwrap();
     let local = bus.local();
     let mut tx = local.publisher::<SensorSample>("bench/ping").unwrap();
     let mut rx = local.subscriber::<SensorSample>("bench/pong").unwrap();
@@ -183,9 +183,9 @@ fn local_ports_echo_between_processes() {
 fn ten_thousand_samples_over_zenoh_loopback() {
     let iso = Iso::new("z10k");
     let ep = iso.endpoint.clone();
-    let mut sc = iso.config("sub", Backend::Zenoh);
+    let mut sc = iso.config("sub", Transport::Zenoh);
     sc.zenoh.listen = vec![ep.clone()];
-    let mut pc = iso.config("pub", Backend::Zenoh);
+    let mut pc = iso.config("pub", Transport::Zenoh);
     pc.zenoh.connect = vec![ep];
     let mut sub = Probe::spawn("sub", "sensors", 10_000, &sc);
     let mut publ = Probe::spawn("pub", "sensors", 10_000, &pc);
@@ -196,12 +196,12 @@ fn ten_thousand_samples_over_zenoh_loopback() {
 /// A bridge probe in `mode` on `topics`, listening on the test's endpoint, and the configs
 /// of a zenoh peer connecting to it and of a local iceoryx2 peer.
 fn bridged(iso: &Iso, mode: &str, topics: &str) -> (Probe, BusConfig, BusConfig) {
-    let mut bc = iso.config("bridge", Backend::Iceoryx2);
+    let mut bc = iso.config("bridge", Transport::Iceoryx2);
     bc.zenoh.listen = vec![iso.endpoint.clone()];
     let bridge = Probe::spawn(mode, topics, 0, &bc);
-    let mut zc = iso.config("remote", Backend::Zenoh);
+    let mut zc = iso.config("remote", Transport::Zenoh);
     zc.zenoh.connect = vec![iso.endpoint.clone()];
-    (bridge, zc, iso.config("local", Backend::Iceoryx2))
+    (bridge, zc, iso.config("local", Transport::Iceoryx2))
 }
 
 /// Stops the bridge and checks it forwarded `n` samples each way, without an error.
@@ -260,7 +260,7 @@ fn a_lockstep_bridge_carries_two_topics_each_way_at_once_on_one_thread_per_direc
 fn garbage_on_a_zenoh_topic_is_counted_and_later_samples_arrive() {
     let iso = Iso::new("garbage");
     let ep = iso.endpoint.clone();
-    let mut sc = iso.config("sub", Backend::Zenoh);
+    let mut sc = iso.config("sub", Transport::Zenoh);
     sc.zenoh.listen = vec![ep.clone()];
     let mut sub = Probe::spawn("sub", "sensors", 100, &sc);
 
@@ -310,7 +310,7 @@ fn garbage_on_a_zenoh_topic_is_counted_and_later_samples_arrive() {
 #[test]
 fn a_publisher_killed_with_sigkill_is_replaced_cleanly() {
     let iso = Iso::new("sigkill");
-    let mut cfg = iso.config("holder", Backend::Iceoryx2);
+    let mut cfg = iso.config("holder", Transport::Iceoryx2);
     // One publisher slot: the dead publisher must be cleaned before a new one fits.
     cfg.iceoryx2.max_publishers = 1;
     cfg.when_full = bus::WhenFull::DropOldest;
@@ -349,12 +349,12 @@ fn a_publisher_killed_with_sigkill_is_replaced_cleanly() {
 fn a_killed_peers_liveliness_vanishes() {
     let iso = Iso::new("alive");
     let ep = iso.endpoint.clone();
-    let mut me = iso.config("watcher", Backend::Zenoh);
+    let mut me = iso.config("watcher", Transport::Zenoh);
     me.zenoh.listen = vec![ep.clone()];
     me.zenoh.lease_ms = 1000;
     let bus = Bus::new(me).unwrap();
     let live = bus.liveliness().unwrap();
-    let mut pc = iso.config("learner", Backend::Zenoh);
+    let mut pc = iso.config("learner", Transport::Zenoh);
     pc.zenoh.connect = vec![ep];
     pc.zenoh.lease_ms = 1000;
     let mut peer = Probe::spawn("alive", "-", 0, &pc);

@@ -27,7 +27,7 @@
 //! listener and checks that it does receive, so "nothing arrived" cannot come from a broken
 //! listener. The TLS fixtures and how they were made are in `tests/fixtures/tls/README.md`.
 
-use bus::{AuthConfig, Backend, Bus, BusConfig, Subscriber, TlsConfig, WhenFull};
+use bus::{AuthConfig, Bus, BusConfig, Subscriber, TlsConfig, Transport, WhenFull};
 use msgs::{Header, SensorSample};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -55,7 +55,7 @@ fn sample(i: u64) -> SensorSample {
 
 /// A zenoh-only bus config under this test's key prefix.
 fn config(test: &str, node: &str) -> BusConfig {
-    let mut c = BusConfig::with_backend(Backend::Zenoh);
+    let mut c = BusConfig::with_backend(Transport::Zenoh);
     c.node_name = node.to_string();
     c.zenoh.key_prefix = format!("lcsbot/sec{}{test}", std::process::id());
     // Lossless: the default (drop-oldest, zenoh congestion control "drop") may drop part of

@@ -92,17 +92,10 @@ pub enum ClockMode {
     Monotonic,
 }
 
-/// Which transport carries a topic.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Transport {
-    /// Shared memory on this machine (iceoryx2).
-    Iceoryx2,
-    /// The network (zenoh).
-    Zenoh,
-    /// Both: local subscribers read iceoryx2, remote ones zenoh (bridged).
-    Both,
-}
+/// Which transport carries a topic: the bus's own enum (`bus::Transport` is the same type),
+/// so a graph's `[topics]` and its `[bus]` section name transports alike. `in-process` is
+/// refused here: a graph's topics cross processes.
+pub use msgs::topics::Transport;
 
 /// What a process does (and the default binary that does it).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -234,8 +227,8 @@ fn default_speed() -> f64 {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TopicSpec {
-    /// Transport.
-    pub transport: Transport,
+    /// Transport (spanned: a refused one is reported at its place).
+    pub transport: toml::Spanned<Transport>,
     /// Declared payload type (short, e.g. `SensorSample`, or full, `lcsbot::SensorSample`);
     /// checked against the type the topic carries.
     #[serde(rename = "type", default)]
@@ -508,6 +501,13 @@ impl Graph {
                     format!("unknown topic; valid: {}", valid.join(", ")),
                 ));
             };
+            if spec.transport.get_ref() == &Transport::InProcess {
+                return Err(invalid(
+                    spec.transport.span(),
+                    format!("topics.{topic}.transport"),
+                    "'in-process' carries a topic only inside one process; a graph's topics cross processes (valid: iceoryx2, zenoh, both)".into(),
+                ));
+            }
             if let Some(ty) = &spec.ty {
                 let short = carried.rsplit("::").next().unwrap_or(carried);
                 if ty.get_ref() != carried && ty.get_ref() != short {
@@ -565,15 +565,16 @@ impl Graph {
             .get(machine)
             .and_then(|m| m.topics.get(topic))
             .or_else(|| self.topics.get(topic))
-            .map(|t| t.transport)
+            .map(|t| *t.transport.get_ref())
             .unwrap_or(Transport::Iceoryx2)
     }
 
     /// Every topic given a transport, for `machine`, with its transport.
     pub fn topics_on(&self, machine: &str) -> BTreeMap<String, Transport> {
-        let mut out: BTreeMap<String, Transport> = self.topics.iter().map(|(k, v)| (k.clone(), v.transport)).collect();
+        let mut out: BTreeMap<String, Transport> =
+            self.topics.iter().map(|(k, v)| (k.clone(), *v.transport.get_ref())).collect();
         if let Some(m) = self.machine.get(machine) {
-            out.extend(m.topics.iter().map(|(k, v)| (k.clone(), v.transport)));
+            out.extend(m.topics.iter().map(|(k, v)| (k.clone(), *v.transport.get_ref())));
         }
         out
     }
@@ -665,6 +666,8 @@ kind = "learner"
         assert!(e.starts_with("g.toml:16:") && e.contains("duplicate"), "{e}");
         let e = err(&GOOD.replace("machine = \"pc\"", "machine = \"moon\""));
         assert!(e.starts_with("g.toml:12:") && e.contains("moon"), "{e}");
+        let e = err(&GOOD.replace("transport = \"zenoh\"", "transport = \"in-process\""));
+        assert!(e.starts_with("g.toml:7: topics.tile.transport") && e.contains("in-process"), "{e}");
         let e = err(&GOOD.replace("tile = {", "tiles = {"));
         assert!(e.contains("topics.tiles") && e.contains("unknown topic"), "{e}");
         let e = err(&GOOD.replace("kind = \"learner\"", "kind = \"learner\"\nbackend = \"serial\""));

@@ -21,6 +21,44 @@ use std::marker::PhantomData;
 /// Root of every key.
 pub const ROOT: &str = "lcsbot";
 
+/// Which transport carries a topic: the one enum the bus (`bus::BusConfig`, its per-topic
+/// table) and the graph files (`[topics]`, a machine's overlay) both name, so a transport
+/// means the same thing in either. Written kebab-case: `iceoryx2`, `zenoh`, `both`,
+/// `in-process`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Transport {
+    /// Zero-copy shared memory between processes on one machine (iceoryx2).
+    Iceoryx2,
+    /// Postcard-encoded payloads over the network or loopback (zenoh).
+    Zenoh,
+    /// Both: a publisher sends on both, a subscriber listens on both; in a graph, local
+    /// subscribers read iceoryx2 and remote ones zenoh (do not combine with a bridge on the
+    /// same topic, which would deliver twice).
+    Both,
+    /// Channels inside one process (and its clones of the bus): tests and golden runs. A graph
+    /// file, whose topics cross processes, refuses it.
+    InProcess,
+}
+
+impl Transport {
+    /// The name as written in a file.
+    pub fn name(self) -> &'static str {
+        match self {
+            Transport::Iceoryx2 => "iceoryx2",
+            Transport::Zenoh => "zenoh",
+            Transport::Both => "both",
+            Transport::InProcess => "in-process",
+        }
+    }
+}
+
+impl std::fmt::Display for Transport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// A topic: its name relative to the robot, and in `M` the message it carries.
 pub struct Topic<M> {
     name: Cow<'static, str>,

@@ -9,7 +9,7 @@
 //! for room rather than drop, a tool that stops reading holds the graph up: the tools read
 //! continuously, and a stopped one (Ctrl-Z) should be resumed or killed.
 use crate::RecError;
-use bus::{Backend, Bus, BusConfig, ReceiverStats};
+use bus::{Bus, BusConfig, ReceiverStats, Transport};
 use graph::Graph;
 use msgs::Header;
 
@@ -21,7 +21,7 @@ pub struct TopicInfo {
     /// Its payload's type name (`lcsbot::SensorSample`).
     pub type_name: &'static str,
     /// How this machine reads it.
-    pub transport: Backend,
+    pub transport: Transport,
 }
 
 /// Every topic of `g` for a node with bus config `cfg` (of one machine,

@@ -49,15 +49,6 @@ fn short(ty: &str) -> &str {
     ty.rsplit("::").next().unwrap_or(ty)
 }
 
-fn transport_name(t: bus::Backend) -> &'static str {
-    match t {
-        bus::Backend::Iceoryx2 => "iceoryx2",
-        bus::Backend::Zenoh => "zenoh",
-        bus::Backend::Both => "both",
-        bus::Backend::InProcess => "in-process",
-    }
-}
-
 /// `topic list`: the topics, and what came on each within `wait`.
 pub fn list(t: &Target, wait: Duration, stop: &service::Shutdown, out: &mut dyn Write) -> anyhow::Result<()> {
     let mut j = join(t, "topic-list", &[])?;
@@ -84,7 +75,7 @@ pub fn list(t: &Target, wait: Duration, stop: &service::Shutdown, out: &mut dyn 
             "{:w$}  {:12}  {:9}  {n:>8}  {:>10.1}",
             ti.name,
             short(ti.type_name),
-            transport_name(ti.transport),
+            ti.transport.name(),
             *n as f64 / secs
         )?;
     }

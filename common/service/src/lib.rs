@@ -24,8 +24,8 @@ pub mod golden;
 pub mod lockstep;
 
 use anyhow::{Context as _, Result};
-use bus::{Backend, Bus, BusConfig};
-use graph::{Graph, ProcessSpec, Transport};
+use bus::{Bus, BusConfig, Transport};
+use graph::{Graph, ProcessSpec};
 use serde::Deserialize as _;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -228,14 +228,9 @@ pub fn bus_config_on(g: &Graph, machine: &str, node_name: &str) -> Result<BusCon
     let table = g.bus_on(machine);
     let mut cfg = BusConfig::deserialize(toml::Value::Table(table.clone()))?;
     if !table.contains_key("default_backend") {
-        cfg.default_backend = Backend::Iceoryx2;
+        cfg.default_backend = Transport::Iceoryx2;
     }
-    for (topic, transport) in g.topics_on(machine) {
-        let b = match transport {
-            Transport::Iceoryx2 => Backend::Iceoryx2,
-            Transport::Zenoh => Backend::Zenoh,
-            Transport::Both => Backend::Both,
-        };
+    for (topic, b) in g.topics_on(machine) {
         cfg.topics.insert(topic.clone(), b);
         // `clock/ack` sets the transport of every participant's acknowledgement topic.
         if topic == msgs::topics::LOCKSTEP_ACK.name() {

@@ -142,7 +142,7 @@ struct PeerWatch {
 impl PeerWatch {
     fn new(bus: &Bus, remote: RemotePeers) -> Result<Self> {
         let alive = bus.liveliness().context("declaring the bridge's liveliness token")?;
-        let out = bus.publisher_on::<PeerStatus>(msgs::topics::PEERS, bus::Backend::Iceoryx2)?;
+        let out = bus.publisher_on::<PeerStatus>(msgs::topics::PEERS, bus::Transport::Iceoryx2)?;
         Ok(Self { alive, out, remote })
     }
 
