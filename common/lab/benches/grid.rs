@@ -9,7 +9,10 @@
 //!
 //! Each configuration is timed over a fixed number of trials from an empty population (so
 //! the figures include the early, long, random-walk-like trials and the population's
-//! growth to N). `GRID_BENCH_SCALE` (default 1) multiplies the trial counts. XCS runs
+//! growth to N). `GRID_BENCH_SCALE` (default 1) multiplies the trial counts;
+//! `GRID_BENCH_REPEAT` (default 1) runs each configuration that many times on seeds 0, 1, ...
+//! and sums them; arguments after `--` keep only the cases whose name contains one of them
+//! (`cargo bench -p lcsbot-lab --bench grid -- maze5em`). XCS runs
 //! twice on lcs.md's defaults (exploit trials learning, 50-step trials, free mutation):
 //! with the study's printed nu = 0.1 and with the default nu = 5 (the xcsf default, the
 //! reference's protocol).
@@ -20,17 +23,13 @@ use gridworld::ProblemKind;
 use lab::grid::engine;
 use lab::grid::Settings;
 
-/// CPU seconds this process has used (user + system), from `/proc/self/stat`, so the figures
-/// hold on a machine shared with other work (wall time counts the waits for a core). Linux
-/// reports it in clock ticks of 1/100 s (USER_HZ, fixed at 100 on every mainstream
-/// architecture). `None` where `/proc` is absent.
+/// CPU seconds this thread has run, from `/proc/thread-self/schedstat` (nanoseconds), so the
+/// figures hold on a machine shared with other work (wall time counts the waits for a core).
+/// `None` where `/proc` is absent.
 fn cpu_seconds() -> Option<f64> {
-    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
-    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
-    let rest = &stat[stat.rfind(')')? + 2..];
-    let f: Vec<&str> = rest.split_whitespace().collect();
-    let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-    Some(ticks / 100.0)
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
 }
 
 struct Case {
@@ -50,6 +49,9 @@ fn xcs(problem: ProblemKind, n: &str, nu: &str, exploit_trials: usize) -> Settin
 
 fn main() {
     let scale: f64 = std::env::var("GRID_BENCH_SCALE").ok().and_then(|v| v.parse().ok()).unwrap_or(1.0);
+    let repeat: u64 = std::env::var("GRID_BENCH_REPEAT").ok().and_then(|v| v.parse().ok()).unwrap_or(1).max(1);
+    // cargo bench passes `--bench`; every other argument is a filter on the case names.
+    let filters: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with("--")).collect();
     let t = |n: usize| ((n as f64 * scale).round() as usize).max(10);
     let mut zcs = Settings::zcs(ProblemKind::Woods1);
     zcs.trials = t(2000);
@@ -67,22 +69,27 @@ fn main() {
         "{:<28} {:>8} {:>10} {:>7} {:>7} {:>10} {:>9} {:>12} {:>11}",
         "case", "trials", "env steps", "wall s", "cpu s", "steps/s", "trials/s", "steps/cpu-s", "trials/cpu-s"
     );
-    for c in &cases {
+    for c in cases.iter().filter(|c| filters.is_empty() || filters.iter().any(|f| c.name.contains(f.as_str()))) {
         let problem = c.settings.check().expect("bench settings are valid");
         let (t0, c0) = (Instant::now(), cpu_seconds());
-        let out = engine::run(&c.settings, &problem, 0).expect("run");
+        let (mut trials, mut steps) = (0usize, 0u64);
+        for seed in 0..repeat {
+            let out = engine::run(&c.settings, &problem, seed).expect("run");
+            trials += out.trials.len();
+            steps += out.steps;
+        }
         let secs = t0.elapsed().as_secs_f64();
         let cpu = match (c0, cpu_seconds()) {
             (Some(a), Some(b)) if b > a => b - a,
             _ => f64::NAN,
         };
-        let trials = out.trials.len() as f64;
-        let steps = out.steps as f64;
+        let (trials_n, steps_n) = (trials, steps);
+        let (trials, steps) = (trials as f64, steps as f64);
         println!(
             "{:<28} {:>8} {:>10} {:>7.2} {:>7.2} {:>10.0} {:>9.0} {:>12.0} {:>11.0}",
             c.name,
-            trials,
-            out.steps,
+            trials_n,
+            steps_n,
             secs,
             cpu,
             steps / secs,
