@@ -60,6 +60,7 @@ mod book;
 mod checks;
 pub mod condition;
 pub mod config;
+mod deletion;
 mod discrete;
 #[cfg(test)]
 mod mechanism_tests;

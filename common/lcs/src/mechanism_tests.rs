@@ -1095,3 +1095,55 @@ fn ga_set_match_runs_the_ga_in_the_match_set() {
     let (_, ts, _) = run(GaSet::Match, 2);
     assert_eq!(ts, [2, 2]);
 }
+
+#[test]
+fn the_deletion_vote_parts_stay_in_step_with_the_classifiers() {
+    // Deletion reads F, as x n, F/n and experience from the key cache, not the classifiers:
+    // every update, fitness change, subsumption, GA insertion and deletion must refresh them.
+    // A small population on random inputs runs every one of those paths often (the reward,
+    // 1000 for the action that is the input's last bit, lets general classifiers become
+    // accurate and subsume); after every step the cache must equal what the classifiers give
+    // now, bit for bit.
+    use crate::system::System as _;
+    let (mut as_subsumed_all, mut ga_subsumed_all) = (0, 0);
+    for (seed, as_subsumption) in [(1, true), (2, false), (3, true), (4, false)] {
+        let cfg = XcsConfig {
+            n: 60,
+            theta_ga: 5,
+            theta_del: 5,
+            theta_sub: 5,
+            as_subsumption,
+            ga_subsumption: true,
+            ..Default::default()
+        };
+        let mut x: Xcs = Xcs::new(cfg, 2, 6, seed).unwrap();
+        let mut gen = Rng::seed_from_u64(seed);
+        let (mut deletions, mut as_subsumed, mut ga_subsumed) = (0, 0, 0);
+        for _ in 0..2000 {
+            x.start_trial();
+            // Mostly one-step trials (the reward decides the prediction), some longer.
+            let steps = if gen.random::<f64>() < 0.8 { 1 } else { gen.random_range(2..5) };
+            for k in 0..steps {
+                let bits = gen.random_range(0..64u64);
+                let input = BitInput::from_u64(bits, 6);
+                let a = x.decide(&input, Mode::Explore).unwrap();
+                assert!(x.core().cache_agrees(), "seed {seed}: after a decision");
+                let rec = x.core().rec;
+                (deletions, as_subsumed, ga_subsumed) =
+                    (deletions + rec.deletions, as_subsumed + rec.as_subsumed, ga_subsumed + rec.ga_subsumed);
+                let end = k + 1 == steps;
+                x.reward(if a as u64 == bits & 1 { 1000.0 } else { 0.0 }, end).unwrap();
+                assert!(x.core().cache_agrees(), "seed {seed}: after a reward");
+                let rec = x.core().rec;
+                (deletions, as_subsumed, ga_subsumed) =
+                    (deletions + rec.deletions, as_subsumed + rec.as_subsumed, ga_subsumed + rec.ga_subsumed);
+            }
+        }
+        // The paths ran (a step's record may be counted twice: only "some" matters):
+        // deletion held the population at N; both subsumptions merged on some seeds.
+        assert!(x.core().micro <= 60 && deletions > 100, "seed {seed}: {deletions} deletions");
+        assert!(as_subsumption || as_subsumed == 0);
+        (as_subsumed_all, ga_subsumed_all) = (as_subsumed_all + as_subsumed, ga_subsumed_all + ga_subsumed);
+    }
+    assert!(as_subsumed_all > 0 && ga_subsumed_all > 0, "{as_subsumed_all} in [A], {ga_subsumed_all} in the GA");
+}

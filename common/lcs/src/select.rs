@@ -49,7 +49,12 @@ fn roulette_over(rng: &mut Rng, weights: impl Iterator<Item = f64>, total: f64) 
         let count = weights.count();
         return rng.random_range(0..count.max(1));
     }
-    let mut choice = rng.random::<f64>() * total;
+    roulette_walk(rng.random::<f64>() * total, weights)
+}
+
+/// The wheel's walk: the first positive weight that `choice` (a draw times a positive, finite
+/// total) falls below, subtracting the weights passed.
+pub(crate) fn roulette_walk(mut choice: f64, weights: impl Iterator<Item = f64>) -> usize {
     let mut last_pos = 0;
     for (k, w) in weights.enumerate() {
         let w = w.max(0.0);

@@ -12,7 +12,8 @@ use crate::api::{Mode, PopStats, StepRecord};
 use crate::checks::{check_args, check_theta_mna};
 use crate::condition::{Condition, CrossoverKind, OperatorParams, Rng};
 use crate::config::{ConfigError, Explore, Mutation, OffspringInit, Selection, XcsConfig, XtcsConfig};
-use crate::select::{choose, policy, roulette, roulette_with_total};
+use crate::deletion::{vote_of, VoteParts};
+use crate::select::{choose, policy, roulette};
 use crate::sets::{remove_at, Set, Sets};
 use crate::system::{core_parts, Core};
 
@@ -150,24 +151,32 @@ pub(crate) fn deletion_vote<C: Condition>(p: &XcsParams, cl: &XClassifier<C>, me
     vote_of(cl.as_size * cl.n as f64, cl.f / cl.n as f64, cl.exp > p.theta_del, mean_f, p.delta * mean_f)
 }
 
-/// The deletion vote from its parts: `base` = as x n, the micro fitness, whether the
-/// classifier is experienced, the mean micro fitness and delta x that mean.
-#[inline]
-fn vote_of(base: f64, micro_f: f64, experienced: bool, mean_f: f64, limit: f64) -> f64 {
-    if experienced && micro_f < limit {
-        base * mean_f / micro_f
-    } else {
-        base
-    }
-}
-
-/// The match key ([`Condition::key`]) and action of every classifier, in step with the
-/// population: forming \[M\] and looking for an identical classifier scan this dense array
-/// instead of the classifiers. It is a cache: not saved, rebuilt whenever it is out of step
-/// (after a load, or a test hook that edits the population), and never part of equality.
+/// Dense copies of what the hot loops read of each classifier, in step with the population
+/// (a structure of arrays beside it): the match key ([`Condition::key`]) and action, which
+/// forming \[M\] and looking for an identical classifier scan instead of the classifiers;
+/// and what a deletion vote is made of (F, as x n, F/n, experienced), which deletion reads
+/// instead of the classifiers. The vote parts are refreshed wherever a classifier's F, n,
+/// as or experience changes, so deletion reads them without a pass over the classifiers.
+/// It is a cache: not saved, rebuilt whenever it is out of step (after a load, or a test
+/// hook that edits the population), and never part of equality.
 #[derive(Clone, Debug)]
 pub struct KeyCache<K> {
     keys: Vec<(K, u32)>,
+    /// F of each classifier.
+    f: Vec<f64>,
+    /// as x n of each classifier (the vote before the low-fitness term).
+    base: Vec<f64>,
+    /// F / n of each classifier.
+    micro_f: Vec<f64>,
+    /// (as x n) / (F / n) of each classifier.
+    ratio: Vec<f64>,
+    /// exp > theta_del for each classifier.
+    experienced: Vec<bool>,
+    /// Scratch: the accuracy of each member of the set being updated.
+    acc: Vec<f64>,
+    /// Scratch: deletion's votes and their block sums.
+    votes: Vec<f64>,
+    blocks: Vec<f64>,
     /// Set when the population may have been edited in place.
     stale: bool,
     /// Whether every key decides its matches alone (false may be pessimistic after removals).
@@ -176,13 +185,78 @@ pub struct KeyCache<K> {
 
 impl<K> Default for KeyCache<K> {
     fn default() -> Self {
-        Self { keys: Vec::new(), stale: false, all_decide: true }
+        Self {
+            keys: Vec::new(),
+            f: Vec::new(),
+            base: Vec::new(),
+            micro_f: Vec::new(),
+            ratio: Vec::new(),
+            experienced: Vec::new(),
+            acc: Vec::new(),
+            votes: Vec::new(),
+            blocks: Vec::new(),
+            stale: false,
+            all_decide: true,
+        }
     }
 }
 
 impl<K> PartialEq for KeyCache<K> {
     fn eq(&self, _: &Self) -> bool {
         true
+    }
+}
+
+impl<K> KeyCache<K> {
+    /// The vote parts of `cl`, computed as [`deletion_vote`] does.
+    #[inline]
+    fn parts<C: Condition>(cl: &XClassifier<C>, theta_del: u64) -> (f64, f64, f64, f64, bool) {
+        let n = cl.n as f64;
+        let (base, micro_f) = (cl.as_size * n, cl.f / n);
+        (cl.f, base, micro_f, base / micro_f, cl.exp > theta_del)
+    }
+    fn push_parts<C: Condition>(&mut self, cl: &XClassifier<C>, theta_del: u64) {
+        let (f, base, micro_f, ratio, experienced) = Self::parts(cl, theta_del);
+        self.f.push(f);
+        self.base.push(base);
+        self.micro_f.push(micro_f);
+        self.ratio.push(ratio);
+        self.experienced.push(experienced);
+    }
+    #[inline]
+    fn set_parts<C: Condition>(&mut self, i: usize, cl: &XClassifier<C>, theta_del: u64) {
+        let (f, base, micro_f, ratio, experienced) = Self::parts(cl, theta_del);
+        self.f[i] = f;
+        self.base[i] = base;
+        self.micro_f[i] = micro_f;
+        self.ratio[i] = ratio;
+        self.experienced[i] = experienced;
+    }
+    fn swap_remove(&mut self, i: usize) {
+        self.keys.swap_remove(i);
+        self.f.swap_remove(i);
+        self.base.swap_remove(i);
+        self.micro_f.swap_remove(i);
+        self.ratio.swap_remove(i);
+        self.experienced.swap_remove(i);
+    }
+    fn clear(&mut self) {
+        self.keys.clear();
+        self.f.clear();
+        self.base.clear();
+        self.micro_f.clear();
+        self.ratio.clear();
+        self.experienced.clear();
+    }
+    /// The deletion votes' parts.
+    fn vote_parts(&self) -> VoteParts<'_> {
+        VoteParts {
+            f: &self.f,
+            base: &self.base,
+            micro_f: &self.micro_f,
+            ratio: &self.ratio,
+            experienced: &self.experienced,
+        }
     }
 }
 
@@ -204,12 +278,6 @@ pub struct XcsCore<C: Condition> {
     pub pa_fit: Vec<f64>,
     pub present: Vec<bool>,
     pub rec: StepRecord,
-    /// Scratch for deletion votes; always empty between calls.
-    #[serde(skip)]
-    pub votes: Vec<f64>,
-    /// Scratch for what each vote is made of (as x n, micro fitness, experienced).
-    #[serde(skip)]
-    vote_parts: Vec<(f64, f64, bool)>,
     #[serde(skip)]
     keys: KeyCache<C::Key>,
 }
@@ -229,8 +297,6 @@ impl<C: Condition> XcsCore<C> {
             pa_fit: vec![0.0; n_actions],
             present: vec![false; n_actions],
             rec: StepRecord::default(),
-            votes: Vec::new(),
-            vote_parts: Vec::new(),
             keys: KeyCache::default(),
         }
     }
@@ -251,11 +317,33 @@ impl<C: Condition> XcsCore<C> {
     /// Rebuilds the key cache if it is out of step.
     fn refresh_keys(&mut self) {
         if !self.keys_in_step() {
-            self.keys.keys.clear();
-            self.keys.keys.extend(self.pop.iter().map(|c| (c.cond.key(), c.action)));
+            let theta_del = self.p.theta_del;
+            self.keys.clear();
+            for c in &self.pop {
+                self.keys.keys.push((c.cond.key(), c.action));
+                self.keys.push_parts(c, theta_del);
+            }
             self.keys.stale = false;
             self.keys.all_decide = self.keys.keys.iter().all(|(k, _)| C::key_decides(k));
         }
+    }
+
+    /// Whether the key cache, where it is in step, holds every classifier's key and vote
+    /// parts as computed from the classifier now (bit for bit): what deletion relies on.
+    #[cfg(test)]
+    pub(crate) fn cache_agrees(&self) -> bool {
+        if !self.keys_in_step() {
+            return true;
+        }
+        let bits = |(f, base, micro_f, ratio, experienced): (f64, f64, f64, f64, bool)| {
+            (f.to_bits(), base.to_bits(), micro_f.to_bits(), ratio.to_bits(), experienced)
+        };
+        let k = &self.keys;
+        self.pop.iter().enumerate().all(|(i, c)| {
+            k.keys[i] == (c.cond.key(), c.action)
+                && bits((k.f[i], k.base[i], k.micro_f[i], k.ratio[i], k.experienced[i]))
+                    == bits(KeyCache::<C::Key>::parts(c, self.p.theta_del))
+        })
     }
 
     /// Marks the key cache out of step (the population was handed out mutably).
@@ -269,6 +357,7 @@ impl<C: Condition> XcsCore<C> {
             let key = cl.cond.key();
             self.keys.all_decide &= C::key_decides(&key);
             self.keys.keys.push((key, cl.action));
+            self.keys.push_parts(&cl, self.p.theta_del);
         }
         self.pop.push(cl);
     }
@@ -276,9 +365,27 @@ impl<C: Condition> XcsCore<C> {
     /// Removes classifier `i` (the last one takes its index; sets are patched).
     fn remove(&mut self, i: usize) {
         if self.keys_in_step() {
-            self.keys.keys.swap_remove(i);
+            self.keys.swap_remove(i);
         }
         remove_at(&mut self.pop, &mut self.sets, i);
+    }
+
+    /// Refreshes the vote parts of classifier `i` after its F, n, as or experience changed.
+    #[inline]
+    fn touched(&mut self, i: usize) {
+        if self.keys_in_step() {
+            self.keys.set_parts(i, &self.pop[i], self.p.theta_del);
+        }
+    }
+
+    /// [`Self::touched`] for every member of set `s`.
+    fn touched_set(&mut self, s: Set) {
+        if self.keys_in_step() {
+            let theta_del = self.p.theta_del;
+            for &i in self.sets.get(s) {
+                self.keys.set_parts(i as usize, &self.pop[i as usize], theta_del);
+            }
+        }
     }
 
     fn could_subsume(&self, cl: &XClassifier<C>) -> bool {
@@ -490,20 +597,27 @@ impl<C: Condition> XcsCore<C> {
 
     /// F += beta (k' - F), k' = k n / sum(k n) over the set.
     pub fn update_fitness(&mut self, s: Set) {
+        // Each member's accuracy (a powf) is computed once, for the sum and for its share.
+        let mut acc = std::mem::take(&mut self.keys.acc);
+        acc.clear();
         let mut acc_sum = 0.0;
         for &i in self.sets.get(s) {
             let cl = &self.pop[i as usize];
-            acc_sum += self.accuracy(cl.eps) * cl.n as f64;
+            let k = self.accuracy(cl.eps);
+            acc.push(k);
+            acc_sum += k * cl.n as f64;
         }
-        if acc_sum <= 0.0 {
-            return;
+        if acc_sum > 0.0 {
+            let beta = self.p.beta;
+            for (&i, &k) in self.sets.get(s).iter().zip(&acc) {
+                let cl = &mut self.pop[i as usize];
+                let kn = k * cl.n as f64;
+                cl.f += beta * (kn / acc_sum - cl.f);
+            }
         }
-        for k in 0..self.sets.get(s).len() {
-            let i = self.sets.get(s)[k] as usize;
-            let kn = self.accuracy(self.pop[i].eps) * self.pop[i].n as f64;
-            let cl = &mut self.pop[i];
-            cl.f += self.p.beta * (kn / acc_sum - cl.f);
-        }
+        self.keys.acc = acc;
+        // F here, and exp and as in [`Self::update`] before it, feed the deletion votes.
+        self.touched_set(s);
     }
 
     fn action_set_subsumption(&mut self, s: Set) {
@@ -537,6 +651,7 @@ impl<C: Condition> XcsCore<C> {
             let b = self.sets.s2[0] as usize;
             let n = self.pop[v as usize].n;
             self.pop[b].n += n;
+            self.touched(b);
             self.rec.as_subsumed += n;
             // Numerosity moves to the subsumer: the micro count is unchanged.
             self.remove(v as usize);
@@ -655,6 +770,7 @@ impl<C: Condition> XcsCore<C> {
                 });
                 if let Some(p) = sub {
                     self.pop[p].n += 1;
+                    self.touched(p);
                     self.rec.ga_subsumed += 1;
                     continue;
                 }
@@ -672,7 +788,10 @@ impl<C: Condition> XcsCore<C> {
         let key = (c.cond.key(), c.action);
         let same = self.keys.keys.iter().enumerate().position(|(i, k)| *k == key && self.pop[i].cond == c.cond);
         match same {
-            Some(i) => self.pop[i].n += c.n,
+            Some(i) => {
+                self.pop[i].n += c.n;
+                self.touched(i);
+            }
             None => self.push(c),
         }
     }
@@ -690,34 +809,25 @@ impl<C: Condition> XcsCore<C> {
     }
 
     fn delete_one(&mut self) {
-        // One pass over the classifiers gathers what the votes need (and the fitness sum);
-        // the votes are then computed from that dense copy, with the roulette's total in
-        // the same pass. Every figure is computed as in [`deletion_vote`] and [`roulette`],
-        // in the same order, so the draw is the same.
-        let mut parts = std::mem::take(&mut self.vote_parts);
-        let mut sum_f = 0.0;
-        parts.extend(self.pop.iter().map(|c| {
-            sum_f += c.f;
-            (c.as_size * c.n as f64, c.f / c.n as f64, c.exp > self.p.theta_del)
-        }));
-        let mean_f = sum_f / self.micro as f64;
-        let limit = self.p.delta * mean_f;
-        let mut votes = std::mem::take(&mut self.votes);
-        let mut total = 0.0;
-        votes.extend(parts.iter().map(|&(base, micro_f, experienced)| {
-            let v = vote_of(base, micro_f, experienced, mean_f, limit);
-            total += v.max(0.0);
-            v
-        }));
-        let k = roulette_with_total(&mut self.rng, &votes, total);
-        votes.clear();
-        parts.clear();
-        self.votes = votes;
-        self.vote_parts = parts;
+        // The vote parts are kept in step with the population (no pass over the classifiers
+        // here); [`crate::deletion::pick`] lands on the classifier the plain roulette of
+        // [`deletion_vote`]s lands on, with the same draws.
+        self.refresh_keys();
+        let (mut votes, mut blocks) = (std::mem::take(&mut self.keys.votes), std::mem::take(&mut self.keys.blocks));
+        let k = crate::deletion::pick(
+            &mut self.rng,
+            &self.keys.vote_parts(),
+            self.micro,
+            self.p.delta,
+            &mut votes,
+            &mut blocks,
+        );
+        (self.keys.votes, self.keys.blocks) = (votes, blocks);
         self.rec.deletions += 1;
         self.micro -= 1;
         if self.pop[k].n > 1 {
             self.pop[k].n -= 1;
+            self.touched(k);
         } else {
             self.remove(k);
         }
