@@ -411,15 +411,30 @@ fn report_cmd(
     };
     let scale_for = scale_for.iter().map(|s| parse(s)).collect::<Result<Vec<_>>>()?;
     anyhow::ensure!(scale > 0.0 && scale <= 100.0, "--scale must be in (0, 100]");
-    let bar = if quiet { indicatif::ProgressBar::hidden() } else { indicatif::ProgressBar::new(0) };
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{prefix} [{elapsed_precise}] {bar:40} {pos}/{len} runs")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    // One bar per running entry (the report runs several at once, longest first), named with
+    // its place in the queue and its expected time; a bar goes when its entry's runs are done.
+    let bars = if quiet {
+        indicatif::MultiProgress::with_draw_target(indicatif::ProgressDrawTarget::hidden())
+    } else {
+        indicatif::MultiProgress::new()
+    };
+    let style = indicatif::ProgressStyle::with_template("{prefix} [{elapsed_precise}] {bar:30} {pos}/{len} runs")
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    let running = std::sync::Mutex::new(std::collections::HashMap::<String, indicatif::ProgressBar>::new());
     let progress = |name: &str, done: usize, total: usize| {
-        bar.set_prefix(name.to_string());
+        let mut running = running.lock().unwrap_or_else(|e| e.into_inner());
+        let bar = running.entry(name.to_string()).or_insert_with(|| {
+            let b = bars.add(indicatif::ProgressBar::new(total as u64));
+            b.set_style(style.clone());
+            b.set_prefix(name.to_string());
+            b
+        });
         bar.set_length(total as u64);
         bar.set_position(done as u64);
+        if done >= total {
+            bar.finish_and_clear();
+            running.remove(name);
+        }
     };
     let args: Vec<String> = std::env::args().skip(1).collect();
     let opts = lab::report::ReportOptions {
@@ -437,12 +452,12 @@ fn report_cmd(
     };
     if let Some(sh) = shard {
         let md = lab::report::build_shard(cat, &sections, &opts, sh);
-        bar.finish_and_clear();
+        let _ = bars.clear();
         print!("{}", md.context("report shard")?);
         return Ok(());
     }
     let md = lab::report::build(cat, &sections, &opts);
-    bar.finish_and_clear();
+    let _ = bars.clear();
     let md = md.context("report")?;
     lab::out::write_atomic(&out, md.as_bytes())?;
     println!("wrote {}", out.display());

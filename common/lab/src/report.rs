@@ -29,6 +29,18 @@
 //! resumed report looks there first. `docs/reproduction-cache/` is that folder for the
 //! committed report, so a report longer than one sitting carries over between machines.
 //! Entries are written as compact JSON, one line each.
+//!
+//! Scheduling: the entries not reused run over [`ReportOptions::threads`] workers, longest
+//! expected first (an entry's expected time is the wall time its cache file or run folder
+//! recorded last, whatever was asked then; an entry with none is expected at the mean of
+//! the others), each worker taking the next entry as it frees, so two long entries no
+//! longer end up last. With at least as many entries as threads each entry's runs go on one
+//! thread (fewer entries share the threads out).
+//! The order decides only when an entry runs, never what it computes; the report lists the
+//! entries in its own order. Progress is reported per entry, named with its place in the
+//! queue and its expected time. A report that ran every entry (none reused) states its
+//! wall time in its header and, with a cache, records it in [`REPORT_WALL_FILE`], so that
+//! a later report of the same request that reuses the entries quotes it.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -261,6 +273,55 @@ fn save_entry(
     Ok(())
 }
 
+/// The overrides and the request of entry `e` (with its scale).
+fn entry_request(e: &Entry, opts: &ReportOptions<'_>) -> Result<(Vec<Override>, Value, f64), LabError> {
+    let scale = opts.scale_of(e);
+    let mut overrides =
+        if scale == 1.0 { vec![] } else { vec![Override { key: "scale".into(), value: scale.to_string() }] };
+    overrides.extend(e.overrides()?);
+    let req = request(&e.label(), &overrides, opts.runs);
+    Ok((overrides, req, scale))
+}
+
+/// With [`ReportOptions::resume`], entry `e`'s result from the cache or its run folder:
+/// (report, wall seconds).
+fn lookup(
+    e: &Entry,
+    opts: &ReportOptions<'_>,
+    unreadable: &mut Vec<String>,
+) -> Result<Option<(RunReport, f64)>, LabError> {
+    if !opts.resume {
+        return Ok(None);
+    }
+    let (_, req, scale) = entry_request(e, opts)?;
+    let (name, out_dir) = (e.label(), opts.runs_dir.join(e.label()));
+    let from_cache = match opts.cache.as_deref() {
+        Some(c) => cached_or_note(&cache_file(c, &name, scale), &out_dir, &req, unreadable),
+        None => None,
+    };
+    Ok(from_cache.or_else(|| cached_or_note(&out_dir.join(ENTRY_FILE), &out_dir, &req, unreadable)))
+}
+
+/// Runs entry `e` of experiment `exp` on `threads` threads and saves its entry; `shown` is the
+/// name its progress is reported under: (report, wall seconds).
+fn execute(
+    exp: &dyn Experiment,
+    e: &Entry,
+    opts: &ReportOptions<'_>,
+    threads: usize,
+    shown: &str,
+) -> Result<(RunReport, f64), LabError> {
+    let (overrides, req, scale) = entry_request(e, opts)?;
+    let progress = |d: usize, n: usize| (opts.progress)(shown, d, n);
+    let ro =
+        RunOptions { runs: opts.runs, overrides, out_dir: opts.runs_dir.join(e.label()), threads, progress: &progress };
+    let t = Instant::now();
+    let report = exp.run(&ro)?;
+    let wall_s = t.elapsed().as_secs_f64();
+    save_entry(&report, &req, wall_s, opts.cache.as_deref(), scale)?;
+    Ok((report, wall_s))
+}
+
 /// Runs entry `e` of experiment `exp`, or with [`ReportOptions::resume`] takes its result
 /// from the cache or its run folder: (report, wall seconds, scale, reused).
 fn run_entry(
@@ -270,39 +331,45 @@ fn run_entry(
     unreadable: &mut Vec<String>,
 ) -> Result<(RunReport, f64, f64, bool), LabError> {
     let scale = opts.scale_of(e);
-    let mut overrides =
-        if scale == 1.0 { vec![] } else { vec![Override { key: "scale".into(), value: scale.to_string() }] };
-    overrides.extend(e.overrides()?);
-    let name = e.label();
-    let progress = |d: usize, n: usize| (opts.progress)(&name, d, n);
-    let ro = RunOptions {
-        runs: opts.runs,
-        overrides,
-        out_dir: opts.runs_dir.join(e.label()),
-        threads: opts.threads,
-        progress: &progress,
-    };
-    let req = request(&name, &ro.overrides, ro.runs);
-    let hit = if opts.resume {
-        let from_cache = match opts.cache.as_deref() {
-            Some(c) => cached_or_note(&cache_file(c, &name, scale), &ro.out_dir, &req, unreadable),
-            None => None,
-        };
-        from_cache.or_else(|| cached_or_note(&ro.out_dir.join(ENTRY_FILE), &ro.out_dir, &req, unreadable))
-    } else {
-        None
-    };
-    match hit {
+    match lookup(e, opts, unreadable)? {
         Some((report, wall_s)) => Ok((report, wall_s, scale, true)),
         None => {
-            let t = Instant::now();
-            let report = exp.run(&ro)?;
-            let wall_s = t.elapsed().as_secs_f64();
-            save_entry(&report, &req, wall_s, opts.cache.as_deref(), scale)?;
+            let (report, wall_s) = execute(exp, e, opts, opts.threads, &e.label())?;
             Ok((report, wall_s, scale, false))
         }
     }
 }
+
+/// The wall time entry `e` took when it last ran, whatever was asked then (another results
+/// version, another run count): its cache file, else its run folder's entry. What the
+/// scheduler orders the entries by.
+fn recorded_wall(e: &Entry, opts: &ReportOptions<'_>) -> Option<f64> {
+    let label = e.label();
+    let mut files = vec![];
+    if let Some(c) = opts.cache.as_deref() {
+        files.push(cache_file(c, &label, opts.scale_of(e)));
+    }
+    files.push(opts.runs_dir.join(&label).join(ENTRY_FILE));
+    files.iter().find_map(|f| {
+        let v: Value = serde_json::from_slice(&std::fs::read(f).ok()?).ok()?;
+        v.get("wall_s")?.as_f64().filter(|w| w.is_finite() && *w >= 0.0)
+    })
+}
+
+/// The order to run entries in, longest expected first (ties in report order), with each
+/// one's expected wall seconds: its recorded time, else the mean of the recorded ones (0 when
+/// none is recorded). `walls[k]` is entry `todo[k]`'s recorded time.
+fn longest_first(todo: &[usize], walls: &[Option<f64>]) -> Vec<(usize, f64)> {
+    let known: Vec<f64> = walls.iter().flatten().copied().collect();
+    let guess = if known.is_empty() { 0.0 } else { known.iter().sum::<f64>() / known.len() as f64 };
+    let mut order: Vec<(usize, f64)> = todo.iter().zip(walls).map(|(&k, w)| (k, w.unwrap_or(guess))).collect();
+    order.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    order
+}
+
+/// The file a report run from an empty cache leaves in the cache: the report's request, its
+/// wall time and threads, for the header of a later report that reuses every entry.
+pub const REPORT_WALL_FILE: &str = "report-wall.json";
 
 /// The file a report shard leaves in its cache folder: what was asked, its share, and the
 /// entries it holds, for [`merge_report`].
@@ -448,6 +515,81 @@ pub fn merge_report(
     build(catalogue, &sections, &opts)
 }
 
+/// An entry's result as it ran: its report and wall seconds.
+type Ran = (RunReport, f64);
+
+/// Runs the entries `order` names (indices into `flat`, longest expected first, with the
+/// expected seconds) over `opts.threads` workers, each taking the next entry as it frees:
+/// with more entries than threads each entry runs its runs on one thread, so the long ones
+/// start first and the short ones fill in at the end. Returns (index, (report, wall s)) in
+/// the order they finished; the first error stops the workers from starting more entries.
+fn run_scheduled(
+    catalogue: &[Box<dyn Experiment>],
+    flat: &[&Entry],
+    order: &[(usize, f64)],
+    opts: &ReportOptions<'_>,
+) -> Result<Vec<(usize, Ran)>, LabError> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+    use std::sync::Mutex;
+    if order.is_empty() {
+        return Ok(vec![]);
+    }
+    let workers = opts.threads.clamp(1, order.len());
+    let inner = (opts.threads / workers).max(1);
+    let (next, failed) = (AtomicUsize::new(0), AtomicBool::new(false));
+    let out: Mutex<Vec<(usize, Result<Ran, LabError>)>> = Mutex::new(vec![]);
+    let n = order.len();
+    std::thread::scope(|sc| {
+        for _ in 0..workers {
+            sc.spawn(|| loop {
+                let j = next.fetch_add(1, Ordering::Relaxed);
+                if j >= n || failed.load(Ordering::Relaxed) {
+                    break;
+                }
+                let (k, expected) = order[j];
+                let e = flat[k];
+                let shown = format!("{} ({} of {n}, expected {expected:.0} s)", e.label(), j + 1);
+                let r = find(catalogue, e.name()).and_then(|exp| execute(exp, e, opts, inner, &shown));
+                failed.fetch_or(r.is_err(), Ordering::Relaxed);
+                out.lock().unwrap_or_else(|p| p.into_inner()).push((k, r));
+            });
+        }
+    });
+    let mut finished = vec![];
+    let mut results = out.into_inner().unwrap_or_else(|p| p.into_inner());
+    // The error of the earliest entry in report order, whatever finished first.
+    results.sort_by_key(|(k, _)| *k);
+    for (k, r) in results {
+        finished.push((k, r?));
+    }
+    Ok(finished)
+}
+
+/// The header's figure for the whole report from an empty cache: measured now when no entry
+/// was reused (and recorded in the cache, when there is one, for later reports of the same
+/// request), else the one recorded there by the run that filled it, else `None`.
+fn empty_cache_wall(
+    done: &[Done],
+    opts: &ReportOptions<'_>,
+    sections: &[Section],
+    total_s: f64,
+) -> Result<Option<(f64, usize)>, LabError> {
+    let req = report_request(sections, opts);
+    let file = opts.cache.as_deref().map(|c| c.join(REPORT_WALL_FILE));
+    if done.iter().all(|d| !d.reused) {
+        if let Some(f) = &file {
+            let v = serde_json::json!({"request": req, "wall_s": total_s, "threads": opts.threads});
+            let text = serde_json::to_string(&v).map_err(|e| LabError::Other(format!("report wall: {e}")))? + "\n";
+            crate::out::write_atomic(f, text.as_bytes())?;
+        }
+        return Ok(Some((total_s, opts.threads)));
+    }
+    let recorded = file.and_then(|f| serde_json::from_slice::<Value>(&std::fs::read(f).ok()?).ok());
+    Ok(recorded
+        .filter(|v| v["request"] == req)
+        .and_then(|v| Some((v["wall_s"].as_f64()?, v["threads"].as_u64()? as usize))))
+}
+
 /// Runs every experiment of `sections` and returns the Markdown report.
 pub fn build(
     catalogue: &[Box<dyn Experiment>],
@@ -470,15 +612,32 @@ pub fn build(
         None => None,
     };
     let t0 = Instant::now();
-    let mut done: Vec<Done> = vec![];
     let mut unreadable: Vec<String> = vec![];
-    // Every entry first: the notes and the findings read the results of any section.
+    // Every entry first (the notes and the findings read the results of any section): those
+    // already run are taken, the others run longest first over the threads.
+    let flat: Vec<&Entry> = sections.iter().flat_map(|s| &s.entries).collect();
+    let mut got: Vec<Option<(RunReport, f64, bool)>> = Vec::with_capacity(flat.len());
+    for e in &flat {
+        got.push(lookup(e, opts, &mut unreadable)?.map(|(r, w)| (r, w, true)));
+    }
+    let todo: Vec<usize> = (0..flat.len()).filter(|&k| got[k].is_none()).collect();
+    let walls: Vec<Option<f64>> = todo.iter().map(|&k| recorded_wall(flat[k], opts)).collect();
+    let order = longest_first(&todo, &walls);
+    for (k, r) in run_scheduled(catalogue, &flat, &order, opts)? {
+        got[k] = Some((r.0, r.1, false));
+    }
+    let mut done: Vec<Done> = vec![];
     let mut bodies = vec![];
+    let mut results_iter = got.into_iter();
     for s in sections {
         let mut body = format!("## {}\n\n{}\n\n", s.title, s.intro);
         for e in &s.entries {
             let exp = find(catalogue, e.name())?;
-            let (report, wall_s, scale, reused) = run_entry(exp, e, opts, &mut unreadable)?;
+            let (report, wall_s, reused) = results_iter
+                .next()
+                .flatten()
+                .ok_or_else(|| LabError::Other(format!("report: entry {} was neither reused nor run", e.label())))?;
+            let scale = opts.scale_of(e);
             let lead = if e.note.is_empty() { String::new() } else { format!("{} ", e.note) };
             body.push_str(&format!(
                 "### {}\n\n{lead}{} (`{}`; run folder `{}`; {:.0} s.)\n\n",
@@ -522,7 +681,9 @@ pub fn build(
         .collect();
     let known = |l: &str| all_labels.iter().any(|x| x == l);
     let cx = crate::notes::Context { results: &results, known: &known, findings: &findings, judged: &judged };
-    let mut md = header(&done, &unreadable, opts, t0.elapsed().as_secs_f64(), &judged);
+    let total_s = t0.elapsed().as_secs_f64();
+    let empty = empty_cache_wall(&done, opts, sections, total_s)?;
+    let mut md = header(&done, &unreadable, opts, total_s, &empty, &judged);
     md.push_str(&notes(opts, "overview.md", &cx)?);
     if opts.findings.is_some() {
         md.push_str(&crate::findings::section(&findings, &judged));
@@ -570,6 +731,7 @@ fn header(
     unreadable: &[String],
     opts: &ReportOptions<'_>,
     total_s: f64,
+    empty: &Option<(f64, usize)>,
     judged: &[crate::findings::Judgement],
 ) -> String {
     let mut md = String::from("# Reproduction report: the study beside lcsbot\n\n");
@@ -581,13 +743,25 @@ fn header(
          the last window of reported trials, mean ± sd over runs (seeds 0..R-1).\n\n",
     );
     md.push_str(&format!("Command: `{}` ({:.0} s on {} threads).\n\n", opts.command, total_s, opts.threads));
+    let summed: f64 = done.iter().map(|d| d.wall_s).sum();
+    match empty {
+        Some((wall, threads)) => md.push_str(&format!(
+            "The whole report, from an empty cache: {wall:.0} s wall on {threads} threads ({} entries, scheduled \
+             longest first; {summed:.0} s summed over the entries).\n\n",
+            done.len()
+        )),
+        None => md.push_str(&format!(
+            "The whole report, from an empty cache: not measured (this run reused earlier entries, and no run \
+             of this request from an empty cache is recorded in the cache); {summed:.0} s summed over the \
+             entries.\n\n"
+        )),
+    }
     let reused: Vec<&str> = done.iter().filter(|d| d.reused).map(|d| d.name.as_str()).collect();
     if !reused.is_empty() {
         let place = match &opts.cache {
             Some(c) => format!("`{}` or the cache `{}`", opts.runs_dir.display(), c.display()),
             None => format!("`{}`", opts.runs_dir.display()),
         };
-        let summed: f64 = done.iter().map(|d| d.wall_s).sum();
         md.push_str(&format!(
             "Resumed: {} of {} experiments were taken from earlier runs of the same request (and results version \
              {RESULTS_VERSION}) in {place} ({}); their wall times are those of the runs that produced them, \
@@ -737,6 +911,101 @@ mod tests {
             notes: None,
             findings: None,
         }
+    }
+
+    /// An experiment that notes which entry (its run folder's name) started when, and how
+    /// many threads it was given.
+    struct Recording(std::sync::Arc<std::sync::Mutex<Vec<(String, usize)>>>);
+
+    impl Experiment for Recording {
+        fn name(&self) -> &str {
+            "recording"
+        }
+        fn system(&self) -> &str {
+            "xcs"
+        }
+        fn describe(&self) -> String {
+            "notes the order its entries start in".into()
+        }
+        fn run(&self, opts: &RunOptions<'_>) -> Result<RunReport, LabError> {
+            let label = opts.out_dir.file_name().unwrap().to_string_lossy().to_string();
+            self.0.lock().unwrap().push((label.clone(), opts.threads));
+            std::fs::create_dir_all(&opts.out_dir).map_err(|e| LabError::Other(e.to_string()))?;
+            (opts.progress)(2, 2);
+            Ok(RunReport {
+                out_dir: opts.out_dir.clone(),
+                summary_md: format!("ran {label}"),
+                summary: serde_json::json!({"final": {"performance": 0.5, "steps_mean": 3.0, "reward_mean": 1.0}}),
+            })
+        }
+    }
+
+    #[test]
+    fn the_order_is_longest_recorded_first_and_the_unknown_at_the_mean() {
+        // Entries 0..4; 1 and 3 have no recorded time: they are expected at the mean (20 s).
+        let order = longest_first(&[0, 1, 2, 3, 4], &[Some(10.0), None, Some(30.0), None, Some(20.0)]);
+        assert_eq!(order, [(2, 30.0), (1, 20.0), (3, 20.0), (4, 20.0), (0, 10.0)]);
+        // Nothing recorded: report order.
+        assert_eq!(longest_first(&[3, 5], &[None, None]), [(3, 0.0), (5, 0.0)]);
+    }
+
+    #[test]
+    fn entries_run_longest_first_and_the_report_keeps_its_order() {
+        let base = std::env::temp_dir().join(format!("lcsbot-report-schedule-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&base);
+        let runs_dir = base.join("runs");
+        let labels = ["recording@a=1", "recording@a=2", "recording@a=3"];
+        // Wall times an earlier run of another request recorded: 5, 50 and 20 s.
+        for (label, wall) in labels.iter().zip([5.0, 50.0, 20.0]) {
+            std::fs::create_dir_all(runs_dir.join(label)).unwrap();
+            std::fs::write(runs_dir.join(label).join(ENTRY_FILE), format!("{{\"wall_s\": {wall}}}")).unwrap();
+        }
+        let render: Render = |r| r.summary_md.clone();
+        let sections = vec![Section {
+            title: "T".into(),
+            intro: String::new(),
+            entries: labels.iter().map(|l| Entry { experiment: l.to_string(), note: String::new(), render }).collect(),
+            comparisons: vec![],
+        }];
+        let shown = std::sync::Mutex::new(vec![]);
+        let progress = |name: &str, d: usize, n: usize| shown.lock().unwrap().push((name.to_string(), d, n));
+        let cache = base.join("cache");
+        for threads in [1, 2] {
+            let ran = std::sync::Arc::new(std::sync::Mutex::new(vec![]));
+            let cat: Vec<Box<dyn Experiment>> = vec![Box::new(Recording(ran.clone()))];
+            let opts = ReportOptions {
+                threads,
+                resume: false,
+                cache: Some(cache.clone()),
+                progress: &progress,
+                ..test_opts(runs_dir.clone())
+            };
+            let md = build(&cat, &sections, &opts).unwrap();
+            // The report lists the entries in its own order, whatever order they ran in.
+            let at: Vec<usize> = labels.iter().map(|l| md.find(&format!("ran {l}")).unwrap()).collect();
+            assert!(at[0] < at[1] && at[1] < at[2], "{md}");
+            assert!(md.contains("from an empty cache: ") && md.contains(&format!("wall on {threads} threads")), "{md}");
+            // Three entries over at most two workers: each entry's runs on one thread.
+            let ran = std::mem::take(&mut *ran.lock().unwrap());
+            assert_eq!(ran.len(), 3, "{ran:?}");
+            assert!(ran.iter().all(|(_, t)| *t == 1), "{ran:?}");
+            let started = std::mem::take(&mut *shown.lock().unwrap());
+            assert_eq!(started.len(), 3, "{started:?}");
+            if threads == 1 {
+                // One worker: strictly longest first by the recorded 5, 50 and 20 s.
+                assert!(started[0].0.starts_with("recording@a=2 (1 of 3, expected 50 s)"), "{started:?}");
+                assert!(started[1].0.starts_with("recording@a=3 (2 of 3, expected 20 s)"), "{started:?}");
+                assert!(started[2].0.starts_with("recording@a=1 (3 of 3, expected 5 s)"), "{started:?}");
+            }
+        }
+        // A report that reuses every entry quotes the wall time of the one run from an
+        // empty cache (the last one, on 2 threads).
+        let cat: Vec<Box<dyn Experiment>> = vec![Box::new(Recording(Default::default()))];
+        let opts =
+            ReportOptions { threads: 2, resume: true, cache: Some(cache.clone()), ..test_opts(runs_dir.clone()) };
+        let md = build(&cat, &sections, &opts).unwrap();
+        assert!(md.contains("Resumed: 3 of 3") && md.contains("wall on 2 threads"), "{md}");
+        let _ = std::fs::remove_dir_all(&base);
     }
 
     #[test]
