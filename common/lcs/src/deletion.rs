@@ -174,13 +174,15 @@ fn fast(rng: &mut Rng, p: &VoteParts<'_>, micro: u64, delta: f64, votes: &mut Ve
     // A plain loop: `doubt` stays in a register (captured by a closure it went through memory
     // on every classifier).
     let mut doubt = false;
-    votes.clear();
+    // Every vote is written below: only a change of length needs filling. The slices are
+    // zipped (no bounds checks) and the tests are non-short-circuit (no branches), so the
+    // loop compiles to straight-line vector code.
     votes.resize(n, 0.0);
-    for (i, v) in votes.iter_mut().enumerate() {
-        let (micro_f, experienced) = (p.micro_f[i], p.experienced[i]);
+    let parts = p.micro_f.iter().zip(p.experienced).zip(p.ratio.iter().zip(p.base));
+    for (v, ((&micro_f, &experienced), (&ratio, &base))) in votes.iter_mut().zip(parts) {
         doubt |= experienced & ((micro_f - limit).abs() <= tau);
-        *v = if experienced & (micro_f < limit) { p.ratio[i] * mean } else { p.base[i] };
-        doubt |= !(*v >= 0.0 && *v < HUGE);
+        *v = if experienced & (micro_f < limit) { ratio * mean } else { base };
+        doubt |= !((*v >= 0.0) & (*v < HUGE));
     }
     blocks.clear();
     blocks.extend(votes.chunks(BLOCK).map(|b| b.iter().sum::<f64>()));
