@@ -175,8 +175,9 @@ fn fast(rng: &mut Rng, p: &VoteParts<'_>, micro: u64, delta: f64, votes: &mut Ve
     // on every classifier).
     let mut doubt = false;
     // Every vote is written below: only a change of length needs filling. The slices are
-    // zipped (no bounds checks) and the tests are non-short-circuit (no branches), so the
-    // loop compiles to straight-line vector code.
+    // zipped (no bounds checks) and the tests are non-short-circuit (no branch on them): a
+    // tenth off an XCS run against the indexed loop. The loop stays scalar (no SIMD; an
+    // unrolled version by fours measured no faster).
     votes.resize(n, 0.0);
     let parts = p.micro_f.iter().zip(p.experienced).zip(p.ratio.iter().zip(p.base));
     for (v, ((&micro_f, &experienced), (&ratio, &base))) in votes.iter_mut().zip(parts) {
