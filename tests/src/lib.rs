@@ -97,6 +97,14 @@ pub fn graph_copy(shipped: &str, dir: &Path, file: &str, edits: &[(&str, &str)])
     p
 }
 
+/// `lockstep_skips` of a run folder's summary (how many lockstep rounds waited out their
+/// timeout); `None` when the summary or the key is missing.
+pub fn lockstep_skips(dir: &Path) -> Option<u64> {
+    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    v["lockstep_skips"].as_u64()
+}
+
 /// Starts `lcsbot` with arguments, output captured.
 pub fn spawn_lcsbot(args: &[&str]) -> Child {
     piped(&mut Command::new(bin_dir().join("lcsbot"))).args(args).spawn().expect("start lcsbot")

@@ -93,11 +93,6 @@ fn sim_graph(dir: &Path, prefix: &str, extra_run: &str) -> PathBuf {
     )
 }
 
-fn lockstep_skips(dir: &Path) -> Option<u64> {
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()?;
-    v["lockstep_skips"].as_u64()
-}
-
 #[test]
 fn a_replayed_recording_gives_a_fresh_learner_the_same_decisions() {
     let _serial = serial();

@@ -9,11 +9,6 @@ use systest::*;
 const LIMIT: Duration = Duration::from_secs(600);
 const TRIALS: usize = 5;
 
-fn lockstep_skips(dir: &std::path::Path) -> Option<u64> {
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()?;
-    v["lockstep_skips"].as_u64()
-}
-
 /// The remote-learner graph with the learner connecting through a relay with `faults`;
 /// returns (wall seconds, trials.csv rows, stalls injected).
 fn through_relay(tag: &str, prefix: &str, faults: Faults) -> (f64, Vec<Vec<String>>, u64) {

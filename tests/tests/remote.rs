@@ -63,13 +63,6 @@ fn trials_csv(dir: &Path) -> Vec<Vec<String>> {
     csv_rows(&dir.join("trials.csv"))
 }
 
-/// `lockstep_skips` of a run folder's summary.
-fn lockstep_skips(dir: &Path) -> Option<u64> {
-    let text = std::fs::read_to_string(dir.join("summary.json")).ok()?;
-    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
-    v["lockstep_skips"].as_u64()
-}
-
 /// The in-process run of the same experiment (the reference log).
 fn lab_trials(dir: &Path, trials: usize, teleport: bool) -> Vec<Vec<String>> {
     let n = format!("trials={trials}");

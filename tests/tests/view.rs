@@ -28,11 +28,6 @@ fn sim_graph(dir: &Path, prefix: &str) -> PathBuf {
     )
 }
 
-fn lockstep_skips(dir: &Path) -> Option<u64> {
-    let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).ok()?).ok()?;
-    v["lockstep_skips"].as_u64()
-}
-
 #[test]
 fn a_lockstep_run_with_a_viewer_attached_gives_the_same_trial_log() {
     let _serial = serial();
