@@ -413,6 +413,29 @@ fn key_span(text: &str, table: &str, key: &str) -> Range<usize> {
     header.unwrap_or(0..0)
 }
 
+/// A TOML error of graph text as a [`GraphError::Parse`] at its line and column, naming the
+/// key where the message names only a type.
+fn parse_error(text: &str, file: &str, e: &toml::de::Error) -> GraphError {
+    let (line, column) = e
+        .span()
+        .map(|s| {
+            let line = line_of(text, s.clone());
+            let line_start = text[..s.start.min(text.len())].rfind('\n').map(|i| i + 1).unwrap_or(0);
+            (line, s.start - line_start + 1)
+        })
+        .unwrap_or((0, 0));
+    let mut message = e.message().to_string();
+    // A wrong-typed value's message names the type, not the key: take the key from
+    // the line (`key = value`, the error's column in the value).
+    if let Some(src) = line.checked_sub(1).and_then(|l| text.lines().nth(l)) {
+        let key = src.get(..column.saturating_sub(1)).and_then(|head| head.split_once('=')).map(|(k, _)| k.trim());
+        if let Some(key) = key.filter(|k| !k.is_empty() && !message.contains(*k)) {
+            message = format!("{key}: {message}");
+        }
+    }
+    GraphError::Parse { file: file.to_string(), line, column, message }
+}
+
 impl Graph {
     /// Reads and checks a graph file.
     pub fn load(path: &Path) -> Result<Graph, GraphError> {
@@ -423,27 +446,7 @@ impl Graph {
 
     /// Parses and checks graph text; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Graph, GraphError> {
-        let g: Graph = toml::from_str(text).map_err(|e| {
-            let (line, column) = e
-                .span()
-                .map(|s| {
-                    let line = line_of(text, s.clone());
-                    let line_start = text[..s.start.min(text.len())].rfind('\n').map(|i| i + 1).unwrap_or(0);
-                    (line, s.start - line_start + 1)
-                })
-                .unwrap_or((0, 0));
-            let mut message = e.message().to_string();
-            // A wrong-typed value's message names the type, not the key: take the key from
-            // the line (`key = value`, the error's column in the value).
-            if let Some(src) = line.checked_sub(1).and_then(|l| text.lines().nth(l)) {
-                let key =
-                    src.get(..column.saturating_sub(1)).and_then(|head| head.split_once('=')).map(|(k, _)| k.trim());
-                if let Some(key) = key.filter(|k| !k.is_empty() && !message.contains(*k)) {
-                    message = format!("{key}: {message}");
-                }
-            }
-            GraphError::Parse { file: file.to_string(), line, column, message }
-        })?;
+        let g: Graph = toml::from_str(text).map_err(|e| parse_error(text, file, &e))?;
         g.check(text, file)?;
         Ok(Graph { source: Source { file: file.to_string(), text: text.to_string() }, ..g })
     }
@@ -453,6 +456,29 @@ impl Graph {
     pub fn place(&self, span: Range<usize>) -> String {
         let span = if span.is_empty() && span.start == 0 { key_span(&self.source.text, "run", "") } else { span };
         format!("{}:{}", self.source.file, line_of(&self.source.text, span))
+    }
+
+    /// Deserializes the file's `[bus]` and every `[machine.NAME.bus]` overlay as `T` from the
+    /// text itself, so that a bad key or value there is a [`GraphError::Parse`] at its
+    /// file:line:column like any other. `T` is the bus's configuration (`bus::BusConfig`, which
+    /// this crate does not depend on); it must accept a partial section, as an overlay is one.
+    pub fn check_bus<T: serde::de::DeserializeOwned>(&self) -> Result<(), GraphError> {
+        #[derive(Deserialize)]
+        #[serde(bound = "T: serde::de::DeserializeOwned")]
+        #[expect(dead_code, reason = "deserialized to be checked, never read")]
+        struct Machine<T> {
+            bus: Option<T>,
+        }
+        #[derive(Deserialize)]
+        #[serde(bound = "T: serde::de::DeserializeOwned")]
+        #[expect(dead_code, reason = "deserialized to be checked, never read")]
+        struct File<T> {
+            bus: Option<T>,
+            #[serde(default)]
+            machine: BTreeMap<String, Machine<T>>,
+        }
+        let Source { file, text } = &self.source;
+        toml::from_str::<File<T>>(text).map(|_| ()).map_err(|e| parse_error(text, file, &e))
     }
 
     fn check(&self, text: &str, file: &str) -> Result<(), GraphError> {

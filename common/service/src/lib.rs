@@ -225,6 +225,8 @@ pub fn bus_config(g: &Graph, p: &ProcessSpec) -> Result<BusConfig> {
 /// [`bus_config`] for a node on `machine` that is not one of the graph's processes (the
 /// recorder and the topic tools), named `node_name`.
 pub fn bus_config_on(g: &Graph, machine: &str, node_name: &str) -> Result<BusConfig> {
+    // The sections as written, at their lines; then the machine's merged view of them.
+    g.check_bus::<BusConfig>()?;
     let table = g.bus_on(machine);
     let mut cfg = BusConfig::deserialize(toml::Value::Table(table.clone()))?;
     if !table.contains_key("default_backend") {
