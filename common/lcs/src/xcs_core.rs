@@ -12,7 +12,7 @@ use crate::api::{Mode, PopStats, StepRecord};
 use crate::checks::{check_args, check_theta_mna};
 use crate::condition::{Condition, CrossoverKind, OperatorParams, Rng};
 use crate::config::{ConfigError, Explore, Mutation, OffspringInit, Selection, XcsConfig, XtcsConfig};
-use crate::deletion::{vote_of, VoteParts};
+use crate::deletion::{vote_of, VoteParts, Wheel};
 use crate::select::{choose, policy, roulette};
 use crate::sets::{remove_at, Set, Sets};
 use crate::system::{core_parts, Core};
@@ -174,9 +174,10 @@ pub struct KeyCache<K> {
     experienced: Vec<bool>,
     /// Scratch: the accuracy of each member of the set being updated.
     acc: Vec<f64>,
-    /// Scratch: deletion's votes and their block sums.
+    /// Deletion's figures of blocks of the vote parts, marked wherever a part changes.
+    wheel: Wheel,
+    /// Scratch: deletion's votes (the plain computation).
     votes: Vec<f64>,
-    blocks: Vec<f64>,
     /// Set when the population may have been edited in place.
     stale: bool,
     /// Whether every key decides its matches alone (false may be pessimistic after removals).
@@ -193,8 +194,8 @@ impl<K> Default for KeyCache<K> {
             ratio: Vec::new(),
             experienced: Vec::new(),
             acc: Vec::new(),
+            wheel: Wheel::default(),
             votes: Vec::new(),
-            blocks: Vec::new(),
             stale: false,
             all_decide: true,
         }
@@ -217,6 +218,7 @@ impl<K> KeyCache<K> {
     }
     fn push_parts<C: Condition>(&mut self, cl: &XClassifier<C>, theta_del: u64) {
         let (f, base, micro_f, ratio, experienced) = Self::parts(cl, theta_del);
+        self.wheel.touched(self.f.len());
         self.f.push(f);
         self.base.push(base);
         self.micro_f.push(micro_f);
@@ -226,6 +228,7 @@ impl<K> KeyCache<K> {
     #[inline]
     fn set_parts<C: Condition>(&mut self, i: usize, cl: &XClassifier<C>, theta_del: u64) {
         let (f, base, micro_f, ratio, experienced) = Self::parts(cl, theta_del);
+        self.wheel.touched(i);
         self.f[i] = f;
         self.base[i] = base;
         self.micro_f[i] = micro_f;
@@ -233,6 +236,9 @@ impl<K> KeyCache<K> {
         self.experienced[i] = experienced;
     }
     fn swap_remove(&mut self, i: usize) {
+        // The last classifier moves to i, and the last block loses one.
+        self.wheel.touched(i);
+        self.wheel.touched(self.f.len() - 1);
         self.keys.swap_remove(i);
         self.f.swap_remove(i);
         self.base.swap_remove(i);
@@ -241,6 +247,7 @@ impl<K> KeyCache<K> {
         self.experienced.swap_remove(i);
     }
     fn clear(&mut self) {
+        self.wheel.clear();
         self.keys.clear();
         self.f.clear();
         self.base.clear();
@@ -339,11 +346,12 @@ impl<C: Condition> XcsCore<C> {
             (f.to_bits(), base.to_bits(), micro_f.to_bits(), ratio.to_bits(), experienced)
         };
         let k = &self.keys;
-        self.pop.iter().enumerate().all(|(i, c)| {
-            k.keys[i] == (c.cond.key(), c.action)
-                && bits((k.f[i], k.base[i], k.micro_f[i], k.ratio[i], k.experienced[i]))
-                    == bits(KeyCache::<C::Key>::parts(c, self.p.theta_del))
-        })
+        k.wheel.agrees(&k.vote_parts())
+            && self.pop.iter().enumerate().all(|(i, c)| {
+                k.keys[i] == (c.cond.key(), c.action)
+                    && bits((k.f[i], k.base[i], k.micro_f[i], k.ratio[i], k.experienced[i]))
+                        == bits(KeyCache::<C::Key>::parts(c, self.p.theta_del))
+            })
     }
 
     /// Marks the key cache out of step (the population was handed out mutably).
@@ -813,16 +821,16 @@ impl<C: Condition> XcsCore<C> {
         // here); [`crate::deletion::pick`] lands on the classifier the plain roulette of
         // [`deletion_vote`]s lands on, with the same draws.
         self.refresh_keys();
-        let (mut votes, mut blocks) = (std::mem::take(&mut self.keys.votes), std::mem::take(&mut self.keys.blocks));
+        let (mut wheel, mut votes) = (std::mem::take(&mut self.keys.wheel), std::mem::take(&mut self.keys.votes));
         let k = crate::deletion::pick(
             &mut self.rng,
             &self.keys.vote_parts(),
             self.micro,
             self.p.delta,
+            &mut wheel,
             &mut votes,
-            &mut blocks,
         );
-        (self.keys.votes, self.keys.blocks) = (votes, blocks);
+        (self.keys.wheel, self.keys.votes) = (wheel, votes);
         self.rec.deletions += 1;
         self.micro -= 1;
         if self.pop[k].n > 1 {
