@@ -97,6 +97,20 @@ pub fn graph_copy(shipped: &str, dir: &Path, file: &str, edits: &[(&str, &str)])
     p
 }
 
+/// The shipped `sim.toml` as `<dir>/<prefix>sim.toml`, on its own iceoryx2 prefix, with `run`
+/// (e.g. `trials = 4`) added to its `[run]` section after the experiment.
+pub fn sim_graph(dir: &Path, prefix: &str, run: &str) -> PathBuf {
+    graph_copy(
+        "sim.toml",
+        dir,
+        &format!("{prefix}sim.toml"),
+        &[
+            ("iceoryx2_prefix = \"lcsbot_sim_\"", &format!("iceoryx2_prefix = \"{prefix}\"")),
+            ("experiment = \"xtcs-two\"", &format!("experiment = \"xtcs-two\"\n{run}")),
+        ],
+    )
+}
+
 /// `lockstep_skips` of a run folder's summary (how many lockstep rounds waited out their
 /// timeout); `None` when the summary or the key is missing.
 pub fn lockstep_skips(dir: &Path) -> Option<u64> {

@@ -81,23 +81,11 @@ kind = "learner"
     p
 }
 
-fn sim_graph(dir: &Path, prefix: &str, extra_run: &str) -> PathBuf {
-    graph_copy(
-        "sim.toml",
-        dir,
-        "sim.toml",
-        &[
-            ("iceoryx2_prefix = \"lcsbot_sim_\"", &format!("iceoryx2_prefix = \"{prefix}\"")),
-            ("experiment = \"xtcs-two\"", &format!("experiment = \"xtcs-two\"\ntrials = {TRIALS}{extra_run}")),
-        ],
-    )
-}
-
 #[test]
 fn a_replayed_recording_gives_a_fresh_learner_the_same_decisions() {
     let _serial = serial();
     let s = Scratch::new("record");
-    let g = sim_graph(&s.0, "lcsbot_tr1_", "");
+    let g = sim_graph(&s.0, "lcsbot_tr1_", &format!("trials = {TRIALS}"));
     let file = s.0.join("run.mcap");
     let recorder = start_recorder(&g, &file, &[]);
     let run_dir = s.0.join("run");
@@ -166,7 +154,7 @@ fn a_truncated_recording_is_refused_naming_the_file() {
     let _serial = serial();
     let s = Scratch::new("rec-bad");
     // A recording of nothing at all, finalised by SIGINT before any graph ran.
-    let g = sim_graph(&s.0, "lcsbot_tr3_", "");
+    let g = sim_graph(&s.0, "lcsbot_tr3_", &format!("trials = {TRIALS}"));
     let good = s.0.join("empty.mcap");
     let rec = start_recorder(&g, &good, &["--topics", "sensors", "tile"]);
     signal(rec.id(), libc::SIGINT);

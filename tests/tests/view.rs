@@ -3,7 +3,6 @@
 //! use, a graph that is not running, an unknown machine, an address that is not HOST:PORT —
 //! is a clear error with exit code 2, leaving no shared memory behind. (The WebSocket client's
 //! side, subscribing and decoding what comes: `tests/python/test_live.py`.)
-use std::path::{Path, PathBuf};
 use std::time::Duration;
 use systest::*;
 
@@ -16,23 +15,11 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL.lock().unwrap_or_else(|e| e.into_inner())
 }
 
-fn sim_graph(dir: &Path, prefix: &str) -> PathBuf {
-    graph_copy(
-        "sim.toml",
-        dir,
-        &format!("{prefix}sim.toml"),
-        &[
-            ("iceoryx2_prefix = \"lcsbot_sim_\"", &format!("iceoryx2_prefix = \"{prefix}\"")),
-            ("experiment = \"xtcs-two\"", &format!("experiment = \"xtcs-two\"\ntrials = {TRIALS}")),
-        ],
-    )
-}
-
 #[test]
 fn a_lockstep_run_with_a_viewer_attached_gives_the_same_trial_log() {
     let _serial = serial();
     let s = Scratch::new("view-observer");
-    let g = sim_graph(&s.0, "lcsbot_tv1_");
+    let g = sim_graph(&s.0, "lcsbot_tv1_", &format!("trials = {TRIALS}"));
     let gs = g.to_str().unwrap();
     let alone = s.0.join("alone");
     let out = run_lcsbot(&["run", gs, "--out", alone.to_str().unwrap()], LIMIT);
@@ -80,7 +67,7 @@ fn refused(args: &[&str], says: &str) -> String {
 fn bad_input_is_a_clear_error_with_exit_code_2_and_nothing_started() {
     let _serial = serial();
     let s = Scratch::new("view-bad");
-    let g = sim_graph(&s.0, "lcsbot_tv2_");
+    let g = sim_graph(&s.0, "lcsbot_tv2_", &format!("trials = {TRIALS}"));
     let gs = g.to_str().unwrap();
     // Nothing runs this graph.
     let t = refused(&["view", gs, "--listen", &format!("127.0.0.1:{}", free_port()), "--wait", "0.5"], "not running");
