@@ -56,36 +56,31 @@ def wait_for_line(proc: subprocess.Popen, pat: str, limit_s: float) -> None:
     raise AssertionError(f"no line with {pat!r}:\n{''.join(seen)}")
 
 
-def test_a_recording_opens_with_the_python_mcap_reader(tmp_path):
-    assert BIN.is_file(), f"{BIN} not built: cargo build --release --workspace --bins"
+def record_run(tmp_path: Path, name: str, *extra: str):
+    """Records one run of the sim graph into tmp_path/name (`lcsbot record` started first, then
+    `lcsbot run`); returns the file and the recorder's stdout and stderr. The recorder stops by
+    itself once the run has ended, and prints `topic count` lines."""
     g = graph(tmp_path)
-    out = tmp_path / "run.mcap"
-    rec = subprocess.Popen(
-        [str(BIN), "record", str(g), "--out", str(out)],
-        cwd=ROOT,
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+    out = tmp_path / name
+    rec = subprocess.Popen([str(BIN), "record", str(g), "--out", str(out), *extra], cwd=ROOT,
+                           stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         wait_for_line(rec, "recording ", 60)
-        run = subprocess.run(
-            [str(BIN), "run", str(g), "--out", str(tmp_path / "run")],
-            cwd=ROOT,
-            stdin=subprocess.DEVNULL,
-            capture_output=True,
-            text=True,
-            timeout=LIMIT_S,
-        )
+        run = subprocess.run([str(BIN), "run", str(g), "--out", str(tmp_path / ("run-" + name))], cwd=ROOT,
+                             stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=LIMIT_S)
         assert run.returncode == 0, run.stdout + run.stderr
-        # The recorder stops by itself once the run has ended, and prints `topic count` lines.
         stdout, stderr = rec.communicate(timeout=60)
     finally:
         if rec.poll() is None:
             rec.kill()
             rec.wait()
     assert rec.returncode == 0, stderr
+    return out, stdout, stderr
+
+
+def test_a_recording_opens_with_the_python_mcap_reader(tmp_path):
+    assert BIN.is_file(), f"{BIN} not built: cargo build --release --workspace --bins"
+    out, stdout, stderr = record_run(tmp_path, "run.mcap")
     assert "the run ended" in stderr, stderr
     counts = {t: int(n) for t, n in (line.split() for line in stdout.splitlines())}
 
@@ -122,6 +117,6 @@ def test_a_recording_opens_with_the_python_mcap_reader(tmp_path):
         assert counts["trial"] > 0 and counts["world/pose"] > counts["sensors"]
 
         meta = {m.name: m.metadata for m in reader.iter_metadata()}
-        assert meta["lcsbot"]["graph"] == g.read_text()
+        assert meta["lcsbot"]["graph"] == (tmp_path / "sim.toml").read_text()
         assert meta["lcsbot"]["protocol_version"] == PROTOCOL
         assert meta["lcsbot"]["machine"] == "local" and meta["lcsbot"]["robot"] == "r1"

@@ -29,7 +29,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.decoder import DecoderFactory
 
-from test_mcap import BIN, LIMIT_S, ROOT, graph, wait_for_line
+from test_mcap import BIN, LIMIT_S, ROOT, record_run
 
 WELL_KNOWN = {("protobuf", "protobuf"), ("jsonschema", "json")}
 VIEW_CHANNELS = {"/view/scene", "/view/tf", "/view/log", "/view/ldr", "/view/contacts", "/view/wheels/cmd",
@@ -58,22 +58,7 @@ DECODERS = [DecoderFactory(), JsonSchemaDecoderFactory()]
 
 def record(tmp_path, name, *extra):
     """Records one run of the sim graph (2 trials) into tmp_path/name; returns the path."""
-    g = graph(tmp_path)
-    out = tmp_path / name
-    rec = subprocess.Popen([str(BIN), "record", str(g), "--out", str(out), *extra], cwd=ROOT,
-                           stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        wait_for_line(rec, "recording ", 60)
-        run = subprocess.run([str(BIN), "run", str(g), "--out", str(tmp_path / ("run-" + name))], cwd=ROOT,
-                             stdin=subprocess.DEVNULL, capture_output=True, text=True, timeout=LIMIT_S)
-        assert run.returncode == 0, run.stdout + run.stderr
-        _, stderr = rec.communicate(timeout=60)
-    finally:
-        if rec.poll() is None:
-            rec.kill()
-            rec.wait()
-    assert rec.returncode == 0, stderr
-    return out
+    return record_run(tmp_path, name, *extra)[0]
 
 
 @pytest.fixture(scope="module")
