@@ -6,7 +6,6 @@ use anyhow::{Context, Result};
 use clap::{Parser, Subcommand};
 use lab::sweep::Axis;
 use lab::{Experiment, Override, RunOptions};
-use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -316,11 +315,7 @@ fn real_main() -> Result<()> {
         Cmd::ExportView { input, output } => {
             let s = rec::export::export_view(&input, &output, rec::view::ViewConfig::default())?;
             eprintln!("wrote {}", output.display());
-            let w = s.copied.keys().chain(s.view.keys()).map(String::len).max().unwrap_or(5);
-            let out = &mut std::io::stdout().lock();
-            for (t, n) in s.copied.iter().chain(s.view.iter()) {
-                writeln!(out, "{t:w$}  {n}")?;
-            }
+            rec::write_counts(&mut std::io::stdout().lock(), s.copied.iter().chain(s.view.iter()))?;
             Ok(())
         }
         Cmd::View { graph, machine, listen, wait } => {
@@ -340,10 +335,7 @@ fn real_main() -> Result<()> {
             })?;
             let how = if summary.run_ended { "the run ended" } else { "stopped" };
             eprintln!("{how}");
-            let out = &mut std::io::stdout().lock();
-            for (t, n) in &summary.sent {
-                writeln!(out, "{t}  {n}")?;
-            }
+            rec::write_counts(&mut std::io::stdout().lock(), &summary.sent)?;
             Ok(())
         }
         Cmd::Topic { cmd } => topic_cmd(cmd),

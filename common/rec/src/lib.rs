@@ -58,6 +58,19 @@ pub mod serve;
 pub mod tools;
 pub mod view;
 
+/// Writes one line per topic or channel, `name  N`, the names padded to the longest: the
+/// table `lcsbot record`, `export-view` and `view` print when they end.
+pub fn write_counts<'a>(
+    out: &mut dyn std::io::Write,
+    counts: impl IntoIterator<Item = (&'a String, &'a u64)> + Clone,
+) -> std::io::Result<()> {
+    let w = counts.clone().into_iter().map(|(t, _)| t.len()).max().unwrap_or(5);
+    for (t, n) in counts {
+        writeln!(out, "{t:w$}  {n}")?;
+    }
+    out.flush()
+}
+
 /// The message encoding of every channel: postcard, as `msgs::encode` writes it.
 pub const MESSAGE_ENCODING: &str = "postcard";
 /// The encoding named by every schema record (a custom one: MCAP has no well-known postcard

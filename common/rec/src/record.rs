@@ -320,10 +320,6 @@ pub fn record(
 impl RecordSummary {
     /// One line per topic: `topic  N`.
     pub fn write_table(&self, out: &mut dyn std::io::Write) -> std::io::Result<()> {
-        let w = self.counts.keys().map(String::len).max().unwrap_or(5);
-        for (t, n) in &self.counts {
-            writeln!(out, "{t:w$}  {n}")?;
-        }
-        out.flush()
+        crate::write_counts(out, &self.counts)
     }
 }
