@@ -3,7 +3,7 @@
 //! calibration beside the graph (docs/hardware.md, "Calibration").
 use anyhow::{bail, Context, Result};
 use graph::{Graph, ProcessKind, SerialSettings};
-use hw::calibration::{stats, threshold, SupplyCalibration, TileCalibration, VERSION};
+use hw::calibration::{stats, threshold, Stats, SupplyCalibration, TileCalibration, VERSION};
 use hw::port::{Backoff, Link, SerialOpener};
 use hw::tiles::{Supply, TILES};
 use std::io::{BufRead, Write};
@@ -42,15 +42,14 @@ fn readings(supply: &mut Supply, samples: usize, tile: &str) -> Result<Vec<f64>>
     Ok(v)
 }
 
-/// Runs the calibration, asking the operator through `input` / `out`; returns the file written.
-pub fn tiles(opts: &Options, input: &mut dyn BufRead, out: &mut dyn Write) -> Result<PathBuf> {
-    let g = Graph::load(&opts.graph)?;
+/// The tile-monitor process to calibrate: `--process`, or the graph's only serial one.
+fn serial_monitor<'g>(g: &'g Graph, opts: &Options) -> Result<&'g graph::ProcessSpec> {
     let monitors: Vec<_> = g
         .processes
         .iter()
         .filter(|p| p.kind == ProcessKind::TileMonitor && p.backend == graph::Backend::Serial)
         .collect();
-    let p = match &opts.process {
+    Ok(match &opts.process {
         Some(name) => *monitors
             .iter()
             .find(|p| p.name.get_ref() == name)
@@ -60,7 +59,45 @@ pub fn tiles(opts: &Options, input: &mut dyn BufRead, out: &mut dyn Write) -> Re
             [] => bail!("{}: no tile-monitor process with backend = \"serial\"", opts.graph.display()),
             _ => bail!("{}: several serial tile monitors: choose one with --process", opts.graph.display()),
         },
-    };
+    })
+}
+
+/// Each supply's mean current with the robot on its tile, the operator moving the robot
+/// when asked (a level not above the idle readings is reported; the margin decides then).
+fn measure_loaded(
+    supplies: &mut [Supply],
+    idle: &[Stats],
+    opts: &Options,
+    input: &mut dyn BufRead,
+    out: &mut dyn Write,
+) -> Result<[Option<f64>; 3]> {
+    let mut loaded = [None; 3];
+    for (i, (s, tile)) in supplies.iter_mut().zip(TILES).enumerate() {
+        writeln!(out, "Put the robot on the {} tile, then press Enter.", tile.name())?;
+        out.flush()?;
+        let mut line = String::new();
+        if input.read_line(&mut line)? == 0 {
+            bail!("no answer from the operator (end of input)");
+        }
+        let l = stats(&readings(s, opts.samples, tile.name())?);
+        if l.mean <= idle[i].max {
+            writeln!(
+                out,
+                "  {}: loaded {:.4} A is not above the idle readings (max {:.4} A); using the margin",
+                tile.name(),
+                l.mean,
+                idle[i].max
+            )?;
+        }
+        loaded[i] = Some(l.mean);
+    }
+    Ok(loaded)
+}
+
+/// Runs the calibration, asking the operator through `input` / `out`; returns the file written.
+pub fn tiles(opts: &Options, input: &mut dyn BufRead, out: &mut dyn Write) -> Result<PathBuf> {
+    let g = Graph::load(&opts.graph)?;
+    let p = serial_monitor(&g, opts)?;
     anyhow::ensure!(opts.samples >= 2, "--samples must be at least 2");
     let set = p.serial_settings().context("serial settings")?;
     let mut supplies: Vec<Supply> = set
@@ -82,28 +119,7 @@ pub fn tiles(opts: &Options, input: &mut dyn BufRead, out: &mut dyn Write) -> Re
     for (s, tile) in supplies.iter_mut().zip(TILES) {
         idle.push(stats(&readings(s, opts.samples, tile.name())?));
     }
-    let mut loaded = [None; 3];
-    if opts.loaded {
-        for (i, (s, tile)) in supplies.iter_mut().zip(TILES).enumerate() {
-            writeln!(out, "Put the robot on the {} tile, then press Enter.", tile.name())?;
-            out.flush()?;
-            let mut line = String::new();
-            if input.read_line(&mut line)? == 0 {
-                bail!("no answer from the operator (end of input)");
-            }
-            let l = stats(&readings(s, opts.samples, tile.name())?);
-            if l.mean <= idle[i].max {
-                writeln!(
-                    out,
-                    "  {}: loaded {:.4} A is not above the idle readings (max {:.4} A); using the margin",
-                    tile.name(),
-                    l.mean,
-                    idle[i].max
-                )?;
-            }
-            loaded[i] = Some(l.mean);
-        }
-    }
+    let loaded = if opts.loaded { measure_loaded(&mut supplies, &idle, opts, input, out)? } else { [None; 3] };
     let supply = TILES
         .iter()
         .enumerate()

@@ -4,6 +4,10 @@
 //!
 //! Ports come from [`free_port`] (the OS's choice, never the same twice in one process), so
 //! two test runs on one machine cannot collide; the bus crate's tests take theirs here too.
+//! Shared memory the same way: every iceoryx2 prefix a test names (`lcsbot_t1_`) is made
+//! this process's own by [`own_prefix`] (`lcsbot_t1_4242_`) wherever a graph copy is written
+//! and wherever [`shm_files`] looks, so two suites at once (two checkouts, a helper's and a
+//! lead's) never meet on a service name.
 //!
 //! A top-level tests crate cannot use `CARGO_BIN_EXE_*` of other packages: the binaries are
 //! built first (`cargo build --release --workspace --bins`, the README's test command does)
@@ -85,7 +89,30 @@ impl Drop for Scratch {
     }
 }
 
-/// Copies a shipped graph, replacing text (prefixes, ports, run length) as given.
+/// The iceoryx2 prefix a test names, made this process's own: `lcsbot_t1_` becomes
+/// `lcsbot_t1_<pid>_`. The tests keep short fixed names; the process id keeps two test
+/// processes on one machine apart (a fixed prefix shared by two suites made one suite's
+/// learner see the other's services and restart in a storm).
+pub fn own_prefix(prefix: &str) -> String {
+    format!("{prefix}{}_", std::process::id())
+}
+
+/// Every `iceoryx2_prefix = "..."` line of a graph's text with its value made
+/// [`own_prefix`].
+pub fn own_prefixes(text: &str) -> String {
+    const KEY: &str = "iceoryx2_prefix = \"";
+    let mut out = String::with_capacity(text.len() + 16);
+    for line in text.split_inclusive('\n') {
+        match line.strip_prefix(KEY).and_then(|rest| rest.split_once('"')) {
+            Some((value, tail)) => out.push_str(&format!("{KEY}{}\"{tail}", own_prefix(value))),
+            None => out.push_str(line),
+        }
+    }
+    out
+}
+
+/// Copies a shipped graph, replacing text (prefixes, ports, run length) as given; the
+/// iceoryx2 prefix is then made this process's own ([`own_prefixes`]).
 pub fn graph_copy(shipped: &str, dir: &Path, file: &str, edits: &[(&str, &str)]) -> PathBuf {
     let mut text = std::fs::read_to_string(root().join("launch/graphs").join(shipped)).expect("shipped graph");
     for (a, b) in edits {
@@ -93,7 +120,7 @@ pub fn graph_copy(shipped: &str, dir: &Path, file: &str, edits: &[(&str, &str)])
         text = text.replacen(a, b, 1);
     }
     let p = dir.join(file);
-    std::fs::write(&p, text).expect("write graph copy");
+    std::fs::write(&p, own_prefixes(&text)).expect("write graph copy");
     p
 }
 
@@ -308,11 +335,13 @@ pub fn child_named(parent: u32, name: &str) -> Option<u32> {
     children_of(parent).into_iter().find(|&k| comm(k).starts_with(name))
 }
 
-/// Files in /dev/shm (and iceoryx2's temp folder) whose name contains `prefix`.
+/// Files in /dev/shm (and iceoryx2's temp folder) whose name contains `prefix` made this
+/// process's own ([`own_prefix`]): what a graph copy of this process left behind.
 pub fn shm_files(prefix: &str) -> Vec<PathBuf> {
+    let prefix = own_prefix(prefix);
     let mut out = Vec::new();
     for dir in ["/dev/shm", "/tmp/iceoryx2"] {
-        walk(Path::new(dir), prefix, &mut out);
+        walk(Path::new(dir), &prefix, &mut out);
     }
     out
 }
@@ -342,4 +371,20 @@ pub fn signal(pid: u32, sig: i32) {
 pub fn csv_rows(p: &Path) -> Vec<Vec<String>> {
     let t = std::fs::read_to_string(p).unwrap_or_else(|e| panic!("read {}: {e}", p.display()));
     t.lines().map(|l| l.split(',').map(str::to_string).collect()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_iceoryx2_prefix_line_is_made_this_process_own_and_nothing_else_moves() {
+        let text = "[graph]\niceoryx2_prefix = \"lcsbot_t1_\"\nseed = 0\n[machine.b]\niceoryx2_prefix = \"x_\" # b\nname = \"iceoryx2_prefix = \\\"y_\\\"\"\n";
+        let pid = std::process::id();
+        let want = format!(
+            "[graph]\niceoryx2_prefix = \"lcsbot_t1_{pid}_\"\nseed = 0\n[machine.b]\niceoryx2_prefix = \"x_{pid}_\" # b\nname = \"iceoryx2_prefix = \\\"y_\\\"\"\n"
+        );
+        assert_eq!(own_prefixes(text), want);
+        assert_eq!(own_prefixes("no prefix\n"), "no prefix\n");
+    }
 }

@@ -77,7 +77,7 @@ kind = "learner"
 "#
     );
     let p = dir.join(format!("{prefix}replay.toml"));
-    std::fs::write(&p, text).expect("write the replay graph");
+    std::fs::write(&p, systest::own_prefixes(&text)).expect("write the replay graph");
     p
 }
 

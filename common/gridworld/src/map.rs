@@ -325,17 +325,7 @@ impl fmt::Display for Map {
 }
 
 fn parse_impl(text: &str, topology: Option<Topology>, file: Option<&Path>) -> Result<Map, ParseError> {
-    let err = |line: usize, column: usize, kind: ParseErrorKind| ParseError {
-        file: file.map(Path::to_path_buf),
-        line,
-        column,
-        kind,
-    };
-    let mut name: Option<String> = None;
-    let mut header_topology: Option<(Topology, usize, usize)> = None;
-    let mut tiles = Vec::new();
-    let mut cols = 0usize;
-    let mut rows = 0usize;
+    let mut p = MapParser { file, name: None, header_topology: None, tiles: Vec::new(), cols: 0, rows: 0 };
     let mut last_line = 0usize;
     for (idx, raw) in text.lines().enumerate() {
         let line_no = idx + 1;
@@ -344,68 +334,97 @@ fn parse_impl(text: &str, topology: Option<Topology>, file: Option<&Path>) -> Re
         if line.is_empty() || line.starts_with('#') {
             continue;
         }
-        if let Some(eq) = line.find('=') {
-            if rows > 0 {
-                return Err(err(line_no, 1, ParseErrorKind::HeaderAfterGrid));
-            }
-            let key = line[..eq].trim();
-            // A value may carry a trailing `# comment`.
-            let value_part = &line[eq + 1..];
-            let value_part = value_part.split('#').next().unwrap_or("");
-            let value = value_part.trim();
-            let value_col =
-                line[..eq + 1].chars().count() + value_part.chars().take_while(|c| c.is_whitespace()).count() + 1;
-            match key {
-                "name" => {
-                    if name.is_some() {
-                        return Err(err(line_no, 1, ParseErrorKind::DuplicateKey(key.into())));
-                    }
-                    name = Some(value.to_string());
-                }
-                "topology" => {
-                    if header_topology.is_some() {
-                        return Err(err(line_no, 1, ParseErrorKind::DuplicateKey(key.into())));
-                    }
-                    let t = match value {
-                        "toroidal" => Topology::Toroidal,
-                        "bounded" => Topology::Bounded,
-                        other => return Err(err(line_no, value_col, ParseErrorKind::BadTopology(other.into()))),
-                    };
-                    header_topology = Some((t, line_no, value_col));
-                }
-                other => return Err(err(line_no, 1, ParseErrorKind::UnknownKey(other.into()))),
-            }
-            continue;
-        }
-        let mut width = 0usize;
-        for (ci, ch) in line.chars().enumerate() {
-            let tile = Tile::from_char(ch).ok_or_else(|| err(line_no, ci + 1, ParseErrorKind::UnknownTile(ch)))?;
-            tiles.push(tile);
-            width += 1;
-        }
-        if rows == 0 {
-            cols = width;
-        } else if width != cols {
-            return Err(err(line_no, width.min(cols) + 1, ParseErrorKind::RaggedRow { expected: cols, found: width }));
-        }
-        rows += 1;
-        if rows > MAX_SIDE || cols > MAX_SIDE {
-            return Err(err(line_no, 1, ParseErrorKind::TooLarge { rows, cols }));
+        match line.find('=') {
+            Some(eq) => p.header_line(line_no, line, eq)?,
+            None => p.grid_line(line_no, line)?,
         }
     }
-    if rows == 0 {
-        return Err(err(last_line.max(1), 1, ParseErrorKind::NoGrid));
+    if p.rows == 0 {
+        return Err(p.err(last_line.max(1), 1, ParseErrorKind::NoGrid));
     }
-    let topology = match (header_topology, topology) {
+    let topology = match (p.header_topology, topology) {
         (Some((h, _, _)), None) => h,
         (None, Some(t)) => t,
         (Some((h, l, c)), Some(t)) => {
             if h != t {
-                return Err(err(l, c, ParseErrorKind::TopologyConflict { header: h.name(), requested: t.name() }));
+                return Err(p.err(l, c, ParseErrorKind::TopologyConflict { header: h.name(), requested: t.name() }));
             }
             h
         }
-        (None, None) => return Err(err(1, 1, ParseErrorKind::MissingTopology)),
+        (None, None) => return Err(p.err(1, 1, ParseErrorKind::MissingTopology)),
     };
-    Ok(Map { name: name.unwrap_or_default(), topology, rows, cols, tiles })
+    Ok(Map { name: p.name.unwrap_or_default(), topology, rows: p.rows, cols: p.cols, tiles: p.tiles })
+}
+
+/// What [`parse_impl`] has read so far: the header's keys (the topology with its line and
+/// column) and the grid's rows.
+struct MapParser<'a> {
+    file: Option<&'a Path>,
+    name: Option<String>,
+    header_topology: Option<(Topology, usize, usize)>,
+    tiles: Vec<Tile>,
+    cols: usize,
+    rows: usize,
+}
+
+impl MapParser<'_> {
+    fn err(&self, line: usize, column: usize, kind: ParseErrorKind) -> ParseError {
+        ParseError { file: self.file.map(Path::to_path_buf), line, column, kind }
+    }
+
+    /// A `key = value` header line (`eq` the byte index of its `=`).
+    fn header_line(&mut self, line_no: usize, line: &str, eq: usize) -> Result<(), ParseError> {
+        if self.rows > 0 {
+            return Err(self.err(line_no, 1, ParseErrorKind::HeaderAfterGrid));
+        }
+        let key = line[..eq].trim();
+        // A value may carry a trailing `# comment`.
+        let value_part = &line[eq + 1..];
+        let value_part = value_part.split('#').next().unwrap_or("");
+        let value = value_part.trim();
+        let value_col =
+            line[..eq + 1].chars().count() + value_part.chars().take_while(|c| c.is_whitespace()).count() + 1;
+        match key {
+            "name" => {
+                if self.name.is_some() {
+                    return Err(self.err(line_no, 1, ParseErrorKind::DuplicateKey(key.into())));
+                }
+                self.name = Some(value.to_string());
+            }
+            "topology" => {
+                if self.header_topology.is_some() {
+                    return Err(self.err(line_no, 1, ParseErrorKind::DuplicateKey(key.into())));
+                }
+                let t = match value {
+                    "toroidal" => Topology::Toroidal,
+                    "bounded" => Topology::Bounded,
+                    other => return Err(self.err(line_no, value_col, ParseErrorKind::BadTopology(other.into()))),
+                };
+                self.header_topology = Some((t, line_no, value_col));
+            }
+            other => return Err(self.err(line_no, 1, ParseErrorKind::UnknownKey(other.into()))),
+        }
+        Ok(())
+    }
+
+    /// A row of the grid: every character a tile, as wide as the first row.
+    fn grid_line(&mut self, line_no: usize, line: &str) -> Result<(), ParseError> {
+        let mut width = 0usize;
+        for (ci, ch) in line.chars().enumerate() {
+            let tile = Tile::from_char(ch).ok_or_else(|| self.err(line_no, ci + 1, ParseErrorKind::UnknownTile(ch)))?;
+            self.tiles.push(tile);
+            width += 1;
+        }
+        if self.rows == 0 {
+            self.cols = width;
+        } else if width != self.cols {
+            let (expected, found) = (self.cols, width);
+            return Err(self.err(line_no, width.min(expected) + 1, ParseErrorKind::RaggedRow { expected, found }));
+        }
+        self.rows += 1;
+        if self.rows > MAX_SIDE || self.cols > MAX_SIDE {
+            return Err(self.err(line_no, 1, ParseErrorKind::TooLarge { rows: self.rows, cols: self.cols }));
+        }
+        Ok(())
+    }
 }

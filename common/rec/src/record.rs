@@ -258,49 +258,12 @@ pub fn record(
         sink = sink.with_view(ViewConfig::default())?;
     }
     on_ready(&topics);
-    let trial = topics.iter().position(|t| t.name == msgs::topics::TRIAL.name());
-    let mut counts = vec![0u64; topics.len()];
-    let mut ended: Option<Instant> = None;
-    let mut last_msg = Instant::now();
-    let mut result = Ok(());
-    'run: loop {
-        let stopping = stop.requested();
-        let mut any = false;
-        for (i, sub) in subs.iter_mut().enumerate() {
-            // A bounded burst per topic, so one busy topic cannot starve the others' queues.
-            for _ in 0..256 {
-                let m = match sub.try_next() {
-                    Ok(Some(m)) => m,
-                    Ok(None) => break,
-                    Err(e) => {
-                        result = Err(e);
-                        break 'run;
-                    }
-                };
-                any = true;
-                if Some(i) == trial {
-                    let ev: Option<msgs::TrialEvent> = m.postcard().ok().and_then(|b| msgs::decode(&b).ok());
-                    if ev.is_some_and(|e| e.kind() == msgs::TrialEventKind::RunFinished) && ended.is_none() {
-                        tracing::info!("the run has ended; recording what is still in flight");
-                        ended = Some(Instant::now());
-                    }
-                }
-                if let Err(e) = sink.write(i, m.as_ref(), live::unix_ns()) {
-                    result = Err(e);
-                    break 'run;
-                }
-                counts[i] += 1;
-            }
-        }
-        if any {
-            last_msg = Instant::now();
-            continue;
-        }
-        if stopping || ended.is_some_and(|_| last_msg.elapsed() >= QUIET_AFTER_END) {
-            break;
-        }
-        std::thread::sleep(IDLE);
-    }
+    let mut tally = Tally {
+        counts: vec![0u64; topics.len()],
+        trial: topics.iter().position(|t| t.name == msgs::topics::TRIAL.name()),
+        ended: None,
+    };
+    let result = tally.drain(&mut subs, &mut sink, stop);
     // Finalise whatever happened: a recording cut short by an error is still readable.
     let view_counts = sink.view_counts();
     let fin = sink.finish();
@@ -312,9 +275,65 @@ pub fn record(
             tracing::warn!(topic = %t.name, gaps = st.gaps, decode_errors = st.decode_errors, "messages missed");
         }
     }
-    let mut counts: BTreeMap<String, u64> = topics.iter().map(|t| t.name.clone()).zip(counts).collect();
+    let mut counts: BTreeMap<String, u64> = topics.iter().map(|t| t.name.clone()).zip(tally.counts).collect();
     counts.extend(view_counts);
-    Ok(RecordSummary { counts, run_ended: ended.is_some() })
+    Ok(RecordSummary { counts, run_ended: tally.ended.is_some() })
+}
+
+/// The recorder's state between messages: messages written per subscriber, which one carries
+/// trial events, and when the run's end was seen.
+struct Tally {
+    counts: Vec<u64>,
+    trial: Option<usize>,
+    ended: Option<Instant>,
+}
+
+impl Tally {
+    /// Writes every message to `sink` until a stop is asked for, or the run has ended and
+    /// the graph has been quiet for [`QUIET_AFTER_END`]; the first error ends it.
+    fn drain(
+        &mut self,
+        subs: &mut [Box<dyn AnySubscriber>],
+        sink: &mut McapSink,
+        stop: &service::Shutdown,
+    ) -> anyhow::Result<()> {
+        let mut last_msg = Instant::now();
+        loop {
+            let stopping = stop.requested();
+            let mut any = false;
+            for (i, sub) in subs.iter_mut().enumerate() {
+                // A bounded burst per topic, so one busy topic cannot starve the others' queues.
+                for _ in 0..256 {
+                    let Some(m) = sub.try_next()? else { break };
+                    any = true;
+                    self.note_run_end(i, m.as_ref());
+                    sink.write(i, m.as_ref(), live::unix_ns())?;
+                    self.counts[i] += 1;
+                }
+            }
+            if any {
+                last_msg = Instant::now();
+                continue;
+            }
+            if stopping || self.ended.is_some_and(|_| last_msg.elapsed() >= QUIET_AFTER_END) {
+                return Ok(());
+            }
+            std::thread::sleep(IDLE);
+        }
+    }
+
+    /// Notes the run's end when message `m` of subscriber `i` is the trial topic's
+    /// `RunFinished`.
+    fn note_run_end(&mut self, i: usize, m: &dyn AnyMessage) {
+        if Some(i) != self.trial || self.ended.is_some() {
+            return;
+        }
+        let ev: Option<msgs::TrialEvent> = m.postcard().ok().and_then(|b| msgs::decode(&b).ok());
+        if ev.is_some_and(|e| e.kind() == msgs::TrialEventKind::RunFinished) {
+            tracing::info!("the run has ended; recording what is still in flight");
+            self.ended = Some(Instant::now());
+        }
+    }
 }
 
 impl RecordSummary {

@@ -121,45 +121,20 @@ pub fn serve(
     for t in &topics {
         subs.push(live::subscribe(&bus, t)?);
     }
-    // Is the graph running? The first messages are kept for the view.
-    let mut early: Vec<(usize, Box<dyn AnyMessage>, u64)> = Vec::new();
-    let deadline = Instant::now() + opts.wait;
-    while early.is_empty() {
-        for (i, sub) in subs.iter_mut().enumerate() {
-            if let Some(m) = sub.try_next()? {
-                early.push((i, m, live::unix_ns()));
-            }
+    let early = match first_messages(&mut subs, opts.wait, stop)? {
+        Some(early) => early,
+        None => {
+            drop(subs);
+            drop(bus);
+            remove_own_leftovers(&prefix, &before);
+            let wait_s = opts.wait.as_secs_f64();
+            return Err(ServeError::NotRunning { graph: graph_file, machine, topics: topics.len(), wait_s }.into());
         }
-        if early.is_empty() {
-            if Instant::now() >= deadline || stop.requested() {
-                drop(subs);
-                drop(bus);
-                remove_own_leftovers(&prefix, &before);
-                return Err(ServeError::NotRunning {
-                    graph: graph_file,
-                    machine,
-                    topics: topics.len(),
-                    wait_s: opts.wait.as_secs_f64(),
-                }
-                .into());
-            }
-            std::thread::sleep(Duration::from_millis(2));
-        }
-    }
+    };
 
     let ctx = foxglove::Context::new();
     let chans = view::channels();
-    let mut raw = Vec::with_capacity(chans.len());
-    for c in &chans {
-        let schema = foxglove::Schema::new(c.schema_name.clone(), c.schema_encoding.clone(), c.schema.clone());
-        let ch = ctx
-            .channel_builder(c.topic)
-            .schema(schema)
-            .message_encoding(c.message_encoding.clone())
-            .build_raw()
-            .with_context(|| format!("view channel {}", c.topic))?;
-        raw.push(ch);
-    }
+    let raw = raw_channels(&ctx, &chans)?;
     let server_info: std::collections::HashMap<String, String> =
         [("graph".to_string(), g.graph.name.clone()), ("machine".to_string(), machine.clone())].into_iter().collect();
     let server = foxglove::WebSocketServer::new()
@@ -183,32 +158,7 @@ pub fn serve(
     for (i, m, t) in early {
         st.take(i, m.as_ref(), t);
     }
-    let mut last_msg = Instant::now();
-    let result: anyhow::Result<()> = 'run: loop {
-        let stopping = stop.requested();
-        let mut any = false;
-        for (i, sub) in subs.iter_mut().enumerate() {
-            for _ in 0..256 {
-                match sub.try_next() {
-                    Ok(Some(m)) => {
-                        any = true;
-                        st.take(i, m.as_ref(), live::unix_ns());
-                    }
-                    Ok(None) => break,
-                    Err(e) => break 'run Err(e.into()),
-                }
-            }
-        }
-        if any {
-            last_msg = Instant::now();
-            continue;
-        }
-        st.out.flush();
-        if stopping || st.ended.is_some_and(|_| last_msg.elapsed() >= crate::record::QUIET_AFTER_END) {
-            break Ok(());
-        }
-        std::thread::sleep(IDLE);
-    };
+    let result = st.pump(&mut subs, stop);
     st.out.flush();
     let sent = chans.iter().map(|c| c.topic.to_string()).zip(st.out.sent.iter().copied()).collect();
     server.stop().wait_blocking();
@@ -218,6 +168,53 @@ pub fn serve(
         sent,
         run_ended: st.ended.is_some(),
     })
+}
+
+/// A message taken from subscriber `.0` at unix time `.2` (ns).
+type Early = (usize, Box<dyn AnyMessage>, u64);
+
+/// Is the graph running? Polls every subscriber until one has a message (kept for the view:
+/// `Some`), or `wait` passes or a stop is asked for (`None`).
+fn first_messages(
+    subs: &mut [Box<dyn AnySubscriber>],
+    wait: Duration,
+    stop: &service::Shutdown,
+) -> anyhow::Result<Option<Vec<Early>>> {
+    let deadline = Instant::now() + wait;
+    loop {
+        let mut early = Vec::new();
+        for (i, sub) in subs.iter_mut().enumerate() {
+            if let Some(m) = sub.try_next()? {
+                early.push((i, m, live::unix_ns()));
+            }
+        }
+        if !early.is_empty() {
+            return Ok(Some(early));
+        }
+        if Instant::now() >= deadline || stop.requested() {
+            return Ok(None);
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// One raw channel of `ctx` per view channel, in [`view::channels`] order.
+fn raw_channels(
+    ctx: &Arc<foxglove::Context>,
+    chans: &[view::ViewChannel],
+) -> anyhow::Result<Vec<Arc<foxglove::RawChannel>>> {
+    let mut raw = Vec::with_capacity(chans.len());
+    for c in chans {
+        let schema = foxglove::Schema::new(c.schema_name.clone(), c.schema_encoding.clone(), c.schema.clone());
+        let ch = ctx
+            .channel_builder(c.topic)
+            .schema(schema)
+            .message_encoding(c.message_encoding.clone())
+            .build_raw()
+            .with_context(|| format!("view channel {}", c.topic))?;
+        raw.push(ch);
+    }
+    Ok(raw)
 }
 
 /// The viewer's state between messages.
@@ -231,6 +228,32 @@ struct Live<'a> {
 }
 
 impl Live<'_> {
+    /// Takes every message until a stop is asked for, or the run has ended and the graph has
+    /// been quiet for [`crate::record::QUIET_AFTER_END`].
+    fn pump(&mut self, subs: &mut [Box<dyn AnySubscriber>], stop: &service::Shutdown) -> anyhow::Result<()> {
+        let mut last_msg = Instant::now();
+        loop {
+            let stopping = stop.requested();
+            let mut any = false;
+            for (i, sub) in subs.iter_mut().enumerate() {
+                for _ in 0..256 {
+                    let Some(m) = sub.try_next()? else { break };
+                    any = true;
+                    self.take(i, m.as_ref(), live::unix_ns());
+                }
+            }
+            if any {
+                last_msg = Instant::now();
+                continue;
+            }
+            self.out.flush();
+            if stopping || self.ended.is_some_and(|_| last_msg.elapsed() >= crate::record::QUIET_AFTER_END) {
+                return Ok(());
+            }
+            std::thread::sleep(IDLE);
+        }
+    }
+
     fn take(&mut self, i: usize, m: &dyn AnyMessage, t: u64) {
         self.received[i] += 1;
         if Some(i) == self.trial {

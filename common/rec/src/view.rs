@@ -157,11 +157,27 @@ const TILES: [&str; 4] = ["none", "home", "black", "white"];
 
 /// Every view channel, in [`Ch`] order.
 pub fn channels() -> Vec<ViewChannel> {
-    let stamp = ("stamp_s", num("the message's stamp, s of the graph's clock"));
-    let v = vec![
+    let mut v = vec![
         protobuf::<fg::SceneUpdate>("/view/scene"),
         protobuf::<fg::FrameTransform>("/view/tf"),
         protobuf::<fg::Log>("/view/log"),
+    ];
+    v.extend(sensor_channels());
+    v.extend(wheel_channels());
+    v.extend(outcome_channels());
+    debug_assert_eq!(v.len(), CHANNEL_COUNT);
+    v
+}
+
+/// The stamp field every JSON view channel starts with.
+fn stamp() -> (&'static str, Value) {
+    ("stamp_s", num("the message's stamp, s of the graph's clock"))
+}
+
+/// `/view/ldr` and `/view/contacts`: what the robot senses.
+fn sensor_channels() -> Vec<ViewChannel> {
+    let stamp = stamp();
+    vec![
         json_channel(
             "/view/ldr",
             "lcsbot.view.Ldr",
@@ -191,6 +207,13 @@ pub fn channels() -> Vec<ViewChannel> {
                 ],
             ),
         ),
+    ]
+}
+
+/// `/view/wheels/cmd` and `/view/wheels/state`: what the learner commands and the driver holds.
+fn wheel_channels() -> Vec<ViewChannel> {
+    let stamp = stamp();
+    vec![
         json_channel(
             "/view/wheels/cmd",
             "lcsbot.view.WheelsCmd",
@@ -219,6 +242,14 @@ pub fn channels() -> Vec<ViewChannel> {
                 ],
             ),
         ),
+    ]
+}
+
+/// `/view/tile`, `/view/reward` and `/view/learner`: the tile monitor, trial outcomes and the
+/// population.
+fn outcome_channels() -> Vec<ViewChannel> {
+    let stamp = stamp();
+    vec![
         json_channel(
             "/view/tile",
             "lcsbot.view.Tile",
@@ -258,7 +289,7 @@ pub fn channels() -> Vec<ViewChannel> {
             object(
                 Some("The learner's population statistics, after each trial"),
                 &[
-                    stamp,
+                    stamp.clone(),
                     ("trial", int("the trial they follow")),
                     ("macro_size", int("macroclassifiers")),
                     ("micro_size", int("summed numerosity")),
@@ -269,9 +300,7 @@ pub fn channels() -> Vec<ViewChannel> {
                 ],
             ),
         ),
-    ];
-    debug_assert_eq!(v.len(), CHANNEL_COUNT);
-    v
+    ]
 }
 
 /// One view message: the channel ([`Ch`] as index of [`channels`]), the stamp of the wire
@@ -579,128 +608,151 @@ impl View {
     /// The whole scene at `stamp` (module docs).
     fn scene(&self, stamp: u64) -> fg::SceneUpdate {
         let ts = Some(self.timestamp(stamp));
-        let entity = |id: &str, meta: Vec<(&str, String)>| fg::SceneEntity {
-            timestamp: ts,
-            frame_id: PEN_FRAME.into(),
-            id: id.into(),
-            metadata: meta.into_iter().map(|(k, v)| fg::KeyValuePair { key: k.into(), value: v }).collect(),
-            ..Default::default()
-        };
         let mut entities = Vec::with_capacity(8);
-        // The pen: floor, tile grid, walls.
-        let l = PEN_SIDE_M;
-        let mut pen = entity("pen", vec![("side_m", l.to_string())]);
-        pen.cubes.push(cube((l / 2.0, l / 2.0, -0.005), (l, l, 0.01), rgba(0.55, 0.5, 0.45, 1.0)));
-        let t = 0.02;
-        for (c, s) in [
-            ((l / 2.0, -t / 2.0), (l + 2.0 * t, t)),
-            ((l / 2.0, l + t / 2.0), (l + 2.0 * t, t)),
-            ((-t / 2.0, l / 2.0), (t, l)),
-            ((l + t / 2.0, l / 2.0), (t, l)),
-        ] {
-            let h = WALL_HEIGHT_M;
-            pen.cubes.push(cube((c.0, c.1, h / 2.0), (s.0, s.1, h), rgba(0.75, 0.7, 0.6, 1.0)));
-        }
-        let mut grid = Vec::new();
-        for i in 1..geom::TILES_PER_SIDE {
-            let v = i as f64 * TILE_M;
-            grid.extend([pt(v, 0.0, 0.001), pt(v, l, 0.001), pt(0.0, v, 0.001), pt(l, v, 0.001)]);
-        }
-        pen.lines.push(line(fg::line_primitive::Type::LineList, grid, 0.005, rgba(0.3, 0.3, 0.3, 1.0)));
-        entities.push(pen);
-        // The three monitored tiles, coloured by role, lit while the monitor reports the robot on them.
+        entities.push(pen_entity(ts));
+        entities.extend(self.tile_entities(ts));
+        entities.push(lamp_entity(ts));
+        entities.extend(self.robot_entity(ts));
+        entities.push(self.path_entity(ts));
+        entities.push(self.label_entity(ts));
+        fg::SceneUpdate { deletions: Vec::new(), entities }
+    }
+
+    /// The three monitored tiles, coloured by role, lit while the monitor reports the robot
+    /// on them.
+    fn tile_entities(&self, ts: Option<fg::Timestamp>) -> Vec<fg::SceneEntity> {
+        let mut out = Vec::with_capacity(3);
         for tile in [Tile::Home, Tile::White, Tile::Black] {
             let Some((c, r)) = geom::monitored_cell(tile) else { continue };
             let rect = geom::tile_rect(c, r);
             let (cx, cy) = rect.centre();
             let lit = self.lit == Some(tile);
-            let role = match tile {
-                Tile::Home => "home",
-                Tile::White => "energy (white goal)",
-                _ => "goal (black)",
+            let (role, base) = match tile {
+                Tile::Home => ("home", (0.5, 0.5, 0.5)),
+                Tile::White => ("energy (white goal)", (0.95, 0.95, 0.95)),
+                _ => ("goal (black)", (0.08, 0.08, 0.08)),
             };
-            let base = match tile {
-                Tile::Home => (0.5, 0.5, 0.5),
-                Tile::White => (0.95, 0.95, 0.95),
-                _ => (0.08, 0.08, 0.08),
-            };
-            let mut e = entity(&format!("tile/{}", tile.name()), vec![("role", role.into()), ("lit", lit.to_string())]);
+            let mut e =
+                entity(ts, &format!("tile/{}", tile.name()), vec![("role", role.into()), ("lit", lit.to_string())]);
             e.cubes.push(cube((cx, cy, 0.004), (TILE_M, TILE_M, 0.008), rgba(base.0, base.1, base.2, 1.0)));
             if lit {
                 let (x0, y0, x1, y1) = (rect.x0, rect.y0, rect.x1, rect.y1);
                 let ring = vec![pt(x0, y0, 0.01), pt(x1, y0, 0.01), pt(x1, y1, 0.01), pt(x0, y1, 0.01)];
                 e.lines.push(line(fg::line_primitive::Type::LineLoop, ring, 0.03, rgba(1.0, 0.85, 0.1, 1.0)));
             }
-            entities.push(e);
+            out.push(e);
         }
-        // The lamp on its mast.
-        let (lx, ly) = geom::LAMP_XY;
-        let mut lamp = entity("lamp", vec![]);
-        lamp.cylinders.push(fg::CylinderPrimitive {
-            pose: Some(pose(lx, ly, 0.4, 0.0)),
-            size: Some(fg::Vector3 { x: 0.04, y: 0.04, z: 0.8 }),
+        out
+    }
+
+    /// The robot, a disc with its heading, once a pose is known.
+    fn robot_entity(&self, ts: Option<fg::Timestamp>) -> Option<fg::SceneEntity> {
+        let p = self.pose?;
+        let (x, y, h) = (f64::from(p.x_m), f64::from(p.y_m), f64::from(p.heading_rad));
+        let meta =
+            vec![("x_m", p.x_m.to_string()), ("y_m", p.y_m.to_string()), ("heading_rad", p.heading_rad.to_string())];
+        let mut robot = entity(ts, "robot", meta);
+        robot.cylinders.push(fg::CylinderPrimitive {
+            pose: Some(pose(x, y, 0.05, h)),
+            size: Some(fg::Vector3 { x: 2.0 * ROBOT_RADIUS_M, y: 2.0 * ROBOT_RADIUS_M, z: 0.1 }),
             bottom_scale: 1.0,
             top_scale: 1.0,
-            color: Some(rgba(0.3, 0.3, 0.3, 1.0)),
+            color: Some(rgba(0.1, 0.4, 0.9, 1.0)),
         });
-        lamp.spheres.push(fg::SpherePrimitive {
-            pose: Some(pose(lx, ly, 0.85, 0.0)),
-            size: Some(fg::Vector3 { x: 0.16, y: 0.16, z: 0.16 }),
-            color: Some(rgba(1.0, 0.9, 0.3, 1.0)),
+        robot.arrows.push(fg::ArrowPrimitive {
+            pose: Some(pose(x, y, 0.11, h)),
+            shaft_length: 0.15,
+            shaft_diameter: 0.03,
+            head_length: 0.07,
+            head_diameter: 0.07,
+            color: Some(rgba(1.0, 0.3, 0.1, 1.0)),
         });
-        entities.push(lamp);
-        // The robot: a disc with its heading.
-        if let Some(p) = self.pose {
-            let (x, y, h) = (f64::from(p.x_m), f64::from(p.y_m), f64::from(p.heading_rad));
-            let meta = vec![
-                ("x_m", p.x_m.to_string()),
-                ("y_m", p.y_m.to_string()),
-                ("heading_rad", p.heading_rad.to_string()),
-            ];
-            let mut robot = entity("robot", meta);
-            robot.cylinders.push(fg::CylinderPrimitive {
-                pose: Some(pose(x, y, 0.05, h)),
-                size: Some(fg::Vector3 { x: 2.0 * ROBOT_RADIUS_M, y: 2.0 * ROBOT_RADIUS_M, z: 0.1 }),
-                bottom_scale: 1.0,
-                top_scale: 1.0,
-                color: Some(rgba(0.1, 0.4, 0.9, 1.0)),
-            });
-            robot.arrows.push(fg::ArrowPrimitive {
-                pose: Some(pose(x, y, 0.11, h)),
-                shaft_length: 0.15,
-                shaft_diameter: 0.03,
-                head_length: 0.07,
-                head_diameter: 0.07,
-                color: Some(rgba(1.0, 0.3, 0.1, 1.0)),
-            });
-            entities.push(robot);
-        }
-        // The current trial's path (kept until the next trial starts).
-        let mut path = entity("path", vec![]);
+        Some(robot)
+    }
+
+    /// The current trial's path (kept until the next trial starts).
+    fn path_entity(&self, ts: Option<fg::Timestamp>) -> fg::SceneEntity {
+        let mut path = entity(ts, "path", vec![]);
         if self.path.len() >= 2 {
             let pts = self.path.iter().map(|&(x, y)| pt(x, y, 0.02)).collect();
             path.lines.push(line(fg::line_primitive::Type::LineStrip, pts, 0.015, rgba(0.9, 0.1, 0.6, 1.0)));
         }
-        entities.push(path);
-        // What is going on, above the north wall.
+        path
+    }
+
+    /// What is going on, above the north wall.
+    fn label_entity(&self, ts: Option<fg::Timestamp>) -> fg::SceneEntity {
         let label = match (self.trial, &self.last_outcome) {
             (Some((n, ex)), None) => format!("trial {n} ({})", if ex { "explore" } else { "exploit" }),
             (Some((n, _)), Some(o)) => format!("trial {n}: {o}; going home"),
             (None, _) if self.calib.is_none() && self.pose.is_some() => "calibrating".into(),
             (None, _) => String::new(),
         };
-        let mut text_e = entity("label", vec![]);
+        let mut text_e = entity(ts, "label", vec![]);
         text_e.texts.push(fg::TextPrimitive {
-            pose: Some(pose(l / 2.0, l + 0.25, 0.3, 0.0)),
+            pose: Some(pose(PEN_SIDE_M / 2.0, PEN_SIDE_M + 0.25, 0.3, 0.0)),
             billboard: true,
             font_size: 14.0,
             scale_invariant: true,
             color: Some(rgba(1.0, 1.0, 1.0, 1.0)),
             text: label,
         });
-        entities.push(text_e);
-        fg::SceneUpdate { deletions: Vec::new(), entities }
+        text_e
     }
+}
+
+/// An empty entity of the pen's frame at `ts`, with `meta` as its metadata.
+fn entity(ts: Option<fg::Timestamp>, id: &str, meta: Vec<(&str, String)>) -> fg::SceneEntity {
+    fg::SceneEntity {
+        timestamp: ts,
+        frame_id: PEN_FRAME.into(),
+        id: id.into(),
+        metadata: meta.into_iter().map(|(k, v)| fg::KeyValuePair { key: k.into(), value: v }).collect(),
+        ..Default::default()
+    }
+}
+
+/// The pen: floor, walls, tile grid.
+fn pen_entity(ts: Option<fg::Timestamp>) -> fg::SceneEntity {
+    let l = PEN_SIDE_M;
+    let mut pen = entity(ts, "pen", vec![("side_m", l.to_string())]);
+    pen.cubes.push(cube((l / 2.0, l / 2.0, -0.005), (l, l, 0.01), rgba(0.55, 0.5, 0.45, 1.0)));
+    let t = 0.02;
+    for (c, s) in [
+        ((l / 2.0, -t / 2.0), (l + 2.0 * t, t)),
+        ((l / 2.0, l + t / 2.0), (l + 2.0 * t, t)),
+        ((-t / 2.0, l / 2.0), (t, l)),
+        ((l + t / 2.0, l / 2.0), (t, l)),
+    ] {
+        let h = WALL_HEIGHT_M;
+        pen.cubes.push(cube((c.0, c.1, h / 2.0), (s.0, s.1, h), rgba(0.75, 0.7, 0.6, 1.0)));
+    }
+    let mut grid = Vec::new();
+    for i in 1..geom::TILES_PER_SIDE {
+        let v = i as f64 * TILE_M;
+        grid.extend([pt(v, 0.0, 0.001), pt(v, l, 0.001), pt(0.0, v, 0.001), pt(l, v, 0.001)]);
+    }
+    pen.lines.push(line(fg::line_primitive::Type::LineList, grid, 0.005, rgba(0.3, 0.3, 0.3, 1.0)));
+    pen
+}
+
+/// The lamp on its mast.
+fn lamp_entity(ts: Option<fg::Timestamp>) -> fg::SceneEntity {
+    let (lx, ly) = geom::LAMP_XY;
+    let mut lamp = entity(ts, "lamp", vec![]);
+    lamp.cylinders.push(fg::CylinderPrimitive {
+        pose: Some(pose(lx, ly, 0.4, 0.0)),
+        size: Some(fg::Vector3 { x: 0.04, y: 0.04, z: 0.8 }),
+        bottom_scale: 1.0,
+        top_scale: 1.0,
+        color: Some(rgba(0.3, 0.3, 0.3, 1.0)),
+    });
+    lamp.spheres.push(fg::SpherePrimitive {
+        pose: Some(pose(lx, ly, 0.85, 0.0)),
+        size: Some(fg::Vector3 { x: 0.16, y: 0.16, z: 0.16 }),
+        color: Some(rgba(1.0, 0.9, 0.3, 1.0)),
+    });
+    lamp
 }
 
 fn outcome(e: &TrialEvent) -> &'static str {
