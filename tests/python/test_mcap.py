@@ -27,8 +27,8 @@ BIN = Path(os.environ.get("LCSBOT_BIN", ROOT / "target" / "release" / "lcsbot"))
 if not BIN.is_absolute():
     BIN = ROOT / BIN
 TRIALS = 2
-# The wire protocol version, as common/msgs declares it.
-PROTOCOL = re.search(r"PROTOCOL_VERSION: u16 = (\d+);", (ROOT / "common/msgs/src/lib.rs").read_text()).group(1)
+# The wire protocol version, as common/runtime/msgs declares it.
+PROTOCOL = re.search(r"PROTOCOL_VERSION: u16 = (\d+);", (ROOT / "common/runtime/msgs/src/lib.rs").read_text()).group(1)
 LIMIT_S = 600
 
 

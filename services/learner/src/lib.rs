@@ -1,6 +1,6 @@
 //! The learner service: the trial protocol and the classifier system.
 //!
-//! [`arena::TrialProtocol`] runs calibration, orientation, the learner in control (X-TCS by
+//! [`robot::TrialProtocol`] runs calibration, orientation, the learner in control (X-TCS by
 //! default; TCS or the Q-learning baseline by `[run] experiment`), rewards from the tile
 //! monitor discounted by elapsed time, the 30 s timeout and the wander home. This crate wires
 //! it to the bus: one `MotorCommand` per `SensorSample`, `TrialEvent`s, `LearnerStats` after
@@ -17,17 +17,17 @@
 //! atomically (population, RNG state, calibration, the trial records so far, the next trial);
 //! `--resume` continues from it: the trial in flight when the learner died is abandoned (a
 //! `TrialEvent` of kind `Abandoned`), the robot wanders home, and the run goes on. When the
-//! last trial is done it writes the run ([`arena::FinishedRun`], `run.json`) and exits;
+//! last trial is done it writes the run ([`robot::FinishedRun`], `run.json`) and exits;
 //! `lcsbot run` then writes the run folder from it (per-trial CSV, plots, `summary.json`, as
 //! `lcsbot lab run` does), so this service does not depend on the lab and its plotting.
 
 use anyhow::{bail, Context as _, Result};
-use arena::rig::{ArenaTrial, TrialLog};
-use arena::FinishedRun;
 use msgs::{
     topics, ClockTick, Header, LearnerStats, LockstepAck, MotorCommand, SensorSample, TileReport, TrialEvent,
     TrialEventKind,
 };
+use robot::trial::{ArenaTrial, TrialLog};
+use robot::FinishedRun;
 use serde::{Deserialize, Serialize};
 use service::lockstep::{announce, is_ready, participant_id, process_of_kind, RunSpec, READY, READY_TO_CALIBRATE};
 use service::{Context, Shutdown};
@@ -45,7 +45,7 @@ pub struct Checkpoint {
     /// The next trial to run.
     pub next_trial: usize,
     /// The calibration.
-    pub calibration: Option<arena::Calibration>,
+    pub calibration: Option<robot::Calibration>,
     /// Completed trials.
     pub records: Vec<ArenaTrial>,
     /// The learning system's exact state (lcs state format).
@@ -166,8 +166,8 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
 
 /// The learner of the run: resumed from the checkpoint (with the trials done before it) on
 /// `--resume` when there is one, else fresh.
-fn start(ctx: &Context, spec: &RunSpec) -> Result<(arena::TrialProtocol, Vec<ArenaTrial>)> {
-    let mut learner = arena::experiment::build_learner(&spec.cfg, spec.seed)?;
+fn start(ctx: &Context, spec: &RunSpec) -> Result<(robot::TrialProtocol, Vec<ArenaTrial>)> {
+    let mut learner = robot::experiment::build_learner(&spec.cfg, spec.seed)?;
     if !(ctx.resume && ctx.run_dir.join(CHECKPOINT).is_file()) {
         return Ok((learner, Vec::new()));
     }
@@ -232,7 +232,7 @@ impl Ports {
     fn announce(
         &mut self,
         ctx: &Context,
-        learner: &arena::TrialProtocol,
+        learner: &robot::TrialProtocol,
         stop: &Shutdown,
     ) -> Result<Option<SensorSample>> {
         if ctx.resume {
@@ -286,7 +286,7 @@ impl Round {
     /// again after the robot is home). Late samples that all arrive are no gap.
     fn abandon_on_gap(
         &mut self,
-        learner: &mut arena::TrialProtocol,
+        learner: &mut robot::TrialProtocol,
         t: u64,
         period_ns: u64,
         at_start: Option<&[u8]>,
@@ -321,7 +321,7 @@ impl Round {
     fn wait_for_monitor(
         &mut self,
         ports: &mut Ports,
-        learner: &mut arena::TrialProtocol,
+        learner: &mut robot::TrialProtocol,
         tick: u64,
         timeout: Duration,
         stop: &Shutdown,
@@ -399,8 +399,8 @@ impl Book {
 /// system cannot save its state: the run goes on without checkpoints.
 fn save_checkpoint(
     ctx: &Context,
-    learner: &arena::TrialProtocol,
-    agent: &Result<Vec<u8>, arena::LearnerError>,
+    learner: &robot::TrialProtocol,
+    agent: &Result<Vec<u8>, robot::LearnerError>,
     book: &Book,
     next_trial: usize,
     t: u64,
@@ -429,7 +429,7 @@ fn save_checkpoint(
 fn finish(
     ctx: &Context,
     spec: &RunSpec,
-    learner: &arena::TrialProtocol,
+    learner: &robot::TrialProtocol,
     book: &Book,
     ports: &mut Ports,
     mut round: Round,
@@ -437,7 +437,7 @@ fn finish(
 ) -> Result<()> {
     round.note_clock(&mut ports.clock)?;
     let skips = round.arena_skips + round.own_skips;
-    let result = arena::experiment::RunResult {
+    let result = robot::experiment::RunResult {
         seed: spec.seed,
         system: spec.cfg.system,
         task: spec.cfg.task,
@@ -449,7 +449,7 @@ fn finish(
         calibration: learner.calibration().copied(),
         stats: learner.agent().stats(),
         optimal_band_s: {
-            let (lo, hi) = arena::optimal::optimal_band(&spec.cfg.sim);
+            let (lo, hi) = robot::optimal::optimal_band(&spec.cfg.sim);
             [lo, hi]
         },
         action_ends: learner.action_ends().to_vec(),
@@ -488,7 +488,7 @@ fn finish(
 /// is reached) and raises `seen` to one past the highest sequence number among them.
 fn take_tiles<F: bus::Flavour>(
     tiles: &mut bus::Subscriber<TileReport, F>,
-    learner: &mut arena::TrialProtocol,
+    learner: &mut robot::TrialProtocol,
     seen: &mut u64,
 ) -> Result<()> {
     while let Some(r) = tiles.try_recv()? {

@@ -1,7 +1,7 @@
 //! The motor-driver service: motor commands → wheel speeds, failing safe.
 //!
 //! Back-end `sim`: the wheel targets go to the arena as `MotorState`s, one per physics tick
-//! of the next group ([`service::lockstep`]). The logic is [`arena::MotorDriver`]: the newest
+//! of the next group ([`service::lockstep`]). The logic is [`robot::MotorDriver`]: the newest
 //! command applies until it is older than the watchdog time (0.5 s of the graph clock by
 //! default), then the wheels stop. A learner that restarts numbers its commands from zero
 //! again; a command whose sequence number falls while its stamp rises is taken as such a
@@ -17,8 +17,8 @@
 pub mod serial;
 
 use anyhow::Result;
-use arena::MotorDriver;
 use msgs::{topics, Header, MotorCommand, MotorState, StopReason};
+use robot::MotorDriver;
 use service::lockstep::{announce, participant_id, process_of_kind, RunSpec, READY};
 use service::{Context, Shutdown};
 use std::time::{Duration, Instant};
@@ -129,7 +129,7 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
 /// learner (its publisher numbers from zero again).
 pub(crate) fn take(
     driver: &mut MotorDriver,
-    cfg: &arena::MotorConfig,
+    cfg: &robot::MotorConfig,
     last: &mut Option<MotorCommand>,
     c: &MotorCommand,
 ) {

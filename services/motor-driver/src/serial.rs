@@ -1,6 +1,6 @@
 //! Back-end `serial`: the motor board over a serial port (docs/hardware.md), in real time.
 //!
-//! The logic is the simulation's [`arena::MotorDriver`], on the machine's monotonic clock:
+//! The logic is the simulation's [`robot::MotorDriver`], on the machine's monotonic clock:
 //! a command is stamped when it arrives (the learner's stamps come from another process's,
 //! perhaps another machine's, clock), it applies until it is older than the watchdog time,
 //! and a lost learner stops the wheels at once. The wheel targets go to the board whenever
@@ -8,10 +8,10 @@
 //! command is sent again up to `retries` times, then reported. The watchdog's stop and the
 //! shutdown's stop are sent like any command. A `MotorState` is published per send.
 use anyhow::{Context as _, Result};
-use arena::{MotorConfig, MotorDriver};
 use hw::motor::{MotorLink, WheelCommand};
 use hw::port::{monotonic_ns, Backoff, Link, SerialOpener};
 use msgs::{topics, Action, Header, MotorCommand, MotorState, StopReason};
+use robot::{MotorConfig, MotorDriver};
 use service::lockstep::process_of_kind;
 use service::{Context, Shutdown};
 use std::time::{Duration, Instant};

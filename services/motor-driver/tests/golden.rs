@@ -1,7 +1,7 @@
 //! Golden test of the motor driver over the in-process bus: it announces itself; on each
 //! tick, once the learner's command for it is in (from the second group on), it publishes
 //! the group's `P` wheel states, exactly those of the in-process driver
-//! ([`arena::MotorDriver`]) given the same commands; and on a stop it publishes the
+//! ([`robot::MotorDriver`]) given the same commands; and on a stop it publishes the
 //! fail-safe stopped state. No process is started.
 
 use msgs::{topics, Action, ClockTick, Header, LockstepAck, MotorCommand, StopReason};
@@ -19,7 +19,7 @@ fn each_tick_gives_the_wheel_states_of_the_in_process_driver() {
     let mut cmds = bus.publisher(topics::MOTOR_CMD).unwrap();
     let svc = golden::Running::start(ctx, svc_motor_driver::run);
     assert_eq!(golden::next(&mut acks), LockstepAck::new(1, READY, 0, 0), "the start-up announcement");
-    let mut reference = arena::MotorDriver::new(spec.cfg.sim.motor.clone());
+    let mut reference = robot::MotorDriver::new(spec.cfg.sim.motor.clone());
     let actions = [Action::Forward, Action::Left, Action::Left, Action::Right, Action::Forward, Action::Stop];
     let mut seq = 0u64;
     for g in 0..=actions.len() as u64 {

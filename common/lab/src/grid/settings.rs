@@ -34,7 +34,7 @@
 //! `params.json` records the set's name (`lcs.params`) beside every resolved value.
 //!
 //! `map` is how a user adds a map without recompiling: write it in the text format of
-//! `common/gridworld/maps/*.txt` and run any grid preset on it (`--set map=my-woods.txt`).
+//! `common/core/gridworld/maps/*.txt` and run any grid preset on it (`--set map=my-woods.txt`).
 //! The problem keeps its rules (goals, energy, key); the map must hold the tiles those rules
 //! need and no others, and a malformed file is reported with its line and column.
 
