@@ -16,24 +16,34 @@ pub mod replay;
 pub mod serial;
 
 use anyhow::Result;
+#[cfg(feature = "sim")]
 use arena::TileMonitorSim;
+#[cfg(feature = "sim")]
 use msgs::{topics, LockstepAck};
+#[cfg(feature = "sim")]
 use service::lockstep::{announce, participant_id, RunSpec, READY};
 use service::{Context, Shutdown};
+#[cfg(feature = "sim")]
 use std::time::Duration;
+#[cfg(feature = "sim")]
 use tracing::{debug, info};
 
 /// Runs the monitor of the process's back-end until a stop is requested.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     use graph::Backend;
-    service::dispatch(
-        ctx,
-        stop,
-        &[(Backend::Sim, run_sim), (Backend::Serial, serial::run), (Backend::Replay, replay::run)],
-    )
+    let backends: &[(Backend, service::BackendRun)] = &[
+        #[cfg(feature = "sim")]
+        (Backend::Sim, run_sim),
+        (Backend::Serial, serial::run),
+        (Backend::Replay, replay::run),
+    ];
+    service::dispatch(ctx, stop, backends)
 }
 
-/// The `sim` back-end, in the lockstep protocol of [`service::lockstep`].
+/// The `sim` back-end, in the lockstep protocol of [`service::lockstep`] (cargo feature
+/// `sim`, on by default; a hardware-only build, `--no-default-features`, leaves it and
+/// the simulator out).
+#[cfg(feature = "sim")]
 fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     // One thread: the single-thread iceoryx2 port flavour (no lock per call).
     let local = ctx.bus.local();
