@@ -383,6 +383,24 @@ pub fn merge_tables(base: &mut toml::Table, over: &toml::Table) {
     }
 }
 
+/// The graph file being checked: its name and text, to place an error at a line.
+struct Place<'a> {
+    text: &'a str,
+    file: &'a str,
+}
+
+impl Place<'_> {
+    /// The error of the value at `span`, naming its key.
+    fn invalid(&self, span: Range<usize>, key: String, message: String) -> GraphError {
+        GraphError::Invalid { file: self.file.to_string(), line: line_of(self.text, span), key, message }
+    }
+
+    /// Where `needle` is first written (the start of the file when it is not).
+    fn first_line(&self, needle: &str) -> Range<usize> {
+        self.text.find(needle).map(|i| i..i).unwrap_or(0..0)
+    }
+}
+
 fn line_of(text: &str, span: Range<usize>) -> usize {
     text[..span.start.min(text.len())].bytes().filter(|&b| b == b'\n').count() + 1
 }
@@ -482,19 +500,21 @@ impl Graph {
     }
 
     fn check(&self, text: &str, file: &str) -> Result<(), GraphError> {
-        let invalid = |span: Range<usize>, key: String, message: String| GraphError::Invalid {
-            file: file.to_string(),
-            line: line_of(text, span),
-            key,
-            message,
-        };
-        let first_line = |needle: &str| text.find(needle).map(|i| i..i).unwrap_or(0..0);
-        let graph_key = |key: &str| key_span(text, "graph", key);
+        let at = Place { text, file };
+        self.check_graph_table(&at)?;
+        self.check_machines(&at)?;
+        self.check_topics(&at)?;
+        self.check_processes(&at)
+    }
+
+    /// `[graph]`: at least one machine, a positive speed, a robot name fit for a prefix.
+    fn check_graph_table(&self, at: &Place<'_>) -> Result<(), GraphError> {
+        let graph_key = |key: &str| key_span(at.text, "graph", key);
         if self.graph.machines.is_empty() {
-            return Err(invalid(graph_key("machines"), "graph.machines".into(), "at least one machine".into()));
+            return Err(at.invalid(graph_key("machines"), "graph.machines".into(), "at least one machine".into()));
         }
         if !(self.graph.speed.is_finite() && self.graph.speed > 0.0) {
-            return Err(invalid(
+            return Err(at.invalid(
                 graph_key("speed"),
                 "graph.speed".into(),
                 format!("{} must be a positive number", self.graph.speed),
@@ -502,33 +522,44 @@ impl Graph {
         }
         let robot = &self.graph.robot;
         if robot.is_empty() || !robot.chars().all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-') {
-            return Err(invalid(
+            return Err(at.invalid(
                 graph_key("robot"),
                 "graph.robot".into(),
                 format!("'{robot}': a non-empty name of ASCII letters, digits, '-' and '_' only"),
             ));
         }
+        Ok(())
+    }
+
+    /// Every `[machine.NAME]` names one of `graph.machines`.
+    fn check_machines(&self, at: &Place<'_>) -> Result<(), GraphError> {
         for m in self.machine.keys() {
             if !self.graph.machines.contains(m) {
-                return Err(invalid(
-                    first_line(&format!("[machine.{m}")),
+                return Err(at.invalid(
+                    at.first_line(&format!("[machine.{m}")),
                     format!("machine.{m}"),
                     format!("'{m}' is not one of graph.machines ({})", self.graph.machines.join(", ")),
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// Every topic (of `[topics]` and of the machines' overlays) is a known one, crosses
+    /// processes, and carries the type it says.
+    fn check_topics(&self, at: &Place<'_>) -> Result<(), GraphError> {
         let all_topics = self.topics.iter().chain(self.machine.values().flat_map(|m| m.topics.iter()));
         for (topic, spec) in all_topics {
             let Some(carried) = msgs::topics::type_of(topic) else {
                 let valid: Vec<&str> = msgs::topics::ALL.iter().map(|(t, _)| *t).collect();
-                return Err(invalid(
-                    first_line(topic),
+                return Err(at.invalid(
+                    at.first_line(topic),
                     format!("topics.{topic}"),
                     format!("unknown topic; valid: {}", valid.join(", ")),
                 ));
             };
             if spec.transport.get_ref() == &Transport::InProcess {
-                return Err(invalid(
+                return Err(at.invalid(
                     spec.transport.span(),
                     format!("topics.{topic}.transport"),
                     "'in-process' carries a topic only inside one process; a graph's topics cross processes (valid: iceoryx2, zenoh, both)".into(),
@@ -537,7 +568,7 @@ impl Graph {
             if let Some(ty) = &spec.ty {
                 let short = carried.rsplit("::").next().unwrap_or(carried);
                 if ty.get_ref() != carried && ty.get_ref() != short {
-                    return Err(invalid(
+                    return Err(at.invalid(
                         ty.span(),
                         format!("topics.{topic}.type"),
                         format!("topic '{topic}' carries {short}, not {}", ty.get_ref()),
@@ -545,18 +576,28 @@ impl Graph {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Every process: a unique name without spaces, a known machine, a back-end of its
+    /// kind, and a `[process.serial]` that fits it.
+    fn check_processes(&self, at: &Place<'_>) -> Result<(), GraphError> {
         let mut seen: BTreeMap<&str, ()> = BTreeMap::new();
         for p in &self.processes {
             let name = p.name.get_ref();
             if name.is_empty() || name.contains(char::is_whitespace) {
-                return Err(invalid(p.name.span(), "process.name".into(), "a non-empty name without spaces".into()));
+                return Err(at.invalid(p.name.span(), "process.name".into(), "a non-empty name without spaces".into()));
             }
             if seen.insert(name, ()).is_some() {
-                return Err(invalid(p.name.span(), "process.name".into(), format!("duplicate process name '{name}'")));
+                return Err(at.invalid(
+                    p.name.span(),
+                    "process.name".into(),
+                    format!("duplicate process name '{name}'"),
+                ));
             }
             if let Some(m) = &p.machine {
                 if !self.graph.machines.contains(m.get_ref()) {
-                    return Err(invalid(
+                    return Err(at.invalid(
                         m.span(),
                         format!("process '{name}'.machine"),
                         format!("'{}' is not one of graph.machines ({})", m.get_ref(), self.graph.machines.join(", ")),
@@ -566,14 +607,14 @@ impl Graph {
             let backends = p.kind.backends();
             if !backends.contains(&p.backend) {
                 let valid: Vec<&str> = backends.iter().map(|b| b.name()).collect();
-                return Err(invalid(
+                return Err(at.invalid(
                     p.name.span(),
                     format!("process '{name}'.backend"),
                     format!("'{}' is not a back-end of {} (valid: {})", p.backend, p.kind.name(), valid.join(", ")),
                 ));
             }
             serial::check(p, self.graph.clock, &|span, key, message| {
-                invalid(span, format!("process '{name}'.{key}"), message)
+                at.invalid(span, format!("process '{name}'.{key}"), message)
             })?;
         }
         Ok(())

@@ -212,21 +212,50 @@ pub(crate) fn check<E>(
     check_values(p, s, invalid)
 }
 
+/// The error maker `check` is handed: `invalid(span, key, message)`.
+type Invalid<'a, E> = &'a dyn Fn(Range<usize>, String, String) -> E;
+
+/// `serial.KEY`.
+fn key(k: &str) -> String {
+    format!("serial.{k}")
+}
+
 /// Checks the values of a `[process.serial]` table the process may have: the port(s), the
 /// baud rate and the ranges of the timings and limits.
-fn check_values<E>(
-    p: &ProcessSpec,
-    s: &SerialSection,
-    invalid: &dyn Fn(Range<usize>, String, String) -> E,
-) -> Result<(), E> {
-    let key = |k: &str| format!("serial.{k}");
+fn check_values<E>(p: &ProcessSpec, s: &SerialSection, invalid: Invalid<'_, E>) -> Result<(), E> {
+    check_ports(p, s, invalid)?;
+    if let Some(b) = &s.baud {
+        if !BAUD_RATES.contains(b.get_ref()) {
+            let valid: Vec<String> = BAUD_RATES.iter().map(u32::to_string).collect();
+            return Err(invalid(
+                b.span(),
+                key("baud"),
+                format!("{} is not a standard rate (valid: {})", b.get_ref(), valid.join(", ")),
+            ));
+        }
+    }
+    check_ranges(s, invalid)?;
+    let set = SerialSettings::resolve(p.kind, Some(s));
+    if set.reopen > set.reopen_max {
+        let span = s.reopen_ms.as_ref().map(|v| v.span()).unwrap_or_else(|| p.name.span());
+        return Err(invalid(
+            span,
+            key("reopen_ms"),
+            format!("{} ms is longer than reopen_max_ms ({} ms)", set.reopen.as_millis(), set.reopen_max.as_millis()),
+        ));
+    }
+    Ok(())
+}
+
+/// The device path (`port`), or the tile monitor's three distinct ones (`ports`).
+fn check_ports<E>(p: &ProcessSpec, s: &SerialSection, invalid: Invalid<'_, E>) -> Result<(), E> {
     match (&s.port, &s.ports) {
         (None, None) => {
             let want = if p.kind == ProcessKind::TileMonitor { "ports" } else { "port" };
-            return Err(invalid(p.name.span(), key(want), "missing: the device path(s) of the serial back-end".into()));
+            Err(invalid(p.name.span(), key(want), "missing: the device path(s) of the serial back-end".into()))
         }
         (Some(port), _) if port.get_ref().trim().is_empty() => {
-            return Err(invalid(port.span(), key("port"), "an empty device path".into()));
+            Err(invalid(port.span(), key("port"), "an empty device path".into()))
         }
         (_, Some(ports)) => {
             let v = ports.get_ref();
@@ -249,19 +278,14 @@ fn check_values<E>(
                     ));
                 }
             }
+            Ok(())
         }
-        _ => {}
+        _ => Ok(()),
     }
-    if let Some(b) = &s.baud {
-        if !BAUD_RATES.contains(b.get_ref()) {
-            let valid: Vec<String> = BAUD_RATES.iter().map(u32::to_string).collect();
-            return Err(invalid(
-                b.span(),
-                key("baud"),
-                format!("{} is not a standard rate (valid: {})", b.get_ref(), valid.join(", ")),
-            ));
-        }
-    }
+}
+
+/// The timings, retry counts and the wheel-speed limit within their ranges.
+fn check_ranges<E>(s: &SerialSection, invalid: Invalid<'_, E>) -> Result<(), E> {
     let range_u64: [(&str, &Option<Spanned<u64>>, u64, u64); 6] = [
         ("timeout_ms", &s.timeout_ms, 1, 60_000),
         ("repeat_ms", &s.repeat_ms, 10, 10_000),
@@ -289,15 +313,6 @@ fn check_values<E>(
         if !(x.is_finite() && x > 0.0 && x <= 2.0) {
             return Err(invalid(v.span(), key("max_wheel_mps"), format!("{x} must be in (0, 2] m/s")));
         }
-    }
-    let set = SerialSettings::resolve(p.kind, Some(s));
-    if set.reopen > set.reopen_max {
-        let span = s.reopen_ms.as_ref().map(|v| v.span()).unwrap_or_else(|| p.name.span());
-        return Err(invalid(
-            span,
-            key("reopen_ms"),
-            format!("{} ms is longer than reopen_max_ms ({} ms)", set.reopen.as_millis(), set.reopen_max.as_millis()),
-        ));
     }
     Ok(())
 }
