@@ -582,9 +582,9 @@ fn bumper_readings_are_experiment_keys() {
     arena::keys::apply("xtcs-two", &mut cfg, "protocol.bumper_reading", "press").unwrap();
     assert_eq!(cfg.protocol.bumper_reading, arena::BumperReading::Press);
     let e = arena::keys::apply("xtcs-two", &mut cfg, "bumper_reading", "edge").unwrap_err().to_string();
-    assert!(e.contains("level press_or_forward press"), "{e}");
+    assert!(e.contains("level, press_or_forward, press"), "{e}");
     let e = arena::keys::apply("xtcs-two", &mut cfg, "bumper_source", "sonar").unwrap_err().to_string();
-    assert!(e.contains("physical ir any"), "{e}");
+    assert!(e.contains("physical, ir, any"), "{e}");
     // X-TCS's drop decision is a parameter of the system.
     arena::keys::apply("xtcs-two", &mut cfg, "drop_decision", "array").unwrap();
     assert_eq!(cfg.xtcs.drop_decision, lcs::DropDecision::Array);

@@ -43,16 +43,16 @@ pub struct Override {
 }
 
 /// `overrides` with every `params` (a named parameter set) moved to the front, the rest in
-/// their order: a set is applied before the other `--set` keys, so those override it.
+/// their order ([`lcs::settings::named_first`]): a set is applied before the other `--set`
+/// keys, so those override it.
 pub fn params_first(overrides: &[Override]) -> Vec<Override> {
-    let (sets, rest): (Vec<&Override>, Vec<&Override>) = overrides.iter().partition(|o| o.key == "params");
-    sets.into_iter().chain(rest).cloned().collect()
+    lcs::settings::named_first(overrides, |o| o.key.as_str())
 }
 
 impl std::str::FromStr for Override {
     type Err = LabError;
     fn from_str(s: &str) -> Result<Self, LabError> {
-        let (key, value) = arena::keys::parse_assignment(s)?;
+        let (key, value) = lcs::settings::parse_assignment(s)?;
         Ok(Override { key, value })
     }
 }

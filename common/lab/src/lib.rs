@@ -46,6 +46,7 @@ pub mod sweep;
 /// runtime uses without the lab).
 pub use runfolder as out;
 
-/// The errors of `--set KEY=VALUE` overrides, shared with the arena (`arena::keys`).
-pub use arena::keys::KeyError;
 pub use experiment::{Experiment, LabError, Override, RunOptions, RunReport};
+/// The errors of `--set KEY=VALUE` overrides: the settings engine's, shared with the arena
+/// (`arena::keys`), the graph's `[run] set` and the system configs.
+pub use lcs::settings::KeyError;

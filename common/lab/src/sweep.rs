@@ -23,9 +23,8 @@ impl std::str::FromStr for Axis {
     type Err = LabError;
     /// `KEY=v1,v2,...` or `KEY=start..end:step` (inclusive numeric range).
     fn from_str(s: &str) -> Result<Self, LabError> {
-        let (k, v) = s.split_once('=').ok_or_else(|| LabError::Key(crate::KeyError::BadOverride(s.to_string())))?;
-        let key = k.trim().to_ascii_lowercase();
-        let v = v.trim();
+        let (key, v) = lcs::settings::parse_assignment(s)?;
+        let v = v.as_str();
         let values: Vec<String> = if let Some((range, step)) = v.split_once(':') {
             let (a, b) =
                 range.split_once("..").ok_or_else(|| LabError::Key(crate::KeyError::BadOverride(s.to_string())))?;
@@ -36,9 +35,10 @@ impl std::str::FromStr for Axis {
                     reason: why.to_string(),
                 })
             };
-            let a: f64 = a.trim().parse().map_err(|_| bad("range start is not a number"))?;
-            let b: f64 = b.trim().parse().map_err(|_| bad("range end is not a number"))?;
-            let st: f64 = step.trim().parse().map_err(|_| bad("step is not a number"))?;
+            let number = lcs::settings::parse_real;
+            let a = number(a).map_err(|_| bad("range start is not a number"))?;
+            let b = number(b).map_err(|_| bad("range end is not a number"))?;
+            let st = number(step).map_err(|_| bad("step is not a number"))?;
             if st.is_nan() || st <= 0.0 || b < a || (b - a) / st > 10_000.0 {
                 return Err(bad("need start <= end and 0 < step, at most 10000 points"));
             }

@@ -5,6 +5,7 @@
 //! Each struct holds only the parameters its system uses, so a key that
 //! means nothing to a system (e.g. `theta_ga` in a ZCS file) is an error.
 
+use crate::settings;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -246,7 +247,7 @@ fn bad(field: &'static str, s: &str, reason: impl ToString) -> ConfigError {
 
 impl Param for f64 {
     fn parse_param(field: &'static str, s: &str) -> Result<Self, ConfigError> {
-        s.trim().parse().map_err(|e| bad(field, s, e))
+        settings::parse_real(s).map_err(|e| bad(field, s, e))
     }
     fn check(&self, field: &'static str, range: Range) -> Result<(), ConfigError> {
         if range.ok(*self) {
@@ -259,7 +260,8 @@ impl Param for f64 {
 
 impl Param for usize {
     fn parse_param(field: &'static str, s: &str) -> Result<Self, ConfigError> {
-        s.trim().parse().map_err(|e| bad(field, s, e))
+        let n = settings::parse_count(s).map_err(|e| bad(field, s, e))?;
+        usize::try_from(n).map_err(|e| bad(field, s, e))
     }
     fn check(&self, field: &'static str, range: Range) -> Result<(), ConfigError> {
         (*self as f64).check(field, range)
@@ -269,11 +271,7 @@ impl Param for usize {
 impl Param for bool {
     const ALLOWED: Option<&'static str> = Some("true or false");
     fn parse_param(field: &'static str, s: &str) -> Result<Self, ConfigError> {
-        match s.trim().to_ascii_lowercase().as_str() {
-            "true" | "on" | "yes" | "1" => Ok(true),
-            "false" | "off" | "no" | "0" => Ok(false),
-            _ => Err(bad(field, s, "expected true or false")),
-        }
+        settings::parse_bool(s).ok_or_else(|| bad(field, s, "expected true or false"))
     }
     fn check(&self, _: &'static str, _: Range) -> Result<(), ConfigError> {
         Ok(())
@@ -295,8 +293,8 @@ macro_rules! enum_param {
         impl Param for $t {
             const ALLOWED: Option<&'static str> = Some(concat!("one of:", $(" ", $name),+));
             fn parse_param(field: &'static str, s: &str) -> Result<Self, ConfigError> {
-                match s.trim().trim_matches('"').to_ascii_lowercase().as_str() {
-                    $($name => Ok($v),)+
+                match settings::parse_choice(s, &[$($name),+]) {
+                    $(Some($name) => Ok($v),)+
                     _ => Err(bad(field, s, concat!("expected one of:", $(" ", $name),+))),
                 }
             }
@@ -321,6 +319,11 @@ enum_param!(CutOff, "terminal" => CutOff::Terminal, "drop" => CutOff::Drop);
 enum_param!(Mutation, "free" => Mutation::Free, "niche" => Mutation::Niche);
 enum_param!(OffspringInit, "parents" => OffspringInit::Parents, "reward" => OffspringInit::Reward);
 enum_param!(GaSet, "action" => GaSet::Action, "match" => GaSet::Match);
+
+/// The key of a `key=value` item (all of it when there is no `=`).
+fn settings_key(item: &str) -> &str {
+    item.split_once('=').map_or(item, |(k, _)| k)
+}
 
 /// Lower-cases every key of a TOML table, rejecting case-only duplicates.
 fn lowercase_keys(t: toml::Table) -> Result<toml::Table, ConfigError> {
@@ -401,7 +404,7 @@ macro_rules! config_struct {
             pub fn set(&mut self, key: &str, value: &str) -> Result<(), ConfigError> {
                 let k = key.trim().to_ascii_lowercase();
                 let mut value = value;
-                if k == "params" {
+                if k == settings::NAMED_SET {
                     // The set's items first; then its own spelling of its name is recorded.
                     value = apply_set(Self::PARAM_SETS, value.trim().trim_matches('"'), |k, v| self.set(k, v))?;
                 }
@@ -413,9 +416,10 @@ macro_rules! config_struct {
                 )+
                 Err(ConfigError::UnknownKey { key: key.to_string(), known: Self::KEYS.join(", ") })
             }
-            /// Applies `key=value` overrides (as given to `--set`) then validates.
-            pub fn apply_overrides<S: AsRef<str>>(&mut self, items: &[S]) -> Result<(), ConfigError> {
-                for item in items {
+            /// Applies `key=value` overrides (as given to `--set`; a named set, `params`,
+            /// first) then validates.
+            pub fn apply_overrides<S: AsRef<str> + Clone>(&mut self, items: &[S]) -> Result<(), ConfigError> {
+                for item in settings::named_first(items, |i| settings_key(i.as_ref())) {
                     let item = item.as_ref();
                     let (k, v) = item.split_once('=').ok_or_else(|| ConfigError::BadOverride(item.to_string()))?;
                     self.set(k, v)?;
@@ -468,6 +472,21 @@ macro_rules! config_struct {
             pub fn to_toml_string(&self) -> String {
                 // Plain scalars only, so serialisation cannot fail.
                 toml::to_string(self).unwrap_or_default()
+            }
+        }
+
+        impl SystemConfig for $name {
+            fn keys() -> &'static [&'static str] {
+                Self::KEYS
+            }
+            fn set_key(&mut self, key: &str, value: &str) -> Result<(), ConfigError> {
+                self.set(key, value)
+            }
+            fn get_key(&self, key: &str) -> Option<String> {
+                self.get(key)
+            }
+            fn check(&self) -> Result<(), ConfigError> {
+                self.validate()
             }
         }
     };
@@ -664,6 +683,42 @@ const XCS_C_1_1: &[(&str, &str)] = &[
     ("explore", "random"),
 ];
 
+/// What every system's config struct offers the settings engine (the lab, the pen's keys,
+/// a graph's `[run] set`, Python's keyword arguments), so each caller handles any system
+/// alike.
+pub trait SystemConfig: Default + Clone {
+    /// Every parameter key, in declaration order.
+    fn keys() -> &'static [&'static str];
+    /// Sets one parameter from text (case-insensitive key); ranges are checked by
+    /// [`SystemConfig::check`].
+    fn set_key(&mut self, key: &str, value: &str) -> Result<(), ConfigError>;
+    /// One parameter as text (case-insensitive key).
+    fn get_key(&self, key: &str) -> Option<String>;
+    /// Checks every field against its allowed range.
+    fn check(&self) -> Result<(), ConfigError>;
+
+    /// Whether `key` is a parameter of this system.
+    fn has_key(&self, key: &str) -> bool {
+        self.get_key(key).is_some()
+    }
+    /// A copy with `key` set to `value`, checked; `self` is left as it was on error.
+    fn with_checked(&self, key: &str, value: &str) -> Result<Self, ConfigError> {
+        let mut c = self.clone();
+        c.set_key(key, value)?;
+        c.check()?;
+        Ok(c)
+    }
+    /// The defaults with `items` (key, value) applied, a named set first, then checked.
+    fn from_items(items: &[(String, String)]) -> Result<Self, ConfigError> {
+        let mut c = Self::default();
+        for (k, v) in settings::named_first(items, |(k, _)| k.as_str()) {
+            c.set_key(&k, &v)?;
+        }
+        c.check()?;
+        Ok(c)
+    }
+}
+
 /// A named parameter set: its name and its `(key, value)` items.
 pub type ParamSet = (&'static str, &'static [(&'static str, &'static str)]);
 
@@ -817,6 +872,22 @@ mod tests {
         let t = TcsConfig::default();
         assert_eq!(TcsConfig::from_toml_str(&t.to_toml_string()).unwrap(), t);
         assert!(XtcsConfig::from_toml_str("explore = \"random\"").is_err());
+    }
+
+    #[test]
+    fn system_config_applies_a_named_set_first_and_checks_every_value() {
+        let items = [("nu".to_string(), "2".to_string()), ("PARAMS".to_string(), "thesis-table".to_string())];
+        let c = XcsConfig::from_items(&items).unwrap();
+        assert_eq!((c.nu, c.f_i, c.params.as_str()), (2.0, 10.0, "thesis-table"));
+        let e = XcsConfig::from_items(&[("beta".into(), "7".into())]).unwrap_err().to_string();
+        assert!(e.contains("beta") && e.contains("(0, 1]"), "{e}");
+        let e = TcsConfig::from_items(&[("theta_ga".into(), "3".into())]).unwrap_err().to_string();
+        assert!(e.contains("theta_ga") && e.contains("sigma, eta"), "{e}");
+        let t = TcsConfig::default();
+        assert!(t.has_key("S0") && !t.has_key("theta_ga"));
+        assert!(t.with_checked("beta", "0").is_err());
+        assert_eq!(t.with_checked("beta", "0.5").unwrap().beta, 0.5);
+        assert_eq!(<ZcsConfig as SystemConfig>::keys(), ZcsConfig::KEYS);
     }
 
     #[test]

@@ -42,6 +42,8 @@
 //!
 //! - [`condition`]: the [`Condition`] trait, [`Ternary`] over [`BitInput`], [`Interval`] over `[f64]`.
 //! - [`config`]: one config struct per system, TOML loading, `key=value` overrides, validation.
+//! - [`settings`]: the one `KEY=VALUE` engine: assignments, "named set first", one parser per
+//!   value type, settings tables ([`settings::Key`]) and [`settings::KeyError`].
 //! - [`api`]: modes, events, records, statistics, errors and the driver traits.
 //! - [`persist`]: exact save/load with a versioned, checksummed format.
 //! - `system`, `discrete`, `temporal` (private): what every system shares, written once: the
@@ -67,6 +69,7 @@ mod mechanism_tests;
 pub mod persist;
 mod select;
 mod sets;
+pub mod settings;
 mod system;
 mod tcs;
 mod temporal;
@@ -84,7 +87,7 @@ pub use api::{
 pub use condition::{BitInput, Condition, CrossoverKind, Interval, OperatorParams, Rng, Ternary};
 pub use config::{
     ConfigError, CutOff, DropChoice, DropDecision, Explore, GaSet, Greedy, Mutation, OffspringInit, Selection,
-    TcsConfig, XcsConfig, XtcsConfig, ZcsConfig,
+    SystemConfig, TcsConfig, XcsConfig, XtcsConfig, ZcsConfig,
 };
 pub use persist::{Persist, StateError};
 pub use tcs::Tcs;

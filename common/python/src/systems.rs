@@ -7,7 +7,7 @@
 use crate::args;
 use lcs::{
     BitInput, Condition, ConfigError, Decision, EndReason, Event, Interval, LcsError, Learner, Mode, Persist,
-    StepLearner, TemporalLearner, Ternary, TrialRecord,
+    StepLearner, SystemConfig, TemporalLearner, Ternary, TrialRecord,
 };
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -28,31 +28,6 @@ fn cfg_err(e: ConfigError) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
 
-/// What the bindings need of a system's config struct (the inherent methods every config
-/// of `lcs::config` has).
-pub trait Cfg: Default + Clone {
-    /// Sets one key from text.
-    fn set_kv(&mut self, k: &str, v: &str) -> Result<(), ConfigError>;
-    /// Checks every range.
-    fn check(&self) -> Result<(), ConfigError>;
-    /// One key as text.
-    fn get_kv(&self, k: &str) -> Option<String>;
-    /// Every key.
-    fn keys() -> &'static [&'static str];
-}
-
-macro_rules! cfg_impl {
-    ($($t:ty),*) => {$(
-        impl Cfg for $t {
-            fn set_kv(&mut self, k: &str, v: &str) -> Result<(), ConfigError> { self.set(k, v) }
-            fn check(&self) -> Result<(), ConfigError> { self.validate() }
-            fn get_kv(&self, k: &str) -> Option<String> { self.get(k) }
-            fn keys() -> &'static [&'static str] { Self::KEYS }
-        }
-    )*};
-}
-cfg_impl!(lcs::ZcsConfig, lcs::XcsConfig, lcs::TcsConfig, lcs::XtcsConfig);
-
 /// A Python value as the text `--set` would take: booleans as `true`/`false`, everything
 /// else as `str()` gives it.
 pub fn value_text(v: &Bound<'_, PyAny>) -> PyResult<String> {
@@ -62,30 +37,24 @@ pub fn value_text(v: &Bound<'_, PyAny>) -> PyResult<String> {
     Ok(v.str()?.to_string())
 }
 
-/// A config from keyword arguments: `params` first, then every other key in order, then
+/// A config from keyword arguments through the settings engine
+/// ([`SystemConfig::from_items`]): `params` first, then every other key in order, then
 /// validation. A bad key or value raises `ValueError` naming it.
-pub fn config_from<C: Cfg>(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<C> {
-    let mut cfg = C::default();
+pub fn config_from<C: SystemConfig>(kwargs: Option<&Bound<'_, PyDict>>) -> PyResult<C> {
+    let mut items: Vec<(String, String)> = Vec::new();
     if let Some(kw) = kwargs {
-        let mut items: Vec<(String, String)> = Vec::with_capacity(kw.len());
         for (k, v) in kw.iter() {
-            let key: String = k.extract()?;
-            items.push((key, value_text(&v)?));
-        }
-        items.sort_by_key(|(k, _)| k != "params");
-        for (k, v) in &items {
-            cfg.set_kv(k, v).map_err(cfg_err)?;
+            items.push((k.extract()?, value_text(&v)?));
         }
     }
-    cfg.check().map_err(cfg_err)?;
-    Ok(cfg)
+    C::from_items(&items).map_err(cfg_err)
 }
 
 /// The config as a dict of text values, key by key.
-fn config_dict<'py, C: Cfg>(py: Python<'py>, cfg: &C) -> PyResult<Bound<'py, PyDict>> {
+fn config_dict<'py, C: SystemConfig>(py: Python<'py>, cfg: &C) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     for k in C::keys() {
-        d.set_item(*k, cfg.get_kv(k).unwrap_or_default())?;
+        d.set_item(*k, cfg.get_key(k).unwrap_or_default())?;
     }
     Ok(d)
 }

@@ -38,6 +38,7 @@ use anyhow::{bail, Context as _, Result};
 use arena::experiment::RigExperiment;
 use graph::Graph;
 pub use graph::RunSection;
+use lcs::settings;
 use msgs::{ClockTick, LockstepAck};
 use std::time::Duration;
 
@@ -100,12 +101,12 @@ pub fn experiment_config(g: &Graph) -> Result<RigExperiment> {
         .set
         .iter()
         .map(|s| {
-            let kv = arena::keys::parse_assignment(s.get_ref())
-                .with_context(|| format!("{}: [run] set", g.place(s.span())))?;
+            let kv =
+                settings::parse_assignment(s.get_ref()).with_context(|| format!("{}: [run] set", g.place(s.span())))?;
             Ok((kv, s.span()))
         })
         .collect::<Result<Vec<_>>>()?;
-    let (named, rest): (Vec<_>, Vec<_>) = sets.iter().partition(|((k, _), _)| k == "params");
+    let (named, rest) = settings::split_named(&sets, |((k, _), _)| k.as_str());
     let apply = |cfg: &mut RigExperiment, ((k, v), span): &((String, String), std::ops::Range<usize>)| {
         arena::keys::apply(name, cfg, k, v).with_context(|| format!("{}: [run] set", g.place(span.clone())))
     };

@@ -39,6 +39,8 @@
 //! need and no others, and a malformed file is reported with its line and column.
 
 use gridworld::{CellWidth, ChargeOrder, EnergyDraw, Map, Problem, ProblemKind};
+use lcs::setter;
+use lcs::settings::{self, Interval, Key, KeyError, SetResult};
 use lcs::{ConfigError, XcsConfig, ZcsConfig};
 use serde_json::{json, Value};
 
@@ -74,22 +76,64 @@ impl GridSystem {
     }
 }
 
-/// Experiment-level keys (besides the system's lcs parameter names).
-pub const EXPERIMENT_KEYS: &[&str] = &[
-    "trials",
-    "scale",
-    "runs",
-    "window",
-    "deterministic_fraction",
-    "problem",
-    "map",
-    "step_limit",
-    "cell_bits",
-    "move_cost",
-    "charge_order",
-    "energy_draw",
-    "trial_csv",
+/// Experiment-level keys (besides the system's lcs parameter names), one row each: name,
+/// value type and range, and what the value sets. `params` (XCS's named parameter sets) is
+/// handled apart, since it re-applies the preset's values after the set.
+pub const EXPERIMENT_KEYS: &[Key<Settings>] = &[
+    Key::int("trials", 1, 10_000_000, setter!(|n| trials = n as usize)),
+    Key::real("scale", Interval::open_closed(0.0, 100.0), NUMBER, setter!(|x| scale = x)),
+    Key::int("runs", 1, 10_000, setter!(|n| runs = n as usize)),
+    Key::int("window", 1, 100_000, setter!(|n| window = n as usize)),
+    Key::real("deterministic_fraction", Interval::closed(0.0, 10.0), NUMBER, setter!(|x| deterministic_fraction = x)),
+    Key::text("problem", "a problem of gridworlds.md", problem),
+    Key::text("map", "a built-in map's name or the path of a map file", map),
+    Key::text("step_limit", STEP_LIMIT_ALLOWED, step_limit),
+    Key::int("cell_bits", 2, 3, setter!(|n| cell_bits = Some(n as usize))),
+    Key::real("move_cost", Interval::closed(0.0, 1.0), NUMBER, setter!(|x| move_cost = Some(x))),
+    Key::choice("charge_order", &["after", "after-reward", "before", "before-reward"], charge_order),
+    Key::choice("energy_draw", &["uniform", "alternate"], energy_draw),
+    Key::flag("trial_csv", setter!(|b| trial_csv = b)),
 ];
+
+fn charge_order(s: &mut Settings, v: &str) -> SetResult {
+    s.charge_order = if v.starts_with("after") { ChargeOrder::AfterReward } else { ChargeOrder::BeforeReward };
+    Ok(())
+}
+
+fn energy_draw(s: &mut Settings, v: &str) -> SetResult {
+    s.energy_draw = if v == "uniform" { EnergyDraw::Uniform } else { EnergyDraw::Alternate };
+    Ok(())
+}
+
+const NUMBER: &str = "a number";
+
+/// `problem`: a problem's name.
+fn problem(s: &mut Settings, v: &str) -> SetResult {
+    s.problem = v.parse::<ProblemKind>().map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// `map`: read once, now, so a missing or malformed file is reported at the `--set`.
+fn map(s: &mut Settings, v: &str) -> SetResult {
+    s.map = Some((v.to_string(), load_map(v)?));
+    Ok(())
+}
+
+const STEP_LIMIT_ALLOWED: &str = "an integer in 1..=100000 or `problem` (the problem's own limit)";
+
+/// `step_limit`: a number of steps, or `problem` for the problem's own limit.
+fn step_limit(s: &mut Settings, v: &str) -> SetResult {
+    if v.eq_ignore_ascii_case("problem") {
+        s.step_limit = None;
+        return Ok(());
+    }
+    let max = gridworld::problem::MAX_STEP_LIMIT;
+    match settings::parse_count(v) {
+        Ok(n) if (1..=u64::from(max)).contains(&n) => s.step_limit = Some(n as u32),
+        _ => return Err(format!("must be an integer in 1..={max} or `problem` (the problem's own limit)")),
+    }
+    Ok(())
+}
 
 /// One fully specified treatment.
 #[derive(Clone, Debug, PartialEq)]
@@ -188,7 +232,7 @@ impl Settings {
 
     /// Every key `--set` accepts for this treatment.
     pub fn valid_keys(&self) -> Vec<String> {
-        EXPERIMENT_KEYS.iter().chain(self.lcs_keys()).map(|s| s.to_string()).collect()
+        settings::names(EXPERIMENT_KEYS).chain(self.lcs_keys().iter().copied()).map(String::from).collect()
     }
 
     /// Applies one `KEY=VALUE` (key case-insensitive). `experiment` names the experiment in
@@ -196,92 +240,32 @@ impl Settings {
     pub fn set(&mut self, experiment: &str, key: &str, value: &str) -> Result<(), LabError> {
         let key = key.trim().to_ascii_lowercase();
         let v = value.trim();
-        let bad = |reason: &str| {
-            LabError::Key(crate::KeyError::BadValue { key: key.clone(), value: v.to_string(), reason: reason.into() })
-        };
-        let num = |lo: f64, hi: f64, what: &str| -> Result<f64, LabError> {
-            match v.parse::<f64>() {
-                Ok(x) if x.is_finite() && x >= lo && x <= hi => Ok(x),
-                _ => Err(bad(what)),
-            }
-        };
-        let int = |lo: u64, hi: u64| -> Result<u64, LabError> {
-            match v.parse::<u64>() {
-                Ok(x) if (lo..=hi).contains(&x) => Ok(x),
-                _ => Err(bad(&format!("an integer in {lo}..={hi}"))),
-            }
-        };
-        match key.as_str() {
-            "trials" => self.trials = int(1, 10_000_000)? as usize,
-            "scale" => {
-                let s = num(0.0, 100.0, "a number in (0, 100]")?;
-                if s <= 0.0 {
-                    return Err(bad("a number in (0, 100]"));
-                }
-                self.scale = s;
-            }
-            "runs" => self.runs = int(1, 10_000)? as usize,
-            "window" => self.window = int(1, 100_000)? as usize,
-            "deterministic_fraction" => self.deterministic_fraction = num(0.0, 10.0, "a number in [0, 10]")?,
-            "problem" => {
-                self.problem = v.parse::<ProblemKind>().map_err(|e| bad(&e.to_string()))?;
-            }
-            "map" => {
-                // Read once, now, so a missing or malformed file is reported at the `--set`.
-                self.map = Some((v.to_string(), load_map(v).map_err(|e| bad(&e))?));
-            }
-            "step_limit" if v.eq_ignore_ascii_case("problem") => self.step_limit = None,
-            "step_limit" => self.step_limit = Some(int(1, u64::from(gridworld::problem::MAX_STEP_LIMIT))? as u32),
-            "params" if self.system == GridSystem::Xcs => {
-                self.xcs.set("params", v).map_err(|e| match e {
-                    ConfigError::UnknownParamSet { known, .. } => bad(&format!("one of: {known}")),
-                    other => config_error(other),
-                })?;
-                if self.xcs.params == "xcs-c-1.1" {
-                    self.step_limit = Some(XCS_STEP_LIMIT);
-                }
-                // The study's per-experiment values stand over the set's.
-                for (k, pv) in self.preset_lcs.clone() {
-                    self.xcs.set(&k, &pv).map_err(config_error)?;
-                }
-            }
-            "cell_bits" => self.cell_bits = Some(int(2, 3)? as usize),
-            "move_cost" => self.move_cost = Some(num(0.0, 1.0, "a number in [0, 1]")?),
-            "charge_order" => {
-                self.charge_order = match v.to_ascii_lowercase().as_str() {
-                    "after" | "after-reward" => ChargeOrder::AfterReward,
-                    "before" | "before-reward" => ChargeOrder::BeforeReward,
-                    _ => return Err(bad("one of: after, before")),
-                }
-            }
-            "energy_draw" => {
-                self.energy_draw = match v.to_ascii_lowercase().as_str() {
-                    "uniform" => EnergyDraw::Uniform,
-                    "alternate" => EnergyDraw::Alternate,
-                    _ => return Err(bad("one of: uniform, alternate")),
-                }
-            }
-            "trial_csv" => {
-                self.trial_csv = match v.to_ascii_lowercase().as_str() {
-                    "true" | "on" | "yes" | "1" => true,
-                    "false" | "off" | "no" | "0" => false,
-                    _ => return Err(bad("true or false")),
-                }
-            }
-            k if self.lcs_keys().contains(&k) => {
-                let r = match self.system {
-                    GridSystem::Zcs => self.zcs.set(k, v),
-                    GridSystem::Xcs => self.xcs.set(k, v),
-                };
-                r.map_err(config_error)?;
-            }
-            _ => {
-                return Err(LabError::Key(crate::KeyError::UnknownKey {
-                    experiment: experiment.to_string(),
-                    key,
-                    valid: self.valid_keys(),
-                }))
-            }
+        if settings::is_named_set(&key) && self.system == GridSystem::Xcs {
+            return self.apply_param_set(v);
+        }
+        if settings::apply(EXPERIMENT_KEYS, self, &key, v)? {
+            return Ok(());
+        }
+        if self.lcs_keys().contains(&key.as_str()) {
+            let r = match self.system {
+                GridSystem::Zcs => self.zcs.set(&key, v),
+                GridSystem::Xcs => self.xcs.set(&key, v),
+            };
+            return r.map_err(|e| KeyError::from_config(&key, v, e).into());
+        }
+        Err(LabError::Key(KeyError::UnknownKey { experiment: experiment.to_string(), key, valid: self.valid_keys() }))
+    }
+
+    /// `params = NAME` (XCS): the named set, then the preset's own lcs values again, so the
+    /// study's per-experiment values stand over the set's; `xcs-c-1.1` also cuts trials at
+    /// XCS's step limit.
+    fn apply_param_set(&mut self, name: &str) -> Result<(), LabError> {
+        self.xcs.apply_param_set(name).map_err(|e| KeyError::from_config(settings::NAMED_SET, name, e))?;
+        if self.xcs.params == "xcs-c-1.1" {
+            self.step_limit = Some(XCS_STEP_LIMIT);
+        }
+        for (k, pv) in &self.preset_lcs {
+            self.xcs.set(k, pv).map_err(|e| KeyError::from_config(k, pv, e))?;
         }
         Ok(())
     }
@@ -404,16 +388,14 @@ fn load_map(v: &str) -> Result<Map, String> {
     }
 }
 
-/// An lcs config error as a lab error that names the key and the allowed range.
+/// An lcs config error found by `validate` as a lab error naming the field, its value and
+/// the allowed range.
 fn config_error(e: ConfigError) -> LabError {
-    match e {
-        ConfigError::OutOfRange { field, value, allowed } => {
-            LabError::Key(crate::KeyError::BadValue { key: field.into(), value, reason: format!("allowed {allowed}") })
+    match &e {
+        ConfigError::OutOfRange { field, value, .. } | ConfigError::BadValue { field, value, .. } => {
+            LabError::Key(KeyError::from_config(field, value, e.clone()))
         }
-        ConfigError::BadValue { field, value, reason } => {
-            LabError::Key(crate::KeyError::BadValue { key: field.into(), value, reason })
-        }
-        other => LabError::Other(other.to_string()),
+        _ => LabError::Other(e.to_string()),
     }
 }
 
