@@ -37,6 +37,7 @@ use crate::{Context, Shutdown};
 use anyhow::{bail, Context as _, Result};
 use graph::Graph;
 pub use graph::RunSection;
+use lcs::settings;
 use msgs::{ClockTick, LockstepAck};
 use robot::experiment::RigExperiment;
 use std::time::Duration;
@@ -100,12 +101,12 @@ pub fn experiment_config(g: &Graph) -> Result<RigExperiment> {
         .set
         .iter()
         .map(|s| {
-            let kv = robot::keys::parse_assignment(s.get_ref())
-                .with_context(|| format!("{}: [run] set", g.place(s.span())))?;
+            let kv =
+                settings::parse_assignment(s.get_ref()).with_context(|| format!("{}: [run] set", g.place(s.span())))?;
             Ok((kv, s.span()))
         })
         .collect::<Result<Vec<_>>>()?;
-    let (named, rest): (Vec<_>, Vec<_>) = sets.iter().partition(|((k, _), _)| k == "params");
+    let (named, rest) = settings::split_named(&sets, |((k, _), _)| k.as_str());
     let apply = |cfg: &mut RigExperiment, ((k, v), span): &((String, String), std::ops::Range<usize>)| {
         robot::keys::apply(name, cfg, k, v).with_context(|| format!("{}: [run] set", g.place(span.clone())))
     };
