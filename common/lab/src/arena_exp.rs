@@ -24,6 +24,7 @@
 //! - [`compare`]: Welch t-tests between experiments and series, and `arena-compare`.
 //! - [`report`]: [`report_section`], Markdown for `docs/reproduction.md`.
 //! - [`sensitivity`]: `arena-sensitivity`, the robot results across the modelling choices.
+//! - [`summary`]: the pen's `summary.json` documents as typed structs.
 //! - [`timecourse`]: trials to the optimum, learning time, time to the optimum (`time_course`).
 //!
 //! Default number of runs (experiments.md): tcs-one 5, tcs-two 10, tcs-two-long 5,
@@ -34,6 +35,7 @@ pub mod folder;
 pub mod metrics;
 pub mod report;
 pub mod sensitivity;
+pub mod summary;
 pub mod timecourse;
 
 pub use arena::keys;
@@ -191,6 +193,7 @@ impl Experiment for ArenaExperiment {
         let results = run_seeds(&cfg, runs, opts.threads, opts.progress)?;
         let wall_s = t0.elapsed().as_secs_f64();
         let summary = write_run_folder(&opts.out_dir, &self.name, &cfg, &results, wall_s)?;
-        Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: summary_markdown(&summary), summary })
+        let summary_md = summary_markdown(&summary);
+        Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md, summary: folder::to_value(&summary) })
     }
 }

@@ -13,6 +13,7 @@
 //! # Layout
 //! - [`experiment`]: the [`Experiment`] trait, run options, overrides, errors.
 //! - [`sweep`]: grids of parameter values over any experiment, `sweep.json`, heat-maps.
+//! - [`summary`]: every `summary.json` and `sweep.json` as one typed [`summary::Summary`].
 //! - [`stats`]: mean, sd, Welch's t-test with critical values for fractional df.
 //! - [`curves`]: trailing-window means, averaging over runs.
 //! - [`runner`]: seeded jobs over all cores, results in seed order.
@@ -40,6 +41,7 @@ pub mod plot;
 pub mod report;
 pub mod runner;
 pub mod stats;
+pub mod summary;
 pub mod sweep;
 
 /// Atomic file writes, CSV and the run-folder writer (the `lcsbot-runfolder` crate, which the

@@ -48,9 +48,7 @@ use std::time::Instant;
 use serde_json::Value;
 
 use crate::experiment::{find, Experiment, LabError, Override, RunOptions, RunReport};
-use crate::grid;
-use crate::grid::report::{at_optimum, cells};
-use crate::grid::summary::Figures;
+use crate::grid::summary::{at_optimum, ttest_entry, ttest_table, GridDoc};
 
 /// Turns one experiment's report into Markdown.
 pub type Render = fn(&RunReport) -> String;
@@ -601,13 +599,9 @@ fn empty_cache_wall(
         .and_then(|v| Some((v["wall_s"].as_f64()?, v["threads"].as_u64()? as usize))))
 }
 
-/// Runs every experiment of `sections` and returns the Markdown report.
-pub fn build(
-    catalogue: &[Box<dyn Experiment>],
-    sections: &[Section],
-    opts: &ReportOptions<'_>,
-) -> Result<String, LabError> {
-    // Resolve every name first, so a typo fails before hours of runs.
+/// Resolves every name of `sections` (entries, their overrides, comparisons), so a typo
+/// fails before hours of runs.
+fn check_names(catalogue: &[Box<dyn Experiment>], sections: &[Section]) -> Result<(), LabError> {
     for s in sections {
         for e in &s.entries {
             find(catalogue, e.name())?;
@@ -618,66 +612,110 @@ pub fn build(
             find(catalogue, &c.b)?;
         }
     }
+    Ok(())
+}
+
+/// Every entry's result, in order: those already run are taken, the others run longest
+/// first over the threads: (report, wall seconds, reused).
+fn gather(
+    catalogue: &[Box<dyn Experiment>],
+    flat: &[&Entry],
+    opts: &ReportOptions<'_>,
+    unreadable: &mut Vec<String>,
+) -> Result<Vec<(RunReport, f64, bool)>, LabError> {
+    let mut got: Vec<Option<(RunReport, f64, bool)>> = Vec::with_capacity(flat.len());
+    for e in flat {
+        got.push(lookup(find(catalogue, e.name())?, e, opts, unreadable)?.map(|(r, w)| (r, w, true)));
+    }
+    let todo: Vec<usize> = (0..flat.len()).filter(|&k| got[k].is_none()).collect();
+    let walls: Vec<Option<f64>> = todo.iter().map(|&k| recorded_wall(flat[k], opts)).collect();
+    let order = longest_first(&todo, &walls);
+    for (k, r) in run_scheduled(catalogue, flat, &order, opts)? {
+        got[k] = Some((r.0, r.1, false));
+    }
+    got.into_iter()
+        .zip(flat)
+        .map(|(g, e)| {
+            g.ok_or_else(|| LabError::Other(format!("report: entry {} was neither reused nor run", e.label())))
+        })
+        .collect()
+}
+
+/// The Markdown of one section: its entries (taken in order from `results`, each added to
+/// `done`) and its comparisons.
+fn section_body(
+    catalogue: &[Box<dyn Experiment>],
+    s: &Section,
+    opts: &ReportOptions<'_>,
+    results: &mut impl Iterator<Item = (RunReport, f64, bool)>,
+    done: &mut Vec<Done>,
+) -> Result<String, LabError> {
+    let mut body = format!("## {}\n\n{}\n\n", s.title, s.intro);
+    for e in &s.entries {
+        let exp = find(catalogue, e.name())?;
+        let (report, wall_s, reused) = results
+            .next()
+            .ok_or_else(|| LabError::Other(format!("report: entry {} was neither reused nor run", e.label())))?;
+        let lead = if e.note.is_empty() { String::new() } else { format!("{} ", e.note) };
+        body.push_str(&format!(
+            "### {}\n\n{lead}{} (`{}`; run folder `{}`; {:.0} s.)\n\n",
+            e.label(),
+            exp.describe(),
+            exp.system(),
+            report.out_dir.display(),
+            wall_s
+        ));
+        body.push_str(&(e.render)(&report));
+        body.push('\n');
+        done.push(Done { name: e.label(), report, wall_s, scale: opts.scale_of(e), reused });
+    }
+    if !s.comparisons.is_empty() {
+        body.push_str(&comparisons_md(&s.comparisons, done));
+    }
+    Ok(body)
+}
+
+/// The section's comparisons between single-treatment grid experiments already in `done`.
+fn comparisons_md(comparisons: &[Comparison], done: &[Done]) -> String {
+    let mut md = String::from("### Comparisons between experiments\n\n");
+    let mut tests = vec![];
+    for c in comparisons {
+        let get = |n: &str| {
+            let d = done.iter().find(|d| d.name == n)?;
+            GridDoc::read(&d.report.summary).ok()?.cells.into_iter().next()
+        };
+        let (Some(a), Some(b)) = (get(&c.a), get(&c.b)) else { continue };
+        md.push_str(&format!("- {} vs {}: {}.\n", c.a, c.b, c.what));
+        for m in ["steps", "reward", "performance"] {
+            tests.push(ttest_entry(&c.a, &a, &c.b, &b, m));
+        }
+    }
+    md.push('\n');
+    md.push_str(&ttest_table(&tests));
+    md.push('\n');
+    md
+}
+
+/// Runs every experiment of `sections` and returns the Markdown report.
+pub fn build(
+    catalogue: &[Box<dyn Experiment>],
+    sections: &[Section],
+    opts: &ReportOptions<'_>,
+) -> Result<String, LabError> {
+    check_names(catalogue, sections)?;
     let findings = match &opts.findings {
         Some(p) => Some(crate::findings::load(p)?),
         None => None,
     };
     let t0 = Instant::now();
     let mut unreadable: Vec<String> = vec![];
-    // Every entry first (the notes and the findings read the results of any section): those
-    // already run are taken, the others run longest first over the threads.
+    // Every entry first (the notes and the findings read the results of any section).
     let flat: Vec<&Entry> = sections.iter().flat_map(|s| &s.entries).collect();
-    let mut got: Vec<Option<(RunReport, f64, bool)>> = Vec::with_capacity(flat.len());
-    for e in &flat {
-        got.push(lookup(find(catalogue, e.name())?, e, opts, &mut unreadable)?.map(|(r, w)| (r, w, true)));
-    }
-    let todo: Vec<usize> = (0..flat.len()).filter(|&k| got[k].is_none()).collect();
-    let walls: Vec<Option<f64>> = todo.iter().map(|&k| recorded_wall(flat[k], opts)).collect();
-    let order = longest_first(&todo, &walls);
-    for (k, r) in run_scheduled(catalogue, &flat, &order, opts)? {
-        got[k] = Some((r.0, r.1, false));
-    }
+    let mut results = gather(catalogue, &flat, opts, &mut unreadable)?.into_iter();
     let mut done: Vec<Done> = vec![];
     let mut bodies = vec![];
-    let mut results_iter = got.into_iter();
     for s in sections {
-        let mut body = format!("## {}\n\n{}\n\n", s.title, s.intro);
-        for e in &s.entries {
-            let exp = find(catalogue, e.name())?;
-            let (report, wall_s, reused) = results_iter
-                .next()
-                .flatten()
-                .ok_or_else(|| LabError::Other(format!("report: entry {} was neither reused nor run", e.label())))?;
-            let scale = opts.scale_of(e);
-            let lead = if e.note.is_empty() { String::new() } else { format!("{} ", e.note) };
-            body.push_str(&format!(
-                "### {}\n\n{lead}{} (`{}`; run folder `{}`; {:.0} s.)\n\n",
-                e.label(),
-                exp.describe(),
-                exp.system(),
-                report.out_dir.display(),
-                wall_s
-            ));
-            body.push_str(&(e.render)(&report));
-            body.push('\n');
-            done.push(Done { name: e.label(), report, wall_s, scale, reused });
-        }
-        if !s.comparisons.is_empty() {
-            body.push_str("### Comparisons between experiments\n\n");
-            let mut tests = vec![];
-            for c in &s.comparisons {
-                let get = |n: &str| done.iter().find(|d| d.name == n).map(|d| d.report.summary.clone());
-                let (Some(a), Some(b)) = (get(&c.a), get(&c.b)) else { continue };
-                body.push_str(&format!("- {} vs {}: {}.\n", c.a, c.b, c.what));
-                for m in ["steps", "reward", "performance"] {
-                    tests.push(grid::ttest_entry(&c.a, &a, &c.b, &b, m));
-                }
-            }
-            body.push('\n');
-            body.push_str(&grid::ttest_table(&tests));
-            body.push('\n');
-        }
-        bodies.push(body);
+        bodies.push(section_body(catalogue, s, opts, &mut results, &mut done)?);
     }
     let mut results = crate::findings::Results::default();
     for d in &done {
@@ -754,6 +792,30 @@ fn header(
          the last window of reported trials, mean ± sd over runs (seeds 0..R-1).\n\n",
     );
     md.push_str(&format!("Command: `{}` ({:.0} s on {} threads).\n\n", opts.command, total_s, opts.threads));
+    md.push_str(&provenance(done, unreadable, opts, empty));
+    md.push_str(&lengths(done, opts));
+    if opts.findings.is_some() {
+        md.push_str(
+            "**The study beside lcsbot** (verdicts by the rule below, computed from this report's entries; \
+                     the section of that name has one row per finding):\n\n",
+        );
+        for (r, _) in crate::findings::READINGS {
+            if judged.iter().any(|j| j.reading == *r) {
+                md.push_str(&format!("- {}\n", crate::findings::count_line(judged, r)));
+            }
+        }
+        md.push('\n');
+        md.push_str(crate::findings::RULE);
+    }
+    md.push_str(&overview(done));
+    md.push_str(READING);
+    md
+}
+
+/// Where the figures come from: the whole report's wall time from an empty cache, the
+/// entries reused, those ignored as unreadable.
+fn provenance(done: &[Done], unreadable: &[String], opts: &ReportOptions<'_>, empty: &Option<(f64, usize)>) -> String {
+    let mut md = String::new();
     let summed: f64 = done.iter().map(|d| d.wall_s).sum();
     match empty {
         Some((wall, threads)) => md.push_str(&format!(
@@ -788,59 +850,62 @@ fn header(
             unreadable.join("; ")
         ));
     }
+    md
+}
+
+/// The lengths run: the defaults, or the reduced scale with a table of what ran.
+fn lengths(done: &[Done], opts: &ReportOptions<'_>) -> String {
     let scaled: Vec<&Done> = done.iter().filter(|d| d.scale != 1.0).collect();
     if scaled.is_empty() && opts.runs.is_none() {
-        md.push_str("Lengths: every experiment at its default length and run count.\n\n");
-    } else {
-        md.push_str("**Reduced scale.** This report was not run at the default lengths: ");
-        if let Some(r) = opts.runs {
-            md.push_str(&format!("{r} runs per treatment instead of each preset's; "));
-        }
-        md.push_str(
-            "the lengths actually run are in the table below (ZCS counts are on-line trials, plus 20% \
-             deterministic; XCS counts are exploit trials, with as many explore trials). To go on to full \
-             length (release build; the cache keeps every experiment already finished at full length, the \
-             notes the hand-written sections): `lcsbot lab report --out docs/reproduction.md --runs-dir \
-             out/report-full --cache docs/reproduction-cache --notes docs/reproduction-notes --findings \
-             docs/study-findings.toml --resume`.\n\n",
-        );
-        if !scaled.is_empty() {
-            md.push_str("| experiment | scale | trials run | default trials |\n|---|---|---|---|\n");
-            for d in &scaled {
-                let c = &cells(&d.report.summary)[0];
-                let p = &c["params"]["protocol"];
-                md.push_str(&format!("| {} | {} | {} | {} |\n", d.name, d.scale, p["scaled_trials"], p["trials"]));
-            }
-            md.push('\n');
-        }
+        return "Lengths: every experiment at its default length and run count.\n\n".into();
     }
-    if opts.findings.is_some() {
-        md.push_str(
-            "**The study beside lcsbot** (verdicts by the rule below, computed from this report's entries; \
-                     the section of that name has one row per finding):\n\n",
-        );
-        for (r, _) in crate::findings::READINGS {
-            if judged.iter().any(|j| j.reading == *r) {
-                md.push_str(&format!("- {}\n", crate::findings::count_line(judged, r)));
-            }
+    let mut md = String::from("**Reduced scale.** This report was not run at the default lengths: ");
+    if let Some(r) = opts.runs {
+        md.push_str(&format!("{r} runs per treatment instead of each preset's; "));
+    }
+    md.push_str(
+        "the lengths actually run are in the table below (ZCS counts are on-line trials, plus 20% \
+         deterministic; XCS counts are exploit trials, with as many explore trials). To go on to full \
+         length (release build; the cache keeps every experiment already finished at full length, the \
+         notes the hand-written sections): `lcsbot lab report --out docs/reproduction.md --runs-dir \
+         out/report-full --cache docs/reproduction-cache --notes docs/reproduction-notes --findings \
+         docs/study-findings.toml --resume`.\n\n",
+    );
+    if !scaled.is_empty() {
+        md.push_str("| experiment | scale | trials run | default trials |\n|---|---|---|---|\n");
+        for d in &scaled {
+            let (run, default) = match GridDoc::read(&d.report.summary).ok().and_then(|g| g.cells.into_iter().next()) {
+                Some(c) => {
+                    let p = c.protocol();
+                    (p.scaled_trials.to_string(), p.trials.to_string())
+                }
+                None => ("null".to_string(), "null".to_string()),
+            };
+            md.push_str(&format!("| {} | {} | {run} | {default} |\n", d.name, d.scale));
         }
         md.push('\n');
-        md.push_str(crate::findings::RULE);
     }
-    md.push_str("## Overview\n\n| experiment | treatments | at the optimum | best performance | wall s |\n|---|---|---|---|---|\n");
+    md
+}
+
+/// The overview table of the grid experiments (the arena's have their own tables).
+fn overview(done: &[Done]) -> String {
+    let mut md = String::from(
+        "## Overview\n\n| experiment | treatments | at the optimum | best performance | wall s |\n|---|---|---|---|---|\n",
+    );
     for d in done {
-        let cs = cells(&d.report.summary);
-        let perfs: Vec<f64> = cs.iter().filter_map(|c| Figures::of(c).final_figures.performance).collect();
+        // Not a grid experiment (the arena's have their own tables): no optimum to count.
+        let Ok(g) = GridDoc::read(&d.report.summary) else { continue };
+        let perfs: Vec<f64> = g.cells.iter().map(|c| c.final_figures.performance).filter(|p| p.is_finite()).collect();
         if perfs.is_empty() {
-            // Not a grid experiment (the arena's have their own tables): no optimum to count.
             continue;
         }
         let best = perfs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         md.push_str(&format!(
             "| {} | {} | {} | {:.3} | {:.0} |\n",
             d.name,
-            cs.len(),
-            cs.iter().filter(|c| at_optimum(c)).count(),
+            g.cells.len(),
+            g.cells.iter().filter(|c| at_optimum(c)).count(),
             best,
             d.wall_s
         ));
@@ -849,7 +914,6 @@ fn header(
         "\n\"At the optimum\" counts treatments whose final steps are within 5% of the optimal steps and whose \
          reward is at least 95% of the optimal reward.\n\n",
     );
-    md.push_str(READING);
     md
 }
 

@@ -7,8 +7,41 @@
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
 use crate::out::write_atomic;
 use crate::plot::heat_map;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
+
+/// `sweep.json`: every cell's summary (`C`: a grid experiment's is
+/// [`crate::grid::summary::Summary`]; any experiment's as a [`Value`]) with its `point`, the
+/// heat-maps drawn and, for a grid experiment's treatments, its description and t-tests.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct SweepDoc<C = Value> {
+    /// The base experiment.
+    pub experiment: String,
+    /// Its system.
+    pub system: String,
+    /// The axes.
+    pub axes: Vec<AxisDoc>,
+    /// One summary per cell, in [`cells`] order.
+    pub cells: Vec<C>,
+    /// The heat-map files drawn (two axes).
+    pub figures: Vec<String>,
+    /// A grid experiment's one-line description.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub describe: Option<String>,
+    /// A grid experiment's Welch t-tests between the treatments.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ttests: Option<Vec<crate::grid::summary::TTest>>,
+}
+
+/// One axis as written in `sweep.json` and a shard's request.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct AxisDoc {
+    /// Parameter name.
+    pub key: String,
+    /// Its values, as written.
+    pub values: Vec<String>,
+}
 
 /// One axis of a sweep: a parameter and its values.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -238,13 +271,16 @@ fn write_sweep(request: &Value, axes: &[Axis], docs: Vec<Value>, out_dir: &Path)
             figures.push(file);
         }
     }
-    let doc = json!({
-        "experiment": name,
-        "system": request["system"],
-        "axes": request["axes"],
-        "cells": docs,
-        "figures": figures,
-    });
+    let doc = SweepDoc {
+        experiment: name.to_string(),
+        system: request["system"].as_str().unwrap_or_default().to_string(),
+        axes: axes.iter().map(|a| AxisDoc { key: a.key.clone(), values: a.values.clone() }).collect(),
+        cells: docs,
+        figures,
+        describe: None,
+        ttests: None,
+    };
+    let doc = serde_json::to_value(&doc).map_err(|e| LabError::Other(e.to_string()))?;
     let text = serde_json::to_string_pretty(&doc).map_err(|e| LabError::Other(e.to_string()))?;
     write_atomic(&out_dir.join("sweep.json"), text.as_bytes())?;
     write_atomic(&out_dir.join("summary.md"), md.as_bytes())?;

@@ -1,6 +1,7 @@
 //! The figures of arena runs, on hand-made trial records, and the t-tests on hand-made
 //! summaries.
 use lab::arena_exp::metrics::{self, Kind};
+use lab::arena_exp::summary::PenSummary;
 use lab::arena_exp::{comparisons, folder};
 use serde_json::{json, Value};
 
@@ -155,16 +156,35 @@ fn curves_average_over_runs_and_skip_undefined_points() {
     assert!(metrics::curve(&rs, Kind::Exploit, 2, &metrics::success_pct).is_empty());
 }
 
+/// A pen summary to build test cases from: the committed cache's xtcs-two.
+fn template() -> PenSummary {
+    let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/reproduction-cache/xtcs-two.json");
+    let v: Value = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
+    serde_json::from_value(v["summary"].clone()).unwrap()
+}
+
 #[test]
 fn t_tests_pair_seeds_by_hand() {
+    let base = template();
+    let figures = |f: &mut metrics::Figures, success: f64, v: f64| {
+        (f.failure_success_ratio, f.actions_mean, f.success_pct, f.time_to_goal_s) =
+            (Some(v), Some(v), Some(success), Some(v));
+    };
     let summary = |vals: &[(u64, f64)]| {
-        json!({"per_run": vals.iter().map(|(s, v)| json!({"seed": s,
-            "failure_success_ratio_run": if *v == 2.0 { Value::Null } else { json!(v * 2.0) },
-            "final": {
-            "all": {"failure_success_ratio": v, "actions_mean": v, "success_pct": v},
-            "explore": {"success_pct": v + 1.0, "failure_success_ratio": v, "time_to_goal_s": v},
-            "exploit": {"success_pct": v + 3.0, "failure_success_ratio": v, "time_to_goal_s": v},
-        }})).collect::<Vec<_>>()})
+        let mut s = base.clone();
+        s.per_run = vals
+            .iter()
+            .map(|&(seed, v)| {
+                let mut r = base.per_run[0].clone();
+                r.seed = seed;
+                r.failure_success_ratio_run = if v == 2.0 { None } else { Some(v * 2.0) };
+                figures(&mut r.final_figures.all, v, v);
+                figures(&mut r.final_figures.explore, v + 1.0, v);
+                figures(&mut r.final_figures.exploit, v + 3.0, v);
+                r
+            })
+            .collect();
+        s
     };
     let x = summary(&[(0, 1.0), (1, 2.0), (2, 3.0)]);
     // Seed 3 of TCS has no X-TCS partner and is left out.
@@ -172,26 +192,25 @@ fn t_tests_pair_seeds_by_hand() {
     let tests = comparisons(Some(&t), Some(&x));
     assert_eq!(tests.len(), 7);
     let r = &tests[0];
-    assert_eq!((r["a"].as_f64(), r["b"].as_f64(), r["n_b"].as_u64()), (Some(2.0), Some(4.0), Some(3)));
+    assert_eq!((r.a, r.b, r.n_b), (Some(2.0), Some(4.0), 3));
     // t = (2 - 4) / sqrt(1/3 + 1/3) = -2.449; df = 4; two-tailed 95% critical value 2.776.
-    assert!((r["t"].as_f64().unwrap() - -2.449_49).abs() < 1e-4, "{r}");
-    assert!((r["df"].as_f64().unwrap() - 4.0).abs() < 1e-9);
-    assert!((r["t_crit"].as_f64().unwrap() - 2.776).abs() < 1e-3);
-    assert_eq!(r["significant"], false);
+    assert!((r.t.unwrap() - -2.449_49).abs() < 1e-4, "{r:?}");
+    assert!((r.df.unwrap() - 4.0).abs() < 1e-9);
+    assert!((r.t_crit.unwrap() - 2.776).abs() < 1e-3);
+    assert!(!r.significant);
     // The whole-run ratio: X-TCS seed 1 had no success (null), so it and its TCS partner are
     // left out: X-TCS {2, 6} against TCS {6, 10} (seed 3 unpaired).
     let w = &tests[3];
-    assert!(w["name"].as_str().unwrap().contains("whole run"), "{w}");
-    assert_eq!(
-        (w["a"].as_f64(), w["b"].as_f64(), w["n_a"].as_u64(), w["n_b"].as_u64()),
-        (Some(4.0), Some(8.0), Some(2), Some(2))
-    );
+    assert!(w.name.contains("whole run"), "{w:?}");
+    assert_eq!((w.a, w.b, w.n_a, w.n_b), (Some(4.0), Some(8.0), 2, 2));
     // Explore (v + 1) against exploit (v + 3): same spread, means 3 and 5.
     let e = &tests[4];
-    assert_eq!((e["a"].as_f64(), e["b"].as_f64()), (Some(3.0), Some(5.0)));
+    assert_eq!((e.a, e.b), (Some(3.0), Some(5.0)));
     // A constant sample pair has no spread: undefined, not significant.
     let flat = summary(&[(0, 1.0), (1, 1.0)]);
     let u = &comparisons(Some(&flat), Some(&flat))[0];
-    assert!(u["t"].is_null() && u["significant"] == false);
-    assert!(folder::summary_markdown(&json!({"final": {}, "runs": 0})).contains("| success % (all trials) | — |"));
+    assert!(u.t.is_none() && !u.significant);
+    let mut empty = base.clone();
+    empty.final_figures.figures.success_pct_all = None;
+    assert!(folder::summary_markdown(&empty).contains("| success % (all trials) | — |"));
 }

@@ -124,15 +124,24 @@ impl RunFolder {
 
     /// Puts the list of files into `summary` under `"files"`, writes `summary.json` and the
     /// `summary.md` that `markdown` renders from it, and returns that Markdown.
-    pub fn finish(
+    pub fn finish(self, summary: &mut Value, markdown: impl FnOnce(&Value) -> String) -> Result<String, WriteError> {
+        self.finish_with(summary, |s, files| s["files"] = Value::from(files), markdown)
+    }
+
+    /// [`RunFolder::finish`] for a typed summary: `set_files` puts the list of files into
+    /// it; `summary.json` is written through a [`Value`], so its keys come out sorted.
+    pub fn finish_with<T: serde::Serialize>(
         mut self,
-        summary: &mut Value,
-        markdown: impl FnOnce(&Value) -> String,
+        summary: &mut T,
+        set_files: impl FnOnce(&mut T, Vec<String>),
+        markdown: impl FnOnce(&T) -> String,
     ) -> Result<String, WriteError> {
         self.list_summary();
-        summary["files"] = Value::from(std::mem::take(&mut self.files));
+        set_files(summary, std::mem::take(&mut self.files));
         let md = markdown(summary);
-        write_atomic(&self.dir.join("summary.json"), self.json_text(summary).as_bytes())?;
+        let path = self.dir.join("summary.json");
+        let v = serde_json::to_value(&*summary).map_err(|e| WriteError { path: path.clone(), source: e.into() })?;
+        write_atomic(&path, self.json_text(&v).as_bytes())?;
         write_atomic(&self.dir.join("summary.md"), md.as_bytes())?;
         Ok(md)
     }

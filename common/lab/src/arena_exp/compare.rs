@@ -17,56 +17,45 @@
 //! (default 5, the runs of xtcs-two), writes both run folders under its own folder
 //! (`tcs-two/`, `xtcs-two/`; each records the wall time of the whole comparison, since the
 //! runs share the cores), and the tests in `compare.json` and `summary.json`.
-use super::folder::{fmt_num, write_run_folder};
+use super::folder::{fmt_opt, to_value, write_run_folder};
+use super::metrics::{Figures, Kind};
+use super::summary::{CompareSummary, ComparedRun, PenSummary, PenTest};
 use super::{check_runs, keys, ArenaExperiment};
 use crate::experiment::{Experiment, LabError, RunOptions, RunReport};
 use crate::out::write_atomic;
 use crate::stats::welch;
-use serde_json::{json, Value};
+
+/// Pretty JSON with a final newline, as the pen's documents are written.
+pub(crate) fn json_text(v: &serde_json::Value) -> String {
+    format!("{}\n", serde_json::to_string_pretty(v).unwrap_or_default())
+}
 
 /// Significance level of every test.
 pub const ALPHA: f64 = 0.05;
 
-/// One Welch test as JSON (see the module docs).
-pub fn ttest(name: &str, a_label: &str, a: &[f64], b_label: &str, b: &[f64]) -> Value {
+/// One Welch test (see the module docs).
+pub fn ttest(name: &str, a_label: &str, a: &[f64], b_label: &str, b: &[f64]) -> PenTest {
     let mean = |x: &[f64]| (!x.is_empty()).then(|| crate::stats::mean(x));
-    let base = json!({
-        "name": name, "a_label": a_label, "b_label": b_label,
-        "a": mean(a), "b": mean(b), "n_a": a.len(), "n_b": b.len(),
-    });
-    let mut m = match base {
-        Value::Object(m) => m,
-        _ => serde_json::Map::new(),
-    };
-    match welch(a, b, ALPHA) {
-        Some(r) => {
-            m.insert("t".into(), json!(r.t));
-            m.insert("df".into(), json!(r.df));
-            m.insert("t_crit".into(), json!(r.t_crit));
-            m.insert("p".into(), json!(r.p));
-            m.insert("significant".into(), json!(r.significant));
-        }
-        None => {
-            for k in ["t", "df", "t_crit", "p"] {
-                m.insert(k.into(), Value::Null);
-            }
-            m.insert("significant".into(), json!(false));
-        }
+    let r = welch(a, b, ALPHA);
+    PenTest {
+        name: name.to_string(),
+        a_label: a_label.to_string(),
+        b_label: b_label.to_string(),
+        a: mean(a),
+        b: mean(b),
+        n_a: a.len(),
+        n_b: b.len(),
+        t: r.map(|r| r.t),
+        df: r.map(|r| r.df),
+        t_crit: r.map(|r| r.t_crit),
+        p: r.map(|r| r.p),
+        significant: r.is_some_and(|r| r.significant),
     }
-    Value::Object(m)
 }
 
-/// `(seed, value)` of `per_run[].final.<series>.<figure>` where it is defined.
-pub fn per_run(summary: &Value, series: &str, figure: &str) -> Vec<(u64, f64)> {
-    seed_values(summary, |r| r["final"][series][figure].as_f64())
-}
-
-/// `(seed, pick(run))` of every entry of `per_run` where both are defined.
-fn seed_values(summary: &Value, pick: impl Fn(&Value) -> Option<f64>) -> Vec<(u64, f64)> {
-    summary["per_run"]
-        .as_array()
-        .map(|runs| runs.iter().filter_map(|r| Some((r["seed"].as_u64()?, pick(r)?))).collect())
-        .unwrap_or_default()
+/// `(seed, figure(run))` of `per_run[].final.<series>` where the figure is defined.
+pub fn per_run(summary: &PenSummary, series: Kind, figure: fn(&Figures) -> Option<f64>) -> Vec<(u64, f64)> {
+    summary.per_run.iter().filter_map(|r| Some((r.seed, figure(r.final_figures.get(series))?))).collect()
 }
 
 /// The values of `a` and `b` whose seed is in both (runs paired by seed), in their order.
@@ -77,33 +66,40 @@ fn paired(a: &[(u64, f64)], b: &[(u64, f64)]) -> (Vec<f64>, Vec<f64>) {
     (keep(a, b), keep(b, a))
 }
 
+/// A figure of a window, by name in the tests.
+type Figure = (fn(&Figures) -> Option<f64>, &'static str);
+
 /// The X-TCS against TCS tests (runs paired by seed) and, when `xtcs` is given, its
 /// explore against exploit tests.
-pub fn comparisons(tcs: Option<&Value>, xtcs: Option<&Value>) -> Vec<Value> {
+pub fn comparisons(tcs: Option<&PenSummary>, xtcs: Option<&PenSummary>) -> Vec<PenTest> {
     let mut out = Vec::new();
     if let (Some(t), Some(x)) = (tcs, xtcs) {
-        for (figure, what) in [
-            ("failure_success_ratio", "failure-to-success ratio"),
-            ("actions_mean", "actions per trial"),
-            ("success_pct", "success % (all trials)"),
-        ] {
-            let (av, bv) = paired(&per_run(x, "all", figure), &per_run(t, "all", figure));
+        let figures: [Figure; 3] = [
+            (|f| f.failure_success_ratio, "failure-to-success ratio"),
+            (|f| f.actions_mean, "actions per trial"),
+            (|f| f.success_pct, "success % (all trials)"),
+        ];
+        for (figure, what) in figures {
+            let (av, bv) = paired(&per_run(x, Kind::All, figure), &per_run(t, Kind::All, figure));
             out.push(ttest(&format!("X-TCS vs TCS: {what}, last 20 trials"), "X-TCS", &av, "TCS", &bv));
         }
         // arena.md: the failure-to-success ratio as one figure per run (failures over
         // successes across the whole run); runs without a success have none and are left out.
-        let whole = |s: &Value| seed_values(s, |r| r["failure_success_ratio_run"].as_f64());
+        let whole = |s: &PenSummary| -> Vec<(u64, f64)> {
+            s.per_run.iter().filter_map(|r| Some((r.seed, r.failure_success_ratio_run?))).collect()
+        };
         let (av, bv) = paired(&whole(x), &whole(t));
         out.push(ttest("X-TCS vs TCS: failure-to-success ratio of the whole run", "X-TCS", &av, "TCS", &bv));
     }
     if let Some(x) = xtcs {
-        for (figure, what) in [
-            ("success_pct", "success %"),
-            ("failure_success_ratio", "failure-to-success ratio"),
-            ("time_to_goal_s", "time to goal, s"),
-        ] {
-            let a: Vec<f64> = per_run(x, "explore", figure).into_iter().map(|p| p.1).collect();
-            let b: Vec<f64> = per_run(x, "exploit", figure).into_iter().map(|p| p.1).collect();
+        let figures: [Figure; 3] = [
+            (|f| f.success_pct, "success %"),
+            (|f| f.failure_success_ratio, "failure-to-success ratio"),
+            (|f| f.time_to_goal_s, "time to goal, s"),
+        ];
+        for (figure, what) in figures {
+            let a: Vec<f64> = per_run(x, Kind::Explore, figure).into_iter().map(|p| p.1).collect();
+            let b: Vec<f64> = per_run(x, Kind::Exploit, figure).into_iter().map(|p| p.1).collect();
             out.push(ttest(
                 &format!("X-TCS explore vs exploit: {what}, last 20 of each"),
                 "explore",
@@ -117,26 +113,26 @@ pub fn comparisons(tcs: Option<&Value>, xtcs: Option<&Value>) -> Vec<Value> {
 }
 
 /// The tests as a Markdown table.
-pub fn tests_markdown(tests: &[Value]) -> String {
+pub fn tests_markdown(tests: &[PenTest]) -> String {
     let mut s = String::from("| test | a | mean a | b | mean b | t | df | t crit (95%) | p | significant |\n");
     s.push_str("|---|---|---|---|---|---|---|---|---|---|\n");
     for t in tests {
         s.push_str(&format!(
             "| {} | {} (n={}) | {} | {} (n={}) | {} | {} | {} | {} | {} | {} |\n",
-            t["name"].as_str().unwrap_or("?"),
-            t["a_label"].as_str().unwrap_or("a"),
-            t["n_a"],
-            fmt_num(t.get("a"), 2),
-            t["b_label"].as_str().unwrap_or("b"),
-            t["n_b"],
-            fmt_num(t.get("b"), 2),
-            fmt_num(t.get("t"), 2),
-            fmt_num(t.get("df"), 1),
-            fmt_num(t.get("t_crit"), 2),
-            fmt_num(t.get("p"), 3),
-            match (t["significant"].as_bool(), t["t"].is_null()) {
+            t.name,
+            t.a_label,
+            t.n_a,
+            fmt_opt(t.a, 2),
+            t.b_label,
+            t.n_b,
+            fmt_opt(t.b, 2),
+            fmt_opt(t.t, 2),
+            fmt_opt(t.df, 1),
+            fmt_opt(t.t_crit, 2),
+            fmt_opt(t.p, 3),
+            match (t.significant, t.t.is_none_or(|x| !x.is_finite())) {
                 (_, true) => "undefined",
-                (Some(true), _) => "yes",
+                (true, _) => "yes",
                 _ => "no",
             }
         ));
@@ -204,37 +200,43 @@ impl Experiment for CompareExperiment {
         let ts = write_run_folder(&opts.out_dir.join("tcs-two"), "tcs-two", &tcs, tr, wall_s)?;
         let xs = write_run_folder(&opts.out_dir.join("xtcs-two"), "xtcs-two", &xtcs, xr, wall_s)?;
         let tests = comparisons(Some(&ts), Some(&xs));
-        let tests_doc = json!(tests);
-        write_atomic(
-            &opts.out_dir.join("compare.json"),
-            format!("{}\n", serde_json::to_string_pretty(&tests_doc).unwrap_or_default()).as_bytes(),
-        )?;
-        let per_run: Vec<Value> = (0..runs)
-            .map(|i| json!({"seed": i, "tcs-two": ts["per_run"][i]["final"], "xtcs-two": xs["per_run"][i]["final"]}))
-            .collect();
-        let summary = json!({
-            "experiment": self.name(),
-            "system": "tcs,xtcs",
-            "runs": runs,
-            "seeds": (0..runs).collect::<Vec<_>>(),
-            "params": {"tcs-two": ts["params"], "xtcs-two": xs["params"]},
-            "per_run": per_run,
-            "wall_s": wall_s,
-            "final": {"tcs-two": ts["final"], "xtcs-two": xs["final"]},
-            "time_course": {"tcs-two": ts["time_course"], "xtcs-two": xs["time_course"]},
-            "tests": tests_doc,
-        });
+        write_atomic(&opts.out_dir.join("compare.json"), json_text(&to_value(&tests)).as_bytes())?;
+        let summary = CompareSummary {
+            experiment: self.name().to_string(),
+            system: "tcs,xtcs".to_string(),
+            runs,
+            seeds: (0..runs as u64).collect(),
+            params: [("tcs-two".into(), ts.params.clone()), ("xtcs-two".into(), xs.params.clone())]
+                .into_iter()
+                .collect(),
+            per_run: ts
+                .per_run
+                .iter()
+                .zip(&xs.per_run)
+                .zip(0..)
+                .map(|((t, x), seed)| ComparedRun { seed, tcs: t.final_figures, xtcs: x.final_figures })
+                .collect(),
+            wall_s,
+            final_figures: [
+                ("tcs-two".into(), ts.final_figures.clone()),
+                ("xtcs-two".into(), xs.final_figures.clone()),
+            ]
+            .into_iter()
+            .collect(),
+            time_course: [("tcs-two".into(), ts.time_course.clone()), ("xtcs-two".into(), xs.time_course.clone())]
+                .into_iter()
+                .collect(),
+            tests,
+        };
         let md = format!(
             "# arena-compare\n\n{runs} runs each (seeds 0..{runs}), {:.1} s wall.\n\n{}\n#{}\n#{}",
             wall_s,
-            tests_markdown(&tests),
+            tests_markdown(&summary.tests),
             super::summary_markdown(&ts),
             super::summary_markdown(&xs)
         );
-        write_atomic(
-            &opts.out_dir.join("summary.json"),
-            format!("{}\n", serde_json::to_string_pretty(&summary).unwrap_or_default()).as_bytes(),
-        )?;
+        let summary = to_value(&summary);
+        write_atomic(&opts.out_dir.join("summary.json"), json_text(&summary).as_bytes())?;
         write_atomic(&opts.out_dir.join("summary.md"), md.as_bytes())?;
         Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary })
     }

@@ -30,13 +30,15 @@
 //! Plots of an empty series (TCS's exploit series) are not written. Definitions of the
 //! figures: [`super::metrics`].
 use super::metrics::{self, Curve, Kind, SeriesFigures, FINAL_WINDOW};
+use super::summary::{Pen, PenFinal, PenRun, PenSummary, SeriesMean, SeriesMeans, Windows};
 use super::timecourse;
 use super::{system_label, task_name};
 use crate::experiment::LabError;
 use crate::out::{Csv, RunFolder};
 use crate::plot::{line_plot, HLine, Series};
+pub(crate) use crate::summary::to_value;
 use arena::{ArenaTrial, FinishedRun, RigExperiment, RunResult, Task};
-use serde_json::{json, Value};
+use serde_json::Value;
 use std::path::Path;
 
 /// The columns of `trials.csv`.
@@ -138,14 +140,14 @@ pub fn write_run_folder(
     cfg: &RigExperiment,
     results: &[RunResult],
     wall_s: f64,
-) -> Result<Value, LabError> {
+) -> Result<PenSummary, LabError> {
     write_folder(out_dir, experiment_name, cfg, results, wall_s, None)
 }
 
 /// Writes the run folder of a process graph's run into `dir` from the learner's
 /// [`FinishedRun`] there (`run.json`), `lockstep_skips` and `abandoned_trials` included, and returns the
 /// `summary.json` document.
-pub fn write_finished_run(dir: &Path) -> Result<Value, LabError> {
+pub fn write_finished_run(dir: &Path) -> Result<PenSummary, LabError> {
     let path = dir.join(FinishedRun::FILE);
     let text =
         std::fs::read_to_string(&path).map_err(|e| LabError::Other(format!("reading {}: {e}", path.display())))?;
@@ -168,7 +170,7 @@ fn write_folder(
     results: &[RunResult],
     wall_s: f64,
     graph: Option<&FinishedRun>,
-) -> Result<Value, LabError> {
+) -> Result<PenSummary, LabError> {
     let mut folder = RunFolder::new(out_dir);
     let params = serde_json::to_value(cfg).map_err(|e| LabError::Other(format!("params to JSON: {e}")))?;
     folder.put_json("params.json", &params)?;
@@ -177,12 +179,10 @@ fn write_folder(
     put_paths(&mut folder, experiment_name, results)?;
     let mut summary = summary_doc(experiment_name, cfg, results, params, wall_s);
     if let Some(run) = graph {
-        if let Some(n) = run.lockstep_skips {
-            summary["lockstep_skips"] = n.into();
-        }
-        summary["abandoned_trials"] = run.abandoned_trials.into();
+        summary.lockstep_skips = run.lockstep_skips;
+        summary.abandoned_trials = Some(run.abandoned_trials);
     }
-    folder.finish(&mut summary, summary_markdown)?;
+    folder.finish_with(&mut summary, |s, files| s.files = files, summary_markdown)?;
     Ok(summary)
 }
 
@@ -278,140 +278,153 @@ fn put_paths(folder: &mut RunFolder, experiment_name: &str, results: &[RunResult
 }
 
 /// The `summary.json` document (without `files`, which the folder adds).
-fn summary_doc(experiment_name: &str, cfg: &RigExperiment, results: &[RunResult], params: Value, wall_s: f64) -> Value {
+fn summary_doc(
+    experiment_name: &str,
+    cfg: &RigExperiment,
+    results: &[RunResult],
+    params: Value,
+    wall_s: f64,
+) -> PenSummary {
     let band = {
         let (lo, hi) = arena::optimal_band(&cfg.sim);
         [lo, hi]
     };
-    let w = metrics::success_window(cfg.system);
     let finals: Vec<SeriesFigures> = results.iter().map(|r| metrics::series_figures(&r.trials, FINAL_WINDOW)).collect();
     let run_ratios: Vec<Option<f64>> = results.iter().map(|r| metrics::run_ratio(&r.trials)).collect();
     let courses: Vec<timecourse::RunCourse> =
         results.iter().map(|r| timecourse::of_run(&r.trials, cfg.protocol.timeout_s)).collect();
-    let per_run: Vec<Value> = results
-        .iter()
-        .zip(&finals)
-        .zip(&courses)
-        .map(|((r, f), c)| {
-            json!({
-                "seed": r.seed,
-                "trials": r.trials.len(),
-                "successes": r.trials.iter().filter(|t| t.success).count(),
-                "sim_time_s": r.sim_time_s,
-                "final": f,
-                "whole_run": metrics::series_figures(&r.trials, usize::MAX),
-                "failure_success_ratio_run": metrics::run_ratio(&r.trials),
-                "stats": r.stats,
-                "calibration": r.calibration,
-                "time_course": c,
-                "action_ends": metrics::action_end_means(r, FINAL_WINDOW),
-                "action_ends_whole_run": metrics::action_end_means(r, usize::MAX),
-            })
-        })
-        .collect();
-    let series_final: serde_json::Map<String, Value> = Kind::EACH
-        .iter()
-        .map(|&k| {
-            let m = |f: &dyn Fn(&metrics::Figures) -> Option<f64>| {
-                metrics::mean_defined(finals.iter().map(|s| f(s.get(k))))
-            };
-            (
-                k.name().to_string(),
-                json!({
-                    "success_pct": m(&|x| x.success_pct),
-                    "time_to_goal_s": m(&|x| x.time_to_goal_s),
-                    "failure_success_ratio": m(&|x| x.failure_success_ratio),
-                    "actions_mean": m(&|x| x.actions_mean),
-                    "actions_to_goal_mean": m(&|x| x.actions_to_goal_mean),
-                }),
-            )
-        })
-        .collect();
     let sim_time_s: f64 = results.iter().map(|r| r.sim_time_s).sum();
-    let mut final_figures = serde_json::to_value(metrics::final_figures(&finals, &run_ratios, band))
-        .unwrap_or_else(|_| Value::Object(Default::default()));
     let ends = |w: usize| {
         metrics::mean_action_ends(&results.iter().map(|r| metrics::action_end_means(r, w)).collect::<Vec<_>>())
     };
-    final_figures["action_ends"] = ends(FINAL_WINDOW).into();
-    final_figures["action_ends_whole_run"] = ends(usize::MAX).into();
-    json!({
-        "experiment": experiment_name,
-        "system": cfg.system.name(),
-        "task": cfg.task,
-        "runs": results.len(),
-        "seeds": results.iter().map(|r| r.seed).collect::<Vec<_>>(),
-        "params": params,
-        "per_run": per_run,
-        "wall_s": wall_s,
-        "sim_time_s": sim_time_s,
-        "sim_to_wall": if wall_s > 0.0 { Some(sim_time_s / wall_s) } else { None },
-        "final": final_figures,
-        "series_final": series_final,
-        "time_course": timecourse::over_runs(&courses),
-        "windows": { "final": FINAL_WINDOW, "curves": w },
-        "pen": {
-            "lamp_intensity_cd": cfg.sim.physics.lamp_intensity,
-            "ambient_lux": cfg.sim.physics.ambient_lux,
-            "lamp_lux_at_home": cfg.sim.physics.lamp_lux_at_home(),
-            "lamp_ratio_at_home": cfg.sim.physics.lamp_ratio_at_home(),
-            "turn": cfg.sim.physics.turn.name(),
-            "sample_hz": 1e9 / cfg.sim.sensors.period_ns.max(1) as f64,
+    PenSummary {
+        experiment: experiment_name.to_string(),
+        system: cfg.system.name().to_string(),
+        task: cfg.task,
+        runs: results.len(),
+        seeds: results.iter().map(|r| r.seed).collect(),
+        params,
+        per_run: results.iter().zip(&finals).zip(&courses).map(|((r, f), c)| pen_run(r, f, c)).collect(),
+        wall_s,
+        sim_time_s,
+        sim_to_wall: if wall_s > 0.0 { Some(sim_time_s / wall_s) } else { None },
+        final_figures: PenFinal {
+            figures: metrics::final_figures(&finals, &run_ratios, band),
+            action_ends: ends(FINAL_WINDOW),
+            action_ends_whole_run: ends(usize::MAX),
         },
-    })
+        series_final: series_means(&finals),
+        time_course: timecourse::over_runs(&courses),
+        windows: Windows { final_window: FINAL_WINDOW, curves: metrics::success_window(cfg.system) },
+        pen: pen_of(cfg),
+        files: vec![],
+        lockstep_skips: None,
+        abandoned_trials: None,
+    }
+}
+
+/// One run's entry of `per_run`.
+fn pen_run(r: &RunResult, f: &SeriesFigures, c: &timecourse::RunCourse) -> PenRun {
+    PenRun {
+        seed: r.seed,
+        trials: r.trials.len(),
+        successes: r.trials.iter().filter(|t| t.success).count(),
+        sim_time_s: r.sim_time_s,
+        final_figures: *f,
+        whole_run: metrics::series_figures(&r.trials, usize::MAX),
+        failure_success_ratio_run: metrics::run_ratio(&r.trials),
+        stats: r.stats,
+        calibration: r.calibration,
+        time_course: *c,
+        action_ends: metrics::action_end_means(r, FINAL_WINDOW),
+        action_ends_whole_run: metrics::action_end_means(r, usize::MAX),
+    }
+}
+
+/// Per series, the means over runs of the runs' final figures.
+fn series_means(finals: &[SeriesFigures]) -> SeriesMeans {
+    let of = |k: Kind| {
+        let m =
+            |f: &dyn Fn(&metrics::Figures) -> Option<f64>| metrics::mean_defined(finals.iter().map(|s| f(s.get(k))));
+        SeriesMean {
+            success_pct: m(&|x| x.success_pct),
+            time_to_goal_s: m(&|x| x.time_to_goal_s),
+            failure_success_ratio: m(&|x| x.failure_success_ratio),
+            actions_mean: m(&|x| x.actions_mean),
+            actions_to_goal_mean: m(&|x| x.actions_to_goal_mean),
+        }
+    };
+    SeriesMeans { all: of(Kind::All), explore: of(Kind::Explore), exploit: of(Kind::Exploit) }
+}
+
+/// The light and the turns of `cfg`.
+fn pen_of(cfg: &RigExperiment) -> Pen {
+    let physics = &cfg.sim.physics;
+    Pen {
+        lamp_intensity_cd: physics.lamp_intensity,
+        ambient_lux: physics.ambient_lux,
+        lamp_lux_at_home: physics.lamp_lux_at_home(),
+        lamp_ratio_at_home: physics.lamp_ratio_at_home(),
+        turn: physics.turn.name().to_string(),
+        sample_hz: 1e9 / cfg.sim.sensors.period_ns.max(1) as f64,
+    }
 }
 
 /// Formats an optional number of a JSON document (`—` for null).
 pub fn fmt_num(v: Option<&Value>, digits: usize) -> String {
-    match v.and_then(Value::as_f64) {
+    fmt_opt(v.and_then(Value::as_f64), digits)
+}
+
+/// Formats an optional figure (`—` where undefined or not finite: null in the JSON).
+pub fn fmt_opt(x: Option<f64>, digits: usize) -> String {
+    match x.filter(|x| x.is_finite()) {
         Some(x) => format!("{x:.digits$}"),
         None => "—".to_string(),
     }
 }
 
 /// The final figures of a `summary.json` document as a Markdown table.
-pub fn summary_markdown(summary: &Value) -> String {
-    let f = &summary["final"];
-    let band = (fmt_num(f["optimal_band_s"].get(0), 2), fmt_num(f["optimal_band_s"].get(1), 2));
-    let row = |label: &str, key: &str, digits: usize, optimum: &str| {
-        format!("| {label} | {} | {optimum} |\n", fmt_num(f.get(key), digits))
+pub fn summary_markdown(summary: &PenSummary) -> String {
+    let f = &summary.final_figures.figures;
+    let band = (fmt_opt(Some(f.optimal_band_s[0]), 2), fmt_opt(Some(f.optimal_band_s[1]), 2));
+    let row = |label: &str, x: Option<f64>, digits: usize, optimum: &str| {
+        format!("| {label} | {} | {optimum} |\n", fmt_opt(x, digits))
     };
     let band_txt = format!("{}–{}", band.0, band.1);
+    let seeds: Vec<String> = summary.seeds.iter().map(u64::to_string).collect();
     let mut s = format!(
         "# {}\n\n{} runs (seeds {}), {} s wall, {} s simulated. Figures over the last {} trials of each series, mean over runs.\n\n",
-        summary["experiment"].as_str().unwrap_or("?"),
-        summary["runs"],
-        summary["seeds"].as_array().map(|a| a.iter().map(|v| v.to_string()).collect::<Vec<_>>().join(",")).unwrap_or_default(),
-        fmt_num(summary.get("wall_s"), 1),
-        fmt_num(summary.get("sim_time_s"), 0),
+        summary.experiment,
+        summary.runs,
+        seeds.join(","),
+        fmt_opt(Some(summary.wall_s), 1),
+        fmt_opt(Some(summary.sim_time_s), 0),
         FINAL_WINDOW,
     );
-    let pen = &summary["pen"];
-    if pen.is_object() {
-        s.push_str(&format!(
-            "Pen: lamp {} cd against {} lx ambient, lamp-to-ambient ratio {} at the home tile (centre LDR facing the lamp); turns: {}; sampling {} Hz.\n\n",
-            fmt_num(pen.get("lamp_intensity_cd"), 0),
-            fmt_num(pen.get("ambient_lux"), 1),
-            fmt_num(pen.get("lamp_ratio_at_home"), 2),
-            pen["turn"].as_str().unwrap_or("?"),
-            fmt_num(pen.get("sample_hz"), 1),
-        ));
-    }
+    let pen = &summary.pen;
+    s.push_str(&format!(
+        "Pen: lamp {} cd against {} lx ambient, lamp-to-ambient ratio {} at the home tile (centre LDR facing the lamp); turns: {}; sampling {} Hz.\n\n",
+        fmt_opt(Some(pen.lamp_intensity_cd), 0),
+        fmt_opt(Some(pen.ambient_lux), 1),
+        fmt_opt(Some(pen.lamp_ratio_at_home), 2),
+        pen.turn,
+        fmt_opt(Some(pen.sample_hz), 1),
+    ));
     s.push_str("| figure | measured | optimum |\n|---|---|---|\n");
-    s.push_str(&row("success % (all trials)", "success_pct_all", 1, "100"));
-    s.push_str(&row("success % (explore)", "success_pct_explore", 1, "100"));
-    s.push_str(&row("success % (exploit)", "success_pct_exploit", 1, "100"));
-    s.push_str(&row("time to goal, explore, s", "time_to_goal_explore_s", 2, &band_txt));
-    s.push_str(&row("time to goal, exploit, s", "time_to_goal_exploit_s", 2, &band_txt));
-    s.push_str(&row("failure-to-success ratio", "failure_success_ratio", 2, "0"));
-    s.push_str(&row("actions per trial", "actions_mean", 1, "—"));
-    s.push_str(&row("actions per trial, goal reached", "actions_to_goal_mean", 1, "—"));
-    let none = f.get("failure_success_ratio_runs_without_success").and_then(Value::as_u64).unwrap_or(0);
+    s.push_str(&row("success % (all trials)", f.success_pct_all, 1, "100"));
+    s.push_str(&row("success % (explore)", f.success_pct_explore, 1, "100"));
+    s.push_str(&row("success % (exploit)", f.success_pct_exploit, 1, "100"));
+    s.push_str(&row("time to goal, explore, s", f.time_to_goal_explore_s, 2, &band_txt));
+    s.push_str(&row("time to goal, exploit, s", f.time_to_goal_exploit_s, 2, &band_txt));
+    s.push_str(&row("failure-to-success ratio", f.failure_success_ratio, 2, "0"));
+    s.push_str(&row("actions per trial", f.actions_mean, 1, "—"));
+    s.push_str(&row("actions per trial, goal reached", f.actions_to_goal_mean, 1, "—"));
+    let none = f.failure_success_ratio_runs_without_success;
     s.push_str(&format!(
         "| failure-to-success ratio of the whole run, mean ± se over runs{} | {} ± {} | 0 |\n",
         if none > 0 { format!(" ({none} run(s) without a success left out)") } else { String::new() },
-        fmt_num(f.get("failure_success_ratio_run_mean"), 2),
-        fmt_num(f.get("failure_success_ratio_run_se"), 2),
+        fmt_opt(f.failure_success_ratio_run_mean, 2),
+        fmt_opt(f.failure_success_ratio_run_se, 2),
     ));
     s
 }

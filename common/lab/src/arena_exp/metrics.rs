@@ -37,7 +37,7 @@
 //!   the trial number (from 1) within the whole run, so the series line up.
 use crate::curves::Band;
 use arena::{ActionEnds, ArenaSystem, ArenaTrial, RunResult};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
 /// Trials per window of the final figures.
@@ -92,7 +92,7 @@ impl Kind {
 
 /// The figures of a window of trials (`None` where undefined: an empty window, or no
 /// success for the time to goal).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Figures {
     /// Trials in the window.
     pub trials: usize,
@@ -140,7 +140,7 @@ pub fn run_ratio(trials: &[ArenaTrial]) -> Option<f64> {
 }
 
 /// The per-run failure-to-success ratios of an experiment, summarised.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RunRatios {
     /// Mean over the runs with at least one success.
     pub mean: Option<f64>,
@@ -171,7 +171,7 @@ pub fn tail_figures(trials: &[ArenaTrial], kind: Kind, w: usize) -> Figures {
 }
 
 /// Per-series figures of one run.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct SeriesFigures {
     /// Every trial.
     pub all: Figures,
@@ -209,7 +209,7 @@ pub fn mean_defined(xs: impl IntoIterator<Item = Option<f64>>) -> Option<f64> {
 
 /// The `final` figures of an experiment: per-run figures over the last [`FINAL_WINDOW`]
 /// trials of each series, averaged over runs.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct FinalFigures {
     /// Success % over the last 20 trials, whatever their kind.
     pub success_pct_all: Option<f64>,

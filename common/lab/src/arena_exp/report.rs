@@ -8,60 +8,94 @@
 //! experiment with the measured figures beside the computed optimum, the t-tests of
 //! [`super::comparisons`], and the picture.
 use super::compare::{comparisons, tests_markdown};
-use super::folder::fmt_num;
+use super::folder::fmt_opt;
 use super::metrics::FINAL_WINDOW;
+use super::summary::{CompareSummary, PenSummary, SensitivitySummary};
 use crate::experiment::LabError;
 use crate::out::write_atomic;
+use serde::Deserialize;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 
-fn read_summary(dir: &Path) -> Result<Value, LabError> {
+fn read_value(dir: &Path) -> Result<Value, LabError> {
     let p = dir.join("summary.json");
     let text = std::fs::read_to_string(&p).map_err(|e| LabError::Other(format!("cannot read {}: {e}", p.display())))?;
     serde_json::from_str(&text).map_err(|e| LabError::Other(format!("{}: {e}", p.display())))
 }
 
+/// A preset's summary as typed, or an error naming what does not read.
+fn pen_summary(v: &Value, what: &dyn std::fmt::Display) -> Result<PenSummary, LabError> {
+    PenSummary::deserialize(v).map_err(|e| LabError::Other(format!("{what}: not a pen summary: {e}")))
+}
+
+fn read_summary(dir: &Path) -> Result<PenSummary, LabError> {
+    pen_summary(&read_value(dir)?, &dir.join("summary.json").display())
+}
+
 /// Reads the run folders, saves the trajectory picture under `<docs_dir>/img/` and returns
 /// the Markdown section (image path relative to `docs_dir`).
 pub fn report_section(run_dirs: &[PathBuf], docs_dir: &Path) -> Result<String, LabError> {
-    let mut found: Vec<(PathBuf, Value)> = Vec::new();
+    let mut found: Vec<(PathBuf, PenSummary)> = Vec::new();
     for d in run_dirs {
-        let s = read_summary(d)?;
-        if s["experiment"] == "arena-compare" {
+        let v = read_value(d)?;
+        if v["experiment"] == "arena-compare" {
             for sub in ["tcs-two", "xtcs-two"] {
                 found.push((d.join(sub), read_summary(&d.join(sub))?));
             }
         } else {
-            found.push((d.clone(), s));
+            found.push((d.clone(), pen_summary(&v, &d.join("summary.json").display())?));
         }
     }
-    let has_pic = |(d, _): &&(PathBuf, Value)| d.join("learned_path.svg").is_file();
+    let has_pic = |(d, _): &&(PathBuf, PenSummary)| d.join("learned_path.svg").is_file();
     let pick = found
         .iter()
         .filter(has_pic)
-        .find(|(_, s)| s["experiment"] == "xtcs-two")
-        .or_else(|| found.iter().filter(has_pic).find(|(_, s)| s["system"] == "xtcs"))
+        .find(|(_, s)| s.experiment == "xtcs-two")
+        .or_else(|| found.iter().filter(has_pic).find(|(_, s)| s.system == "xtcs"))
         .or_else(|| found.iter().find(has_pic));
     let mut picture = None;
     if let Some((dir, s)) = pick {
-        let name = s["experiment"].as_str().unwrap_or("arena");
+        let name = &s.experiment;
         let rel = format!("img/arena-{name}-learned.svg");
         let src = dir.join("learned_path.svg");
         let bytes = std::fs::read(&src).map_err(|e| LabError::Other(format!("cannot read {}: {e}", src.display())))?;
         write_atomic(&docs_dir.join(&rel), &bytes)?;
         picture = Some((rel, name.to_string()));
     }
-    let summaries: Vec<Value> = found.into_iter().map(|(_, s)| s).collect();
+    let summaries: Vec<PenSummary> = found.into_iter().map(|(_, s)| s).collect();
     Ok(report_section_from_summaries(&summaries, picture.as_ref().map(|(r, n)| (r.as_str(), n.as_str()))))
 }
 
-fn num(v: &Value, key: &str, digits: usize) -> String {
-    fmt_num(v.get(key), digits)
+/// One row of the section's overview table.
+fn overview_row(v: &PenSummary) -> String {
+    let f = &v.final_figures.figures;
+    format!(
+        "| {} | {} | {} | {} | {} | {} | {} | {} / {} | {}–{} | {} | {} ± {} | {} | {} | {} | {} | {} |\n",
+        v.experiment,
+        v.system,
+        v.runs,
+        v.params["trials"],
+        fmt_opt(f.success_pct_all, 1),
+        fmt_opt(f.success_pct_explore, 1),
+        fmt_opt(f.success_pct_exploit, 1),
+        fmt_opt(f.time_to_goal_explore_s, 1),
+        fmt_opt(f.time_to_goal_exploit_s, 1),
+        fmt_opt(Some(f.optimal_band_s[0]), 1),
+        fmt_opt(Some(f.optimal_band_s[1]), 1),
+        fmt_opt(f.failure_success_ratio, 2),
+        fmt_opt(f.failure_success_ratio_run_mean, 2),
+        fmt_opt(f.failure_success_ratio_run_se, 2),
+        fmt_opt(f.actions_mean, 1),
+        fmt_opt(f.actions_to_goal_mean, 1),
+        fmt_opt(Some(v.pen.lamp_ratio_at_home), 2),
+        fmt_opt(Some(v.wall_s), 1),
+        fmt_opt(v.sim_to_wall, 0),
+    )
 }
 
 /// The Markdown section from `summary.json` documents; `picture` = (path relative to the
 /// document, experiment name) of the learned-trajectory image.
-pub fn report_section_from_summaries(summaries: &[Value], picture: Option<(&str, &str)>) -> String {
+pub fn report_section_from_summaries(summaries: &[PenSummary], picture: Option<(&str, &str)>) -> String {
     let mut s = String::from("## Robot arena\n\n");
     s.push_str(&format!(
         "The simulated pen of arena.md, in one process per run (`lcsbot lab run NAME`). Figures are over the last {FINAL_WINDOW} trials of each series (all trials whatever their kind, explore, exploit), per run, then the mean over runs; TCS has on-line (explore) trials only. Time to goal is the mean over successful trials; the failure-to-success ratio divides failures by successes with the divisor floored at 1; the run ratio is failures over successes across each whole run, mean ± standard error over the runs that had a success; actions to goal count the trials that reached a goal tile. The optimal band is computed from the model (straight drive from the nearest and farthest home starts, plus the monitor latency).\n\n"
@@ -69,29 +103,7 @@ pub fn report_section_from_summaries(summaries: &[Value], picture: Option<(&str,
     s.push_str("| experiment | system | runs | trials | success % all | explore | exploit | time to goal explore / exploit, s | optimal band, s | failure/success | run ratio ± se | actions | actions to goal | lamp/ambient at home | wall s | sim/wall |\n");
     s.push_str("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for v in summaries {
-        let f = &v["final"];
-        s.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} / {} | {}–{} | {} | {} ± {} | {} | {} | {} | {} | {} |\n",
-            v["experiment"].as_str().unwrap_or("?"),
-            v["system"].as_str().unwrap_or("?"),
-            v["runs"],
-            v["params"]["trials"],
-            num(f, "success_pct_all", 1),
-            num(f, "success_pct_explore", 1),
-            num(f, "success_pct_exploit", 1),
-            num(f, "time_to_goal_explore_s", 1),
-            num(f, "time_to_goal_exploit_s", 1),
-            fmt_num(f["optimal_band_s"].get(0), 1),
-            fmt_num(f["optimal_band_s"].get(1), 1),
-            num(f, "failure_success_ratio", 2),
-            num(f, "failure_success_ratio_run_mean", 2),
-            num(f, "failure_success_ratio_run_se", 2),
-            num(f, "actions_mean", 1),
-            num(f, "actions_to_goal_mean", 1),
-            num(&v["pen"], "lamp_ratio_at_home", 2),
-            num(v, "wall_s", 1),
-            num(v, "sim_to_wall", 0),
-        ));
+        s.push_str(&overview_row(v));
     }
     s.push('\n');
     for v in summaries {
@@ -100,7 +112,7 @@ pub fn report_section_from_summaries(summaries: &[Value], picture: Option<(&str,
         s.push_str(&format!("### {}", body.strip_prefix("# ").unwrap_or(&body)));
         s.push('\n');
     }
-    let by = |n: &str| summaries.iter().find(|v| v["experiment"] == n);
+    let by = |n: &str| summaries.iter().find(|v| v.experiment == n);
     let tests = comparisons(by("tcs-two"), by("xtcs-two"));
     if !tests.is_empty() {
         s.push_str("### Comparisons (two-tailed Welch t-tests, 95%)\n\n");
@@ -116,19 +128,19 @@ pub fn report_section_from_summaries(summaries: &[Value], picture: Option<(&str,
 }
 
 /// The final-figures table of one summary, without its title line.
-fn table_of(summary: &Value) -> String {
+fn table_of(summary: &PenSummary) -> String {
     let md = super::summary_markdown(summary);
     md.split_once("\n\n").map(|(_, rest)| rest.to_string()).unwrap_or(md)
 }
 
 /// A sentence placing the measured time to goal against the optimal band.
-pub fn band_verdict(summary: &Value) -> String {
-    let f = &summary["final"];
-    let (lo, hi) =
-        (f["optimal_band_s"][0].as_f64().unwrap_or(f64::NAN), f["optimal_band_s"][1].as_f64().unwrap_or(f64::NAN));
+pub fn band_verdict(summary: &PenSummary) -> String {
+    let f = &summary.final_figures.figures;
+    let finite = |x: f64| if x.is_finite() { x } else { f64::NAN };
+    let (lo, hi) = (finite(f.optimal_band_s[0]), finite(f.optimal_band_s[1]));
     let mut parts = Vec::new();
-    for (key, what) in [("time_to_goal_exploit_s", "exploit"), ("time_to_goal_explore_s", "explore")] {
-        if let Some(t) = f[key].as_f64() {
+    for (t, what) in [(f.time_to_goal_exploit_s, "exploit"), (f.time_to_goal_explore_s, "explore")] {
+        if let Some(t) = t.filter(|t| t.is_finite()) {
             let place = if t < lo {
                 "below the band (the band assumes the monitor's full latency range; a shorter time means an early report)"
             } else if t <= hi {
@@ -167,11 +179,16 @@ fn picture_md(run_dir: &Path, name: &str) -> String {
 
 /// Renders an arena experiment's [`crate::RunReport`] for `lcsbot lab report`: the final figures
 /// beside the optimum and the band verdict; for `arena-compare`, the t-tests, both
-/// experiments' tables and the learned trajectory of xtcs-two.
+/// experiments' tables and the learned trajectory of xtcs-two. A summary that does not read
+/// as the pen's says so in its place.
 pub fn render(rep: &crate::RunReport) -> String {
     let s = &rep.summary;
+    let unreadable = |e: serde_json::Error| format!("(the summary of {} does not read: {e})\n", rep.out_dir.display());
     if s["experiment"] == "arena-compare" {
-        let tests: Vec<Value> = s["tests"].as_array().cloned().unwrap_or_default();
+        let tests = match CompareSummary::deserialize(s) {
+            Ok(c) => c.tests,
+            Err(e) => return unreadable(e),
+        };
         let mut md = String::from("Two-tailed Welch t-tests at 95%, runs paired by seed:\n\n");
         md.push_str(&tests_markdown(&tests));
         for name in ["tcs-two", "xtcs-two"] {
@@ -184,7 +201,18 @@ pub fn render(rep: &crate::RunReport) -> String {
         md.push_str(&picture_md(&rep.out_dir.join("xtcs-two"), "xtcs-two"));
         return md;
     }
-    format!("{}\n{}", table_of(s), band_verdict(s))
+    match PenSummary::deserialize(s) {
+        Ok(p) => format!("{}\n{}", table_of(&p), band_verdict(&p)),
+        Err(e) => unreadable(e),
+    }
+}
+
+/// Renders `arena-sensitivity`'s report: its table (or that the summary does not read).
+fn render_sensitivity(rep: &crate::RunReport) -> String {
+    match SensitivitySummary::deserialize(&rep.summary) {
+        Ok(s) => super::sensitivity::table(&s.rows),
+        Err(e) => format!("(the summary of {} does not read: {e})\n", rep.out_dir.display()),
+    }
 }
 
 /// The arena section for `lcsbot lab report` (`lab::report::build`): `arena-compare`
@@ -202,7 +230,7 @@ pub fn report_sections() -> Vec<crate::report::Section> {
             note: "How the results move with the choices the study leaves open: turn model, lamp-to-ambient ratio, \
                    sampling rate, exploit learning, action time-out (one factor at a time from the defaults, 5 runs each)."
                 .into(),
-            render: |r| super::sensitivity::table(r.summary["rows"].as_array().map(Vec::as_slice).unwrap_or(&[])),
+            render: render_sensitivity,
         },
         entry("tcs-one", "TCS, one objective: drive to the black tile."),
         entry("xtcs-one", "X-TCS, one objective."),

@@ -15,11 +15,12 @@
 //! The folder holds one sub-folder per setting and preset (`<setting>/<preset>/`, ordinary
 //! arena run folders) and a `summary.json` whose `rows` carry each cell's figures; the
 //! Markdown table is the report's.
-use super::folder::{fmt_num, write_run_folder};
+use super::compare::json_text;
+use super::folder::{fmt_opt, to_value, write_run_folder};
+use super::summary::{SensitivityRow, SensitivitySummary};
 use super::{check_runs, ArenaExperiment};
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
 use crate::out::write_atomic;
-use serde_json::{json, Value};
 
 /// The presets every setting runs on.
 pub const PRESETS: &[&str] = &["xtcs-one", "xtcs-two", "tcs-one", "tcs-two"];
@@ -93,23 +94,25 @@ impl Experiment for SensitivityExperiment {
         for (k, (slug, what, preset, cfg)) in cells.iter().enumerate() {
             let dir = opts.out_dir.join(slug).join(preset);
             let s = write_run_folder(&dir, preset, cfg, &all[k * runs..(k + 1) * runs], wall_s)?;
-            rows.push(json!({
-                "setting": slug, "what": what, "preset": preset,
-                "pen": s["pen"], "final": s["final"], "runs": runs,
-            }));
+            rows.push(SensitivityRow {
+                setting: slug.to_string(),
+                what: what.to_string(),
+                preset: preset.to_string(),
+                pen: s.pen,
+                final_figures: s.final_figures,
+                runs,
+            });
         }
         let md = table(&rows);
-        let summary = json!({
-            "experiment": self.name(),
-            "runs": runs,
-            "seeds": (0..runs).collect::<Vec<_>>(),
-            "wall_s": wall_s,
-            "rows": rows,
-        });
-        write_atomic(
-            &opts.out_dir.join("summary.json"),
-            format!("{}\n", serde_json::to_string_pretty(&summary).unwrap_or_default()).as_bytes(),
-        )?;
+        let summary = SensitivitySummary {
+            experiment: self.name().to_string(),
+            runs,
+            seeds: (0..runs as u64).collect(),
+            wall_s,
+            rows,
+        };
+        let summary = to_value(&summary);
+        write_atomic(&opts.out_dir.join("summary.json"), json_text(&summary).as_bytes())?;
         let md = format!("# arena-sensitivity\n\n{runs} runs per cell (seeds 0..{runs}), {wall_s:.1} s wall.\n\n{md}");
         write_atomic(&opts.out_dir.join("summary.md"), md.as_bytes())?;
         Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary })
@@ -117,34 +120,31 @@ impl Experiment for SensitivityExperiment {
 }
 
 /// The one table of the report: a row per setting and preset.
-pub fn table(rows: &[Value]) -> String {
+pub fn table(rows: &[SensitivityRow]) -> String {
     let mut s = String::from(
         "| setting | preset | success % all / exploit / explore | failures per success (run mean ± se) | actions to goal | time to goal exploit / explore, s | optimal band, s |\n|---|---|---|---|---|---|---|\n",
     );
     for r in rows {
-        let f = &r["final"];
-        let band = match f["optimal_band_s"].as_array() {
-            Some(b) if b.len() == 2 => format!("{}–{}", fmt_num(b.first(), 1), fmt_num(b.get(1), 1)),
-            _ => "—".into(),
-        };
-        let none = f["failure_success_ratio_runs_without_success"].as_u64().unwrap_or(0);
+        let f = &r.final_figures.figures;
+        let band = format!("{}–{}", fmt_opt(Some(f.optimal_band_s[0]), 1), fmt_opt(Some(f.optimal_band_s[1]), 1));
+        let none = f.failure_success_ratio_runs_without_success;
         let ratio = format!(
             "{} ± {}{}",
-            fmt_num(f.get("failure_success_ratio_run_mean"), 2),
-            fmt_num(f.get("failure_success_ratio_run_se"), 2),
+            fmt_opt(f.failure_success_ratio_run_mean, 2),
+            fmt_opt(f.failure_success_ratio_run_se, 2),
             if none > 0 { format!(" ({none} runs without a success)") } else { String::new() }
         );
         s.push_str(&format!(
             "| {} | {} | {} / {} / {} | {} | {} | {} / {} | {} |\n",
-            r["what"].as_str().unwrap_or("?"),
-            r["preset"].as_str().unwrap_or("?"),
-            fmt_num(f.get("success_pct_all"), 1),
-            fmt_num(f.get("success_pct_exploit"), 1),
-            fmt_num(f.get("success_pct_explore"), 1),
+            r.what,
+            r.preset,
+            fmt_opt(f.success_pct_all, 1),
+            fmt_opt(f.success_pct_exploit, 1),
+            fmt_opt(f.success_pct_explore, 1),
             ratio,
-            fmt_num(f.get("actions_to_goal_mean"), 1),
-            fmt_num(f.get("time_to_goal_exploit_s"), 2),
-            fmt_num(f.get("time_to_goal_explore_s"), 2),
+            fmt_opt(f.actions_to_goal_mean, 1),
+            fmt_opt(f.time_to_goal_exploit_s, 2),
+            fmt_opt(f.time_to_goal_explore_s, 2),
             band,
         ));
     }

@@ -14,7 +14,7 @@
 //! - *Time to the optimum*: simulated time from the run's start to the end of the trial at
 //!   which the optimum is reached, wander home included (the study's "two and a half hours").
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::metrics::FINAL_WINDOW;
 use crate::stats::mean;
@@ -24,7 +24,7 @@ use arena::ArenaTrial;
 pub const SUCCESS_MARK: f64 = 0.95;
 
 /// The course of one run.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunCourse {
     /// Trials until the success mark is held to the end (`None`: never).
     pub trials_to_optimum: Option<usize>,
@@ -71,7 +71,7 @@ pub fn of_run(trials: &[ArenaTrial], timeout_s: f64) -> RunCourse {
 }
 
 /// The course over runs (`summary.json`'s `time_course`).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TimeCourse {
     /// The window of the success mark (trials).
     pub window: usize,

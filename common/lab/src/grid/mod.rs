@@ -57,21 +57,23 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use gridworld::{optimum, Optimum};
-use serde_json::{json, Value};
+use serde_json::Value;
 
 use crate::curves::{across_runs, windowed, Band};
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
 use crate::out::{write_atomic, Csv, RunFolder};
 use crate::plot::{line_plot, HLine, Series};
-use crate::stats::{mean, sd, welch};
-use crate::sweep::Axis;
+use crate::stats::{mean, sd};
+use crate::summary::to_value;
+use crate::sweep::{Axis, SweepDoc};
 use engine::{RunOutput, TrialRow};
 pub use report::report_sections;
 pub use settings::{GridSystem, Settings};
 use summary::{
-    finite, Figures, FinalFigures, GoalSteps, OptimumFigures, RewardMax, RunFigures, Specificity, StateSpecificity,
-    Summary,
+    finite, FinalFigures, GoalSteps, GridDoc, OptimumFigures, RewardMax, RunFigures, Specificity, StateSpecificity,
+    Summary, TTest,
 };
+pub use summary::{ttest_entry, ttest_table};
 
 /// Which treatments the t-tests compare.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -150,12 +152,12 @@ impl GridExperiment {
             .map(|(i, r)| r.map_err(|e| LabError::Other(format!("{} seed {i}: {e}", self.name))))
             .collect::<Result<_, _>>()?;
         let states = engine::states(&problem);
-        let point: BTreeMap<String, String> = opts.overrides.iter().map(|o| (o.key.clone(), o.value.clone())).collect();
-        let mut doc = summary(&self.name, &s, &problem, &opt, &runs, &states, wall_s);
-        doc["overrides"] = json!(point);
-        let folder = write_run_folder(opts, &s, &problem, &opt, &runs, &states, &doc)?;
-        let md = folder.finish(&mut doc, render)?;
-        Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary: doc })
+        let ran = Ran { name: &self.name, s: &s, problem: &problem, opt: &opt, runs: &runs, states: &states };
+        let mut doc = summary(&ran, wall_s);
+        doc.overrides = opts.overrides.iter().map(|o| (o.key.clone(), o.value.clone())).collect();
+        let folder = write_run_folder(opts, &ran, &doc)?;
+        let md = folder.finish_with(&mut doc, |d, files| d.files = files, |d| render(&to_value(d)))?;
+        Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary: to_value(&doc) })
     }
 
     fn run_treatments(&self, axes: &[Axis], opts: &RunOptions<'_>) -> Result<RunReport, LabError> {
@@ -182,13 +184,14 @@ impl GridExperiment {
         };
         // Each cell overrides every axis key, so the nested run is a single treatment.
         let mut rep = crate::sweep::run_sweep(self, axes, &sub)?;
-        let cells = rep.summary["cells"].as_array().cloned().unwrap_or_default();
-        let tests = ttests(&cells, axes, &self.compare, &self.metrics);
-        rep.summary["ttests"] = Value::Array(tests);
-        rep.summary["describe"] = json!(self.describe);
+        let mut doc: SweepDoc<Summary> = serde_json::from_value(std::mem::take(&mut rep.summary))
+            .map_err(|e| LabError::Other(format!("{}: a treatment's summary does not read back: {e}", self.name)))?;
+        doc.ttests = Some(ttests(&doc.cells, axes, &self.compare, &self.metrics));
+        doc.describe = Some(self.describe.clone());
+        rep.summary = to_value(&doc);
         let text = serde_json::to_string_pretty(&rep.summary).map_err(|e| LabError::Other(e.to_string()))?;
         write_atomic(&opts.out_dir.join("sweep.json"), text.as_bytes())?;
-        rep.summary_md = render(&rep.summary);
+        rep.summary_md = render_doc(&GridDoc::of_sweep(doc));
         write_atomic(&opts.out_dir.join("summary.md"), rep.summary_md.as_bytes())?;
         Ok(rep)
     }
@@ -284,67 +287,106 @@ fn over_runs(per_run: &[Option<f64>]) -> (Option<f64>, Option<f64>) {
     (finite(if v.is_empty() { f64::NAN } else { mean(&v) }), finite(sd(&v)))
 }
 
-fn num(x: f64) -> Value {
-    // NaN is not JSON: an undefined figure becomes null.
-    if x.is_finite() {
-        json!(x)
-    } else {
-        Value::Null
+/// What a single treatment's runs are summarised from.
+struct Ran<'a> {
+    name: &'a str,
+    s: &'a Settings,
+    problem: &'a gridworld::Problem,
+    opt: &'a Optimum,
+    runs: &'a [RunOutput],
+    states: &'a [engine::State],
+}
+
+/// The last `w` reported trials of `run`.
+fn final_window(run: &RunOutput, w: usize) -> Vec<&TrialRow> {
+    let mut rep: Vec<&TrialRow> = run.reported().collect();
+    rep.drain(..rep.len().saturating_sub(w));
+    rep
+}
+
+/// The summary of a single treatment (before the run folder adds `overrides` and `files`).
+fn summary(r: &Ran<'_>, wall_s: f64) -> Summary {
+    let w = r.s.final_window();
+    let courses: Vec<timecourse::RunCourse> =
+        r.runs.iter().map(|x| timecourse::of_run(x, r.opt.steps_mean, r.opt.reward_mean, w)).collect();
+    let per_run = run_figures(r, w, &courses);
+    let env_steps: u64 = r.runs.iter().map(|x| x.steps).sum();
+    Summary {
+        experiment: r.name.to_string(),
+        system: r.s.system.name().to_string(),
+        problem: r.s.problem.name().to_string(),
+        runs: r.runs.len(),
+        seeds: r.runs.iter().map(|x| x.seed).collect(),
+        params: r.s.params_json(r.problem),
+        optimum: optimum_figures(r.opt),
+        final_figures: final_over_runs(r, w, &per_run),
+        specificity: specificity_over_runs(r, &per_run),
+        per_run,
+        time_course: Some(timecourse::over_runs(&courses, r.s.system.reported_unit(), w)),
+        env_steps,
+        wall_s,
+        env_steps_per_s: env_steps as f64 / wall_s.max(1e-9),
+        overrides: BTreeMap::new(),
+        files: vec![],
+        point: None,
     }
 }
 
-fn summary(
-    name: &str,
-    s: &Settings,
-    problem: &gridworld::Problem,
-    opt: &Optimum,
-    runs: &[RunOutput],
-    states: &[engine::State],
-    wall_s: f64,
-) -> Value {
-    let w = s.final_window();
-    let figs: Vec<(f64, f64)> = runs.iter().map(|r| final_figures(r, w)).collect();
-    let steps: Vec<f64> = figs.iter().map(|f| f.0).collect();
-    let reward: Vec<f64> = figs.iter().map(|f| f.1).collect();
-    let perf: Vec<f64> = figs.iter().map(|&(st, rw)| opt.performance(rw, st)).collect();
-    let spec: Vec<f64> = runs.iter().map(run_specificity).collect();
-    let courses: Vec<timecourse::RunCourse> =
-        runs.iter().map(|r| timecourse::of_run(r, opt.steps_mean, opt.reward_mean, w)).collect();
-    let spec_macro: Vec<Option<f64>> = runs.iter().map(|r| finite(mean_over_states(&r.specificity_macro))).collect();
-    let spec_visits: Vec<Option<f64>> = runs.iter().map(|r| r.visit_match_specificity).collect();
-    let spec_action: Vec<Option<f64>> = runs.iter().map(|r| r.visit_action_specificity).collect();
-    let per_run: Vec<RunFigures> = runs
+/// Each run's final figures over the last `w` reported trials, and its course.
+fn run_figures(r: &Ran<'_>, w: usize, courses: &[timecourse::RunCourse]) -> Vec<RunFigures> {
+    r.runs
         .iter()
-        .zip(&figs)
-        .zip(&perf)
-        .zip(&spec)
-        .zip(&courses)
-        .enumerate()
-        .map(|(k, ((((r, &(st, rw)), &p), &sp), c))| RunFigures {
-            seed: r.seed,
-            steps: st,
-            reward: rw,
-            performance: p,
-            specificity: finite(sp),
-            specificity_macro: spec_macro[k],
-            specificity_visits: spec_visits[k],
-            specificity_action_sets: spec_action[k],
-            population_specificity: r.pop_specificity,
-            macro_size: r.pop_macro,
-            env_steps: r.steps,
-            trials_to_optimum: c.trials_to_optimum,
-            last_cover_trial: c.last_cover_trial,
+        .zip(courses)
+        .map(|(x, c)| {
+            let (steps, reward) = final_figures(x, w);
+            RunFigures {
+                seed: x.seed,
+                steps,
+                reward,
+                performance: r.opt.performance(reward, steps),
+                specificity: finite(run_specificity(x)),
+                specificity_macro: finite(mean_over_states(&x.specificity_macro)),
+                specificity_visits: x.visit_match_specificity,
+                specificity_action_sets: x.visit_action_specificity,
+                population_specificity: x.pop_specificity,
+                macro_size: x.pop_macro,
+                env_steps: x.steps,
+                trials_to_optimum: c.trials_to_optimum,
+                last_cover_trial: Some(c.last_cover_trial),
+            }
         })
-        .collect();
-    let cut: Vec<f64> = runs
+        .collect()
+}
+
+/// The optimum's figures as written.
+fn optimum_figures(opt: &Optimum) -> OptimumFigures {
+    OptimumFigures {
+        steps: opt.steps_mean,
+        reward: opt.reward_mean,
+        per_goal: opt
+            .per_goal
+            .iter()
+            .map(|g| GoalSteps { goal: g.goal.name().to_string(), steps: g.steps_mean })
+            .collect(),
+        reward_max: RewardMax { reward: opt.reward_max.reward_mean, steps: opt.reward_max.steps_mean },
+        cut_off_fraction: opt.cut_off_fraction,
+    }
+}
+
+/// The final figures over runs, the goal choice on problems with energy.
+fn final_over_runs(r: &Ran<'_>, w: usize, per_run: &[RunFigures]) -> FinalFigures {
+    let steps: Vec<f64> = per_run.iter().map(|f| f.steps).collect();
+    let reward: Vec<f64> = per_run.iter().map(|f| f.reward).collect();
+    let perf: Vec<f64> = per_run.iter().map(|f| f.performance).collect();
+    let cut: Vec<f64> = r
+        .runs
         .iter()
-        .map(|r| {
-            let rep: Vec<&TrialRow> = r.reported().collect();
-            let tail = &rep[rep.len().saturating_sub(w)..];
+        .map(|x| {
+            let tail = final_window(x, w);
             tail.iter().filter(|t| t.cut_off).count() as f64 / tail.len().max(1) as f64
         })
         .collect();
-    let choice: Vec<(f64, f64, f64, usize)> = runs.iter().filter_map(|r| goal_choice(r, w, problem)).collect();
+    let choice: Vec<(f64, f64, f64, usize)> = r.runs.iter().filter_map(|x| goal_choice(x, w, r.problem)).collect();
     let (correct_goal_rate, bit_mismatch_rate, reward_correct_mean) = if choice.is_empty() {
         (None, None, None)
     } else {
@@ -353,11 +395,29 @@ fn summary(
         let sum: f64 = choice.iter().map(|c| c.2).sum();
         (Some(rate(|c| c.0)), Some(rate(|c| c.1)), (n > 0).then(|| sum / n as f64))
     };
-    let per_state: Vec<StateSpecificity> = states
+    FinalFigures {
+        window: w,
+        steps_mean: mean(&steps),
+        steps_sd: sd(&steps),
+        reward_mean: mean(&reward),
+        reward_sd: sd(&reward),
+        performance: r.opt.performance(mean(&reward), mean(&steps)),
+        performance_sd: sd(&perf),
+        cut_off_rate: mean(&cut),
+        correct_goal_rate,
+        bit_mismatch_rate,
+        reward_correct_mean,
+    }
+}
+
+/// Specificity at the end of the runs, in each reading (see [`summary::Specificity`]).
+fn specificity_over_runs(r: &Ran<'_>, per_run: &[RunFigures]) -> Specificity {
+    let per_state: Vec<StateSpecificity> = r
+        .states
         .iter()
         .enumerate()
         .map(|(k, st)| {
-            let v: Vec<f64> = runs.iter().filter_map(|r| r.specificity[k]).collect();
+            let v: Vec<f64> = r.runs.iter().filter_map(|x| x.specificity[k]).collect();
             StateSpecificity {
                 cell: [st.cell.row, st.cell.col],
                 state: st.perception.to_string(),
@@ -367,59 +427,22 @@ fn summary(
             }
         })
         .collect();
-    let spec_ok: Vec<f64> = spec.iter().copied().filter(|x| x.is_finite()).collect();
-    let env_steps: u64 = runs.iter().map(|r| r.steps).sum();
-    let doc = Summary {
-        experiment: name.to_string(),
-        system: s.system.name().to_string(),
-        problem: s.problem.name().to_string(),
-        runs: runs.len(),
-        seeds: runs.iter().map(|r| r.seed).collect(),
-        params: s.params_json(problem),
-        optimum: OptimumFigures {
-            steps: opt.steps_mean,
-            reward: opt.reward_mean,
-            per_goal: opt
-                .per_goal
-                .iter()
-                .map(|g| GoalSteps { goal: g.goal.name().to_string(), steps: g.steps_mean })
-                .collect(),
-            reward_max: RewardMax { reward: opt.reward_max.reward_mean, steps: opt.reward_max.steps_mean },
-            cut_off_fraction: opt.cut_off_fraction,
-        },
-        final_figures: FinalFigures {
-            window: w,
-            steps_mean: mean(&steps),
-            steps_sd: sd(&steps),
-            reward_mean: mean(&reward),
-            reward_sd: sd(&reward),
-            performance: opt.performance(mean(&reward), mean(&steps)),
-            performance_sd: sd(&perf),
-            cut_off_rate: mean(&cut),
-            correct_goal_rate,
-            bit_mismatch_rate,
-            reward_correct_mean,
-        },
-        per_run,
-        specificity: Specificity {
-            overall: finite(if spec_ok.is_empty() { f64::NAN } else { mean(&spec_ok) }),
-            overall_sd: finite(sd(&spec_ok)),
-            macro_unweighted: over_runs(&spec_macro).0,
-            macro_unweighted_sd: over_runs(&spec_macro).1,
-            over_visits: over_runs(&spec_visits).0,
-            over_visits_sd: over_runs(&spec_visits).1,
-            action_sets: over_runs(&spec_action).0,
-            action_sets_sd: over_runs(&spec_action).1,
-            population: mean(&runs.iter().map(|r| r.pop_specificity).collect::<Vec<_>>()),
-            per_state,
-        },
-        time_course: timecourse::over_runs(&courses, s.system.reported_unit(), w),
-        env_steps,
-        wall_s,
-        env_steps_per_s: env_steps as f64 / wall_s.max(1e-9),
-    };
-    // Through a Value, so the keys come out sorted, as they always have.
-    serde_json::to_value(doc).unwrap_or_default()
+    let spec_ok: Vec<f64> = per_run.iter().filter_map(|f| f.specificity).collect();
+    let of = |f: fn(&RunFigures) -> Option<f64>| over_runs(&per_run.iter().map(f).collect::<Vec<_>>());
+    let ((macro_unweighted, macro_unweighted_sd), (over_visits, over_visits_sd), (action_sets, action_sets_sd)) =
+        (of(|f| f.specificity_macro), of(|f| f.specificity_visits), of(|f| f.specificity_action_sets));
+    Specificity {
+        overall: finite(if spec_ok.is_empty() { f64::NAN } else { mean(&spec_ok) }),
+        overall_sd: finite(sd(&spec_ok)),
+        macro_unweighted,
+        macro_unweighted_sd,
+        over_visits,
+        over_visits_sd,
+        action_sets,
+        action_sets_sd,
+        population: mean(&r.runs.iter().map(|x| x.pop_specificity).collect::<Vec<_>>()),
+        per_state,
+    }
 }
 
 /// Every `k`-th point, so a plot holds at most about 1000.
@@ -429,18 +452,19 @@ fn thin(x: &[f64], b: &Band) -> (Vec<f64>, Band) {
     (pick(x), Band { mean: pick(&b.mean), sd: pick(&b.sd) })
 }
 
-fn write_run_folder(
-    opts: &RunOptions<'_>,
-    s: &Settings,
-    problem: &gridworld::Problem,
-    opt: &Optimum,
-    runs: &[RunOutput],
-    states: &[engine::State],
-    doc: &Value,
-) -> Result<RunFolder, LabError> {
-    let mut folder = RunFolder::new(&opts.out_dir).without_json_newline();
-    folder.put_json("params.json", &s.params_json(problem))?;
-    // Curves: XCS over exploit trials only; ZCS over every trial (on-line, then deterministic).
+/// The windowed curves of a treatment over runs, by trial of the curve.
+struct Curves {
+    x: Vec<f64>,
+    steps: Band,
+    reward: Band,
+    macro_size: Band,
+    micro_size: Band,
+    covers: Band,
+}
+
+/// The curves: XCS over exploit trials only; ZCS over every trial (on-line, then
+/// deterministic).
+fn curves(s: &Settings, runs: &[RunOutput]) -> Curves {
     let series = |f: &dyn Fn(&TrialRow) -> f64| -> Band {
         let per_run: Vec<Vec<f64>> = runs
             .iter()
@@ -455,11 +479,19 @@ fn write_run_folder(
         across_runs(&per_run)
     };
     let steps = series(&|t| f64::from(t.steps));
-    let reward = series(&|t| t.reward);
-    let macro_size = series(&|t| f64::from(t.pop_macro));
-    let micro_size = series(&|t| f64::from(t.pop_micro));
-    let covers = covers_series(runs, s);
     let x: Vec<f64> = (1..=steps.mean.len()).map(|i| i as f64).collect();
+    Curves {
+        x,
+        steps,
+        reward: series(&|t| t.reward),
+        macro_size: series(&|t| f64::from(t.pop_macro)),
+        micro_size: series(&|t| f64::from(t.pop_micro)),
+        covers: covers_series(runs, s),
+    }
+}
+
+/// `curve.csv`: the curves' means (and the sd of steps and reward) per trial.
+fn curve_csv(c: &Curves) -> String {
     let mut curve = Csv::new(&[
         "trial",
         "steps_mean",
@@ -470,48 +502,52 @@ fn write_run_folder(
         "macro_mean",
         "micro_mean",
     ]);
-    for (i, xi) in x.iter().enumerate() {
+    for (i, xi) in c.x.iter().enumerate() {
         curve.row([
             *xi,
-            steps.mean[i],
-            steps.sd[i],
-            reward.mean[i],
-            reward.sd[i],
-            covers.mean[i],
-            macro_size.mean[i],
-            micro_size.mean[i],
+            c.steps.mean[i],
+            c.steps.sd[i],
+            c.reward.mean[i],
+            c.reward.sd[i],
+            c.covers.mean[i],
+            c.macro_size.mean[i],
+            c.micro_size.mean[i],
         ]);
     }
-    folder.put("curve.csv", curve.as_str())?;
+    curve.as_str().to_string()
+}
+
+/// `specificity.csv`: one row per state.
+fn specificity_csv(states: &[engine::State], per_state: &[StateSpecificity]) -> String {
     let mut spec = Csv::new(&["row", "col", "state", "mean_specificity", "sd", "runs_matched"]);
-    for (st, v) in states.iter().zip(doc["specificity"]["per_state"].as_array().cloned().unwrap_or_default()) {
-        let f = |k: &str| v[k].as_f64().map(|x| format!("{x:.4}")).unwrap_or_default();
+    for (st, v) in states.iter().zip(per_state) {
+        let f = |x: Option<f64>| x.map(|x| format!("{x:.4}")).unwrap_or_default();
         spec.row([
             st.cell.row.to_string(),
             st.cell.col.to_string(),
             st.perception.to_string(),
-            f("mean"),
-            f("sd"),
-            v["runs_matched"].to_string(),
+            f(v.mean),
+            f(v.sd),
+            v.runs_matched.to_string(),
         ]);
     }
-    folder.put("specificity.csv", spec.as_str())?;
+    spec.as_str().to_string()
+}
+
+/// The plots of the curves: steps and reward with the optimum, cover events, population.
+fn put_plots(folder: &mut RunFolder, r: &Ran<'_>, c: &Curves) -> Result<(), LabError> {
+    let s = r.s;
     let (x_label, what) = match s.system {
         GridSystem::Xcs => ("exploit trial".to_string(), "exploit trials".to_string()),
         GridSystem::Zcs => ("trial".to_string(), format!("deterministic phase after trial {}", s.scaled_trials())),
     };
-    let title = |fig: &str| {
-        format!(
-            "{}: {fig} ({} runs, window {}, {what})",
-            doc["experiment"].as_str().unwrap_or(""),
-            runs.len(),
-            s.window
-        )
-    };
-    for (file, fig, band, y) in
-        [("steps.svg", "steps to goal", &steps, opt.steps_mean), ("reward.svg", "reward", &reward, opt.reward_mean)]
-    {
-        let (tx, tb) = thin(&x, band);
+    let title = |fig: &str| format!("{}: {fig} ({} runs, window {}, {what})", r.name, r.runs.len(), s.window);
+    let x = &c.x;
+    for (file, fig, band, y) in [
+        ("steps.svg", "steps to goal", &c.steps, r.opt.steps_mean),
+        ("reward.svg", "reward", &c.reward, r.opt.reward_mean),
+    ] {
+        let (tx, tb) = thin(x, band);
         let label = format!("optimum {y:.3}");
         let svg = line_plot(
             &title(fig),
@@ -523,7 +559,7 @@ fn write_run_folder(
         folder.put(file, &svg)?;
     }
     // The course of learning: cover events, and the population's macro- and microclassifiers.
-    let (tx, tc) = thin(&x, &covers);
+    let (tx, tc) = thin(x, &c.covers);
     let svg = line_plot(
         &title("cover events per trial"),
         &x_label,
@@ -532,7 +568,7 @@ fn write_run_folder(
         &[],
     )?;
     folder.put("covers.svg", &svg)?;
-    let ((tx, tm), (_, tu)) = (thin(&x, &macro_size), thin(&x, &micro_size));
+    let ((tx, tm), (_, tu)) = (thin(x, &c.macro_size), thin(x, &c.micro_size));
     let svg = line_plot(
         &title("population size"),
         &x_label,
@@ -544,10 +580,22 @@ fn write_run_folder(
         &[],
     )?;
     folder.put("population.svg", &svg)?;
+    Ok(())
+}
+
+/// Writes a single treatment's run folder but for `summary.json` and `summary.md` (which
+/// the returned folder's `finish_with` writes, listed before `trials.csv`).
+fn write_run_folder(opts: &RunOptions<'_>, r: &Ran<'_>, doc: &Summary) -> Result<RunFolder, LabError> {
+    let mut folder = RunFolder::new(&opts.out_dir).without_json_newline();
+    folder.put_json("params.json", &doc.params)?;
+    let c = curves(r.s, r.runs);
+    folder.put("curve.csv", &curve_csv(&c))?;
+    folder.put("specificity.csv", &specificity_csv(r.states, &doc.specificity.per_state))?;
+    put_plots(&mut folder, r, &c)?;
     // Grid folders list the summary before the per-trial table.
     folder.list_summary();
-    if s.trial_csv {
-        folder.put("trials.csv", &trials_csv(runs))?;
+    if r.s.trial_csv {
+        folder.put("trials.csv", &trials_csv(r.runs))?;
     }
     Ok(folder)
 }
@@ -616,18 +664,18 @@ fn trials_csv(runs: &[RunOutput]) -> String {
 }
 
 /// Welch t-tests between the treatments of `cells` that differ only in the compared key.
-pub fn ttests(cells: &[Value], axes: &[Axis], compare: &Compare, metrics: &[&str]) -> Vec<Value> {
+pub fn ttests(cells: &[Summary], axes: &[Axis], compare: &Compare, metrics: &[&str]) -> Vec<TTest> {
     let (key, adjacent) = match compare {
         Compare::None => return vec![],
         Compare::Pairs(k) => (k, false),
         Compare::Adjacent(k) => (k, true),
     };
     let Some(axis) = axes.iter().find(|a| &a.key == key) else { return vec![] };
-    let point_of = |c: &Value, k: &str| c["point"][k].as_str().unwrap_or("").to_string();
+    let point_of = |c: &Summary, k: &str| c.point.as_ref().and_then(|p| p.get(k)).cloned().unwrap_or_default();
     let label =
-        |c: &Value| axes.iter().map(|a| format!("{}={}", a.key, point_of(c, &a.key))).collect::<Vec<_>>().join(", ");
-    let rest = |c: &Value| axes.iter().filter(|a| &a.key != key).map(|a| point_of(c, &a.key)).collect::<Vec<_>>();
-    let mut groups: Vec<(Vec<String>, Vec<&Value>)> = vec![];
+        |c: &Summary| axes.iter().map(|a| format!("{}={}", a.key, point_of(c, &a.key))).collect::<Vec<_>>().join(", ");
+    let rest = |c: &Summary| axes.iter().filter(|a| &a.key != key).map(|a| point_of(c, &a.key)).collect::<Vec<_>>();
+    let mut groups: Vec<(Vec<String>, Vec<&Summary>)> = vec![];
     for c in cells {
         let r = rest(c);
         match groups.iter_mut().find(|g| g.0 == r) {
@@ -637,7 +685,7 @@ pub fn ttests(cells: &[Value], axes: &[Axis], compare: &Compare, metrics: &[&str
     }
     let mut out = vec![];
     for (_, mut members) in groups {
-        let order = |c: &Value| axis.values.iter().position(|v| *v == point_of(c, key)).unwrap_or(usize::MAX);
+        let order = |c: &Summary| axis.values.iter().position(|v| *v == point_of(c, key)).unwrap_or(usize::MAX);
         members.sort_by_key(|c| order(c));
         let mut pairs = vec![];
         for i in 0..members.len() {
@@ -656,114 +704,66 @@ pub fn ttests(cells: &[Value], axes: &[Axis], compare: &Compare, metrics: &[&str
     out
 }
 
-/// One t-test of metric `m` between the per-run figures of two summaries.
-pub fn ttest_entry(la: &str, a: &Value, lb: &str, b: &Value, m: &str) -> Value {
-    let xs = |c: &Value| -> Vec<f64> {
-        c["per_run"].as_array().map(|v| v.iter().filter_map(|r| r[m].as_f64()).collect()).unwrap_or_default()
-    };
-    let (xa, xb) = (xs(a), xs(b));
-    match welch(&xa, &xb, 0.05) {
-        Some(t) => json!({"a": la, "b": lb, "metric": m, "mean_a": t.mean_a, "mean_b": t.mean_b, "t": num(t.t),
-                          "df": num(t.df), "t_crit": num(t.t_crit), "p": num(t.p), "significant": t.significant}),
-        // No spread in either sample: the test is undefined, nothing is claimed significant.
-        None => json!({"a": la, "b": lb, "metric": m, "mean_a": mean(&xa), "mean_b": mean(&xb), "t": null,
-                       "df": null, "t_crit": null, "p": null, "significant": false}),
-    }
-}
-
-fn f(v: &Value, k: &str, prec: usize) -> String {
-    fmt(v[k].as_f64(), prec)
-}
-
 /// A figure with `prec` decimals, `-` where undefined.
 fn fmt(x: Option<f64>, prec: usize) -> String {
     x.map(|x| format!("{x:.prec$}")).unwrap_or_else(|| "-".into())
 }
 
 /// Markdown of one summary (single treatment) or sweep document (several): a table of the
-/// measured figures beside the optimum, and the t-tests.
+/// measured figures beside the optimum, and the t-tests. A document that does not read as
+/// a grid summary says so.
 pub fn render(doc: &Value) -> String {
+    match GridDoc::read(doc) {
+        Ok(d) => render_doc(&d),
+        Err(e) => format!("(not a grid summary: {e})\n"),
+    }
+}
+
+/// [`render`] of a document read.
+pub fn render_doc(doc: &GridDoc) -> String {
     let mut md = String::new();
-    let cells: Vec<Value> = match doc["cells"].as_array() {
-        Some(c) => c.clone(),
-        None => vec![doc.clone()],
-    };
-    let Some(first) = cells.first() else { return "(no treatments)\n".into() };
-    let proto = &first["params"]["protocol"];
+    let Some(first) = doc.cells.first() else { return "(no treatments)\n".into() };
+    let proto = first.protocol();
     md.push_str(&format!(
         "{} runs per treatment; {} reported trials ({}), final figures over the last {}.\n\n",
-        first["runs"],
-        proto["reported_trials"],
-        if first["system"] == "zcs" {
-            format!("deterministic phase after {} on-line trials", proto["scaled_trials"])
+        first.runs,
+        proto.reported_trials,
+        if first.system == "zcs" {
+            format!("deterministic phase after {} on-line trials", proto.scaled_trials)
         } else {
-            format!("exploit trials, {} explore trials between them", proto["scaled_trials"])
+            format!("exploit trials, {} explore trials between them", proto.scaled_trials)
         },
-        proto["final_window"],
+        proto.final_window,
     ));
-    let with_spec = doc["experiment"].as_str().is_some_and(|n| n.contains("specificity"));
+    let with_spec = doc.experiment.contains("specificity");
     md.push_str(
         "| treatment | steps (mean ± sd) | optimum steps | reward (mean ± sd) | optimum reward | performance |",
     );
     md.push_str(if with_spec { " specificity |\n" } else { "\n" });
     md.push_str("|---|---|---|---|---|---|");
     md.push_str(if with_spec { "---|\n" } else { "\n" });
-    for c in &cells {
-        let point = c["point"]
-            .as_object()
-            .map(|p| p.iter().map(|(k, v)| format!("{k}={}", v.as_str().unwrap_or(""))).collect::<Vec<_>>().join(", "));
-        let figs = Figures::of(c);
-        let (fin, opt) = (&figs.final_figures, &figs.optimum);
+    for c in &doc.cells {
+        let point = c.point.as_ref().map(|p| p.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(", "));
+        let (fin, opt) = (&c.final_figures, &c.optimum);
         md.push_str(&format!(
             "| {} | {} ± {} | {} | {} ± {} | {} | {} |",
-            point.filter(|p| !p.is_empty()).unwrap_or_else(|| c["problem"].as_str().unwrap_or("").to_string()),
-            fmt(fin.steps_mean, 2),
-            fmt(fin.steps_sd, 2),
-            fmt(opt.steps, 3),
-            fmt(fin.reward_mean, 1),
-            fmt(fin.reward_sd, 1),
-            fmt(opt.reward, 1),
-            fmt(fin.performance, 3),
+            point.filter(|p| !p.is_empty()).unwrap_or_else(|| c.problem.clone()),
+            fmt(finite(fin.steps_mean), 2),
+            fmt(finite(fin.steps_sd), 2),
+            fmt(finite(opt.steps), 3),
+            fmt(finite(fin.reward_mean), 1),
+            fmt(finite(fin.reward_sd), 1),
+            fmt(finite(opt.reward), 1),
+            fmt(finite(fin.performance), 3),
         ));
         if with_spec {
-            md.push_str(&format!(
-                " {} ± {} |",
-                f(&c["specificity"], "overall", 3),
-                f(&c["specificity"], "overall_sd", 3)
-            ));
+            md.push_str(&format!(" {} ± {} |", fmt(c.specificity.overall, 3), fmt(c.specificity.overall_sd, 3)));
         }
         md.push('\n');
     }
-    if let Some(tests) = doc["ttests"].as_array().filter(|t| !t.is_empty()) {
+    if !doc.ttests.is_empty() {
         md.push_str("\nWelch two-tailed t-tests at 95% over the per-run figures:\n\n");
-        md.push_str(&ttest_table(tests));
-    }
-    md
-}
-
-/// A Markdown table of t-test entries.
-pub fn ttest_table(tests: &[Value]) -> String {
-    let mut md = String::from(
-        "| a | b | metric | mean a | mean b | t | t crit | significant |\n|---|---|---|---|---|---|---|---|\n",
-    );
-    for t in tests {
-        md.push_str(&format!(
-            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
-            t["a"].as_str().unwrap_or(""),
-            t["b"].as_str().unwrap_or(""),
-            t["metric"].as_str().unwrap_or(""),
-            f(t, "mean_a", 3),
-            f(t, "mean_b", 3),
-            f(t, "t", 3),
-            f(t, "t_crit", 3),
-            if t["t"].is_null() {
-                "undefined (no spread)"
-            } else if t["significant"] == true {
-                "yes"
-            } else {
-                "no"
-            },
-        ));
+        md.push_str(&ttest_table(&doc.ttests));
     }
     md
 }

@@ -3,69 +3,52 @@
 //! the measured figures are from the optimum, [`verdict`]). The arena's counterpart is
 //! [`crate::arena_exp::report`].
 
-use serde_json::Value;
-
-use super::summary::Figures;
+use super::summary::{at_optimum, GridDoc, Summary};
 use crate::experiment::RunReport;
 use crate::report::{Comparison, Entry, Section};
 
 /// The renderer of grid experiments: [`super::render`] of the summary plus a paragraph on how
 /// far the measured figures are from the optimum.
 pub fn render(rep: &RunReport) -> String {
-    let mut md = super::render(&rep.summary);
+    let doc = match GridDoc::read(&rep.summary) {
+        Ok(d) => d,
+        Err(e) => return format!("(the summary of {} does not read: {e})\n", rep.out_dir.display()),
+    };
+    let mut md = super::render_doc(&doc);
     md.push('\n');
-    md.push_str(&verdict(&rep.summary));
+    md.push_str(&verdict(&doc));
     md.push('\n');
     md
 }
 
-pub(crate) fn cells(doc: &Value) -> Vec<Value> {
-    match doc["cells"].as_array() {
-        Some(c) => c.clone(),
-        None => vec![doc.clone()],
-    }
-}
-
-fn point_label(c: &Value) -> String {
-    c["point"]
-        .as_object()
-        .map(|p| p.iter().map(|(k, v)| format!("{k}={}", v.as_str().unwrap_or(""))).collect::<Vec<_>>().join(", "))
+fn point_label(c: &Summary) -> String {
+    c.point
+        .as_ref()
+        .map(|p| p.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>().join(", "))
         .filter(|s| !s.is_empty())
         .unwrap_or_else(|| "the run".into())
 }
 
-/// Whether a treatment counts as reaching the optimum: final steps within 5% of the optimal
-/// steps and final reward at least 95% of the optimal reward.
-pub fn at_optimum(c: &Value) -> bool {
-    let (s, r, so, ro) = figures(c);
-    (s - so).abs() <= 0.05 * so && r >= 0.95 * ro
-}
-
-fn figures(c: &Value) -> (f64, f64, f64, f64) {
-    let f = Figures::of(c);
-    let g = |x: Option<f64>| x.unwrap_or(f64::NAN);
-    let (fin, opt) = (&f.final_figures, &f.optimum);
-    (g(fin.steps_mean), g(fin.reward_mean), g(opt.steps), g(opt.reward))
+/// How far one treatment is from the optimum, in words.
+fn describe(c: &Summary) -> String {
+    let (s, r, so, ro) = (c.final_figures.steps_mean, c.final_figures.reward_mean, c.optimum.steps, c.optimum.reward);
+    format!(
+        "{:.2} steps against the optimum's {:.3} ({:+.0}%) and reward {:.0}% of the optimal {:.1}",
+        s,
+        so,
+        100.0 * (s - so) / so,
+        100.0 * r / ro,
+        ro
+    )
 }
 
 /// Plain sentences on the distance to the optimum, computed from the figures.
-pub fn verdict(doc: &Value) -> String {
-    let cs = cells(doc);
+pub fn verdict(doc: &GridDoc) -> String {
+    let cs = &doc.cells;
     if cs.is_empty() {
         return String::new();
     }
-    let describe = |c: &Value| {
-        let (s, r, so, ro) = figures(c);
-        format!(
-            "{:.2} steps against the optimum's {:.3} ({:+.0}%) and reward {:.0}% of the optimal {:.1}",
-            s,
-            so,
-            100.0 * (s - so) / so,
-            100.0 * r / ro,
-            ro
-        )
-    };
-    let perf = |c: &Value| Figures::of(c).final_figures.performance.unwrap_or(f64::NEG_INFINITY);
+    let perf = |c: &Summary| Some(c.final_figures.performance).filter(|p| p.is_finite()).unwrap_or(f64::NEG_INFINITY);
     let reached = cs.iter().filter(|c| at_optimum(c)).count();
     let mut out = String::new();
     if cs.len() == 1 {
@@ -91,17 +74,16 @@ pub fn verdict(doc: &Value) -> String {
             perf(worst)
         ));
     }
-    if let Some(tests) = doc["ttests"].as_array().filter(|t| !t.is_empty()) {
+    if !doc.ttests.is_empty() {
         let mut by_metric: Vec<(String, usize, usize)> = vec![];
-        for t in tests {
-            let m = t["metric"].as_str().unwrap_or("").to_string();
-            let sig = usize::from(t["significant"] == true);
-            match by_metric.iter_mut().find(|e| e.0 == m) {
+        for t in &doc.ttests {
+            let sig = usize::from(t.significant);
+            match by_metric.iter_mut().find(|e| e.0 == t.metric) {
                 Some(e) => {
                     e.1 += sig;
                     e.2 += 1;
                 }
-                None => by_metric.push((m, sig, 1)),
+                None => by_metric.push((t.metric.clone(), sig, 1)),
             }
         }
         let parts: Vec<String> = by_metric.iter().map(|(m, s, n)| format!("{m} {s} of {n}")).collect();
@@ -225,17 +207,24 @@ pub fn report_sections() -> Vec<Section> {
 mod tests {
     use super::*;
     use crate::experiment::find;
-    use serde_json::json;
 
     #[test]
     fn verdict_says_whether_the_optimum_is_reached() {
+        // The committed cache's xcs-woods1, its figures set by hand.
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/reproduction-cache/xcs-woods1.json");
+        let v: serde_json::Value = serde_json::from_slice(&std::fs::read(p).unwrap()).unwrap();
+        let base = GridDoc::read(&v["summary"]).unwrap();
         let c = |s: f64, r: f64| {
-            json!({"final": {"steps_mean": s, "reward_mean": r, "performance": 0.9},
-                                       "optimum": {"steps": 2.0, "reward": 1000.0}})
+            let mut d = base.clone();
+            let cell = &mut d.cells[0];
+            (cell.final_figures.steps_mean, cell.final_figures.reward_mean, cell.final_figures.performance) =
+                (s, r, 0.9);
+            (cell.optimum.steps, cell.optimum.reward) = (2.0, 1000.0);
+            d
         };
-        assert!(at_optimum(&c(2.09, 960.0)));
-        assert!(!at_optimum(&c(2.2, 1000.0)));
-        assert!(!at_optimum(&c(2.0, 900.0)));
+        assert!(at_optimum(&c(2.09, 960.0).cells[0]));
+        assert!(!at_optimum(&c(2.2, 1000.0).cells[0]));
+        assert!(!at_optimum(&c(2.0, 900.0).cells[0]));
         let v = verdict(&c(3.0, 1000.0));
         assert!(v.contains("+50%") && v.contains("does not reach"), "{v}");
     }

@@ -1,14 +1,20 @@
 //! The `summary.json` of a grid run folder as typed structs: [`Summary`] is what is written
-//! (through `serde_json::to_value`, so the keys come out sorted as they always have), and
-//! [`Figures`] is what the report reads back from a summary or a sweep cell. Key names are
-//! those of the files already written.
+//! (through `serde_json::to_value`, so the keys come out sorted as they always have) and what
+//! is read back ([`GridDoc::read`]: a summary, or a `sweep.json` of them with its [`TTest`]s).
+//! Key names are those of the files already written; a figure written as null (NaN is not
+//! JSON) reads back as NaN, a field an older summary lacks as `None`.
+//!
+//! What the report and the grid's sections read of them is here too ([`at_optimum`],
+//! [`ttest_entry`], [`ttest_table`]), so that [`crate::report`] depends on this leaf module
+//! and not on the grid's sections ([`super::report`]), which depend on it.
 
-use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+use serde::{Deserialize, Deserializer, Serialize};
 use serde_json::Value;
 
-/// One grid run folder's summary (before the runner adds `overrides`, `files` and, in a
-/// sweep, `point`).
-#[derive(Clone, Debug, Serialize)]
+/// One grid run folder's summary (`summary.json`; a sweep's cell also has its `point`).
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Summary {
     /// Experiment name.
     pub experiment: String,
@@ -31,67 +37,92 @@ pub struct Summary {
     pub per_run: Vec<RunFigures>,
     /// Specificity at the end of the runs.
     pub specificity: Specificity,
-    /// The course of learning over runs.
-    pub time_course: super::timecourse::TimeCourse,
+    /// The course of learning over runs (older summaries have none).
+    #[serde(default)]
+    pub time_course: Option<super::timecourse::TimeCourse>,
     /// Environment steps over all runs.
     pub env_steps: u64,
     /// Wall time of the runs, s.
+    #[serde(deserialize_with = "nan_if_null")]
     pub wall_s: f64,
     /// Environment steps per wall second.
+    #[serde(deserialize_with = "nan_if_null")]
     pub env_steps_per_s: f64,
+    /// The `--set` overrides of the run, key to value as written.
+    #[serde(default)]
+    pub overrides: BTreeMap<String, String>,
+    /// The files of the run folder (added when it is written).
+    #[serde(default)]
+    pub files: Vec<String>,
+    /// In a sweep, the cell's axis values.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub point: Option<BTreeMap<String, String>>,
 }
 
 /// The optimum of the problem.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct OptimumFigures {
     /// Mean optimal steps.
+    #[serde(deserialize_with = "nan_if_null")]
     pub steps: f64,
     /// Mean optimal reward.
+    #[serde(deserialize_with = "nan_if_null")]
     pub reward: f64,
     /// Fewest steps per goal.
     pub per_goal: Vec<GoalSteps>,
     /// The reward-maximising policy.
     pub reward_max: RewardMax,
     /// Fraction of the trial mix that cannot reach a goal within the limit.
+    #[serde(deserialize_with = "nan_if_null")]
     pub cut_off_fraction: f64,
 }
 
 /// Fewest steps to one goal.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct GoalSteps {
     /// The goal's name.
     pub goal: String,
     /// Mean fewest steps.
+    #[serde(deserialize_with = "nan_if_null")]
     pub steps: f64,
 }
 
 /// The reward-maximising policy's figures.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RewardMax {
     /// Mean reward.
+    #[serde(deserialize_with = "nan_if_null")]
     pub reward: f64,
     /// Mean steps.
+    #[serde(deserialize_with = "nan_if_null")]
     pub steps: f64,
 }
 
 /// The final figures over runs (means of the runs' last-window means).
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FinalFigures {
     /// Trials in the final window.
     pub window: usize,
     /// Mean over runs of the final steps.
+    #[serde(deserialize_with = "nan_if_null")]
     pub steps_mean: f64,
     /// Sample sd over runs.
+    #[serde(deserialize_with = "nan_if_null")]
     pub steps_sd: f64,
     /// Mean over runs of the final reward.
+    #[serde(deserialize_with = "nan_if_null")]
     pub reward_mean: f64,
     /// Sample sd over runs.
+    #[serde(deserialize_with = "nan_if_null")]
     pub reward_sd: f64,
     /// The spec's combined score of the two means against the optimum.
+    #[serde(deserialize_with = "nan_if_null")]
     pub performance: f64,
     /// Sd of the per-run scores.
+    #[serde(deserialize_with = "nan_if_null")]
     pub performance_sd: f64,
     /// Fraction of the final window's trials cut off at the step limit.
+    #[serde(deserialize_with = "nan_if_null")]
     pub cut_off_rate: f64,
     /// Problems with energy (null otherwise): mean over runs of the fraction of the final
     /// window's trials that entered the goal paying the high reward for the energy (and
@@ -110,15 +141,18 @@ pub struct FinalFigures {
 }
 
 /// One run's final figures.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct RunFigures {
     /// Seed.
     pub seed: u64,
     /// Final steps.
+    #[serde(deserialize_with = "nan_if_null")]
     pub steps: f64,
     /// Final reward.
+    #[serde(deserialize_with = "nan_if_null")]
     pub reward: f64,
     /// Performance.
+    #[serde(deserialize_with = "nan_if_null")]
     pub performance: f64,
     /// Mean specificity over matched states (null if none).
     pub specificity: Option<f64>,
@@ -129,6 +163,7 @@ pub struct RunFigures {
     /// [`Specificity::action_sets`] of this run (null without a step in the window).
     pub specificity_action_sets: Option<f64>,
     /// Mean specificity of the population.
+    #[serde(deserialize_with = "nan_if_null")]
     pub population_specificity: f64,
     /// Macroclassifiers at the end.
     pub macro_size: usize,
@@ -137,8 +172,9 @@ pub struct RunFigures {
     /// Reported trials until the optimum is held to the end (null: never; see
     /// [`super::timecourse`]).
     pub trials_to_optimum: Option<usize>,
-    /// Reported trials completed before the last cover event.
-    pub last_cover_trial: usize,
+    /// Reported trials completed before the last cover event (older summaries have none).
+    #[serde(default)]
+    pub last_cover_trial: Option<usize>,
 }
 
 /// Specificity at the end of the runs, in each reading the study's text admits.
@@ -152,7 +188,7 @@ pub struct RunFigures {
 /// "Percentage specificity in all matching classifiers". It does not say whether a
 /// macroclassifier counts once or by its numerosity, nor whether "over all states" means
 /// each state once or as often as it is visited.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Specificity {
     /// The numerosity-weighted reading, each state once: per state, the mean specificity of
     /// the micro-classifiers matching it at the end ("all classifiers which match in each
@@ -188,13 +224,14 @@ pub struct Specificity {
     /// Its sd over runs.
     pub action_sets_sd: Option<f64>,
     /// Mean over runs of the population's mean specificity.
+    #[serde(deserialize_with = "nan_if_null")]
     pub population: f64,
     /// Per state.
     pub per_state: Vec<StateSpecificity>,
 }
 
 /// Specificity of the classifiers matching one state, over runs.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StateSpecificity {
     /// Row and column of the cell.
     pub cell: [usize; 2],
@@ -208,49 +245,183 @@ pub struct StateSpecificity {
     pub runs_matched: usize,
 }
 
-/// What the report reads of a grid summary or sweep cell: the final figures and the optimum
-/// (a missing or null figure reads as undefined).
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(default)]
-pub struct Figures {
-    /// The final figures.
-    #[serde(rename = "final")]
-    pub final_figures: FinalView,
-    /// The optimum.
-    pub optimum: OptimumView,
+/// One Welch t-test between two treatments (or two experiments) over their per-run figures
+/// (`t`, `df`, `t_crit`, `p` null when undefined: no spread in either sample).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TTest {
+    /// First treatment's label.
+    pub a: String,
+    /// Second treatment's label.
+    pub b: String,
+    /// The metric (a per-run figure's key).
+    pub metric: String,
+    /// First sample's mean.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub mean_a: f64,
+    /// Second sample's mean.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub mean_b: f64,
+    /// Welch's t.
+    pub t: Option<f64>,
+    /// Degrees of freedom.
+    pub df: Option<f64>,
+    /// Critical t at 95%.
+    pub t_crit: Option<f64>,
+    /// Two-tailed p.
+    pub p: Option<f64>,
+    /// Significant at 95%.
+    pub significant: bool,
 }
 
-/// The final figures the report reads.
+/// The protocol's lengths as `params.json` states them (what the tables quote).
 #[derive(Clone, Debug, Default, Deserialize)]
 #[serde(default)]
-pub struct FinalView {
-    /// Mean final steps.
-    pub steps_mean: Option<f64>,
-    /// Its sd over runs.
-    pub steps_sd: Option<f64>,
-    /// Mean final reward.
-    pub reward_mean: Option<f64>,
-    /// Its sd over runs.
-    pub reward_sd: Option<f64>,
-    /// Performance.
-    pub performance: Option<f64>,
+pub struct Protocol {
+    /// Trials before scaling.
+    pub trials: u64,
+    /// Trials after scaling (ZCS: on-line; XCS: explore, as many exploit).
+    pub scaled_trials: u64,
+    /// Trials reported (XCS: exploit; ZCS: the deterministic phase).
+    pub reported_trials: u64,
+    /// Trials of the final figures.
+    pub final_window: u64,
 }
 
-/// The optimum the report reads.
-#[derive(Clone, Debug, Default, Deserialize)]
-#[serde(default)]
-pub struct OptimumView {
-    /// Mean optimal steps.
-    pub steps: Option<f64>,
-    /// Mean optimal reward.
-    pub reward: Option<f64>,
-}
-
-impl Figures {
-    /// The figures of a summary or cell (all undefined if it has none).
-    pub fn of(doc: &Value) -> Figures {
-        Figures::deserialize(doc).unwrap_or_default()
+impl Summary {
+    /// The protocol of `params` (zeros where it states none).
+    pub fn protocol(&self) -> Protocol {
+        Protocol::deserialize(&self.params["protocol"]).unwrap_or_default()
     }
+}
+
+impl RunFigures {
+    /// A per-run figure by its key in `per_run` (`steps`, `reward`, `performance`,
+    /// `specificity`, ...), where it is defined.
+    pub fn metric(&self, m: &str) -> Option<f64> {
+        let count = |n: usize| Some(n as f64);
+        let x = match m {
+            "seed" => Some(self.seed as f64),
+            "steps" => Some(self.steps),
+            "reward" => Some(self.reward),
+            "performance" => Some(self.performance),
+            "specificity" => self.specificity,
+            "specificity_macro" => self.specificity_macro,
+            "specificity_visits" => self.specificity_visits,
+            "specificity_action_sets" => self.specificity_action_sets,
+            "population_specificity" => Some(self.population_specificity),
+            "macro_size" => count(self.macro_size),
+            "env_steps" => Some(self.env_steps as f64),
+            "trials_to_optimum" => self.trials_to_optimum.and_then(count),
+            "last_cover_trial" => self.last_cover_trial.and_then(count),
+            _ => None,
+        };
+        x.filter(|x| x.is_finite())
+    }
+}
+
+/// A grid experiment's document as read: its treatments (one for a single treatment) and,
+/// for several, the t-tests between them.
+#[derive(Clone, Debug)]
+pub struct GridDoc {
+    /// The experiment's name.
+    pub experiment: String,
+    /// The treatments.
+    pub cells: Vec<Summary>,
+    /// The t-tests between them.
+    pub ttests: Vec<TTest>,
+}
+
+impl GridDoc {
+    /// A `summary.json` (one treatment) or `sweep.json` document.
+    pub fn read(doc: &Value) -> Result<GridDoc, serde_json::Error> {
+        if doc.get("cells").is_some() {
+            Ok(GridDoc::of_sweep(crate::sweep::SweepDoc::deserialize(doc)?))
+        } else {
+            let s = Summary::deserialize(doc)?;
+            Ok(GridDoc { experiment: s.experiment.clone(), cells: vec![s], ttests: vec![] })
+        }
+    }
+
+    /// A sweep's document.
+    pub fn of_sweep(doc: crate::sweep::SweepDoc<Summary>) -> GridDoc {
+        GridDoc { experiment: doc.experiment, cells: doc.cells, ttests: doc.ttests.unwrap_or_default() }
+    }
+}
+
+/// Whether a treatment counts as reaching the optimum: final steps within 5% of the optimal
+/// steps and final reward at least 95% of the optimal reward.
+pub fn at_optimum(c: &Summary) -> bool {
+    let (f, o) = (&c.final_figures, &c.optimum);
+    (f.steps_mean - o.steps).abs() <= 0.05 * o.steps && f.reward_mean >= 0.95 * o.reward
+}
+
+/// One t-test of metric `m` between the per-run figures of two summaries.
+pub fn ttest_entry(la: &str, a: &Summary, lb: &str, b: &Summary, m: &str) -> TTest {
+    let xs = |c: &Summary| -> Vec<f64> { c.per_run.iter().filter_map(|r| r.metric(m)).collect() };
+    let (xa, xb) = (xs(a), xs(b));
+    let (a, b, metric) = (la.to_string(), lb.to_string(), m.to_string());
+    match crate::stats::welch(&xa, &xb, 0.05) {
+        Some(t) => TTest {
+            a,
+            b,
+            metric,
+            mean_a: t.mean_a,
+            mean_b: t.mean_b,
+            t: finite(t.t),
+            df: finite(t.df),
+            t_crit: finite(t.t_crit),
+            p: finite(t.p),
+            significant: t.significant,
+        },
+        // No spread in either sample: the test is undefined, nothing is claimed significant.
+        None => TTest {
+            a,
+            b,
+            metric,
+            mean_a: crate::stats::mean(&xa),
+            mean_b: crate::stats::mean(&xb),
+            t: None,
+            df: None,
+            t_crit: None,
+            p: None,
+            significant: false,
+        },
+    }
+}
+
+/// A Markdown table of t-test entries.
+pub fn ttest_table(tests: &[TTest]) -> String {
+    let f = |x: f64| finite(x).map(|x| format!("{x:.3}")).unwrap_or_else(|| "-".into());
+    let o = |x: Option<f64>| f(x.unwrap_or(f64::NAN));
+    let mut md = String::from(
+        "| a | b | metric | mean a | mean b | t | t crit | significant |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for t in tests {
+        md.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {} | {} | {} |\n",
+            t.a,
+            t.b,
+            t.metric,
+            f(t.mean_a),
+            f(t.mean_b),
+            o(t.t),
+            o(t.t_crit),
+            if t.t.is_none() {
+                "undefined (no spread)"
+            } else if t.significant {
+                "yes"
+            } else {
+                "no"
+            },
+        ));
+    }
+    md
+}
+
+/// Reads a figure written as a number, or as null where it was not finite (NaN is not
+/// JSON), back as NaN.
+pub fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// A number, or null where it is not finite (NaN is not JSON).
@@ -304,10 +475,13 @@ mod tests {
                 population: 0.5,
                 per_state: vec![],
             },
-            time_course: super::super::timecourse::over_runs(&[], "exploit trials", 50),
+            time_course: Some(super::super::timecourse::over_runs(&[], "exploit trials", 50)),
             env_steps: 10,
             wall_s: 1.0,
             env_steps_per_s: 10.0,
+            overrides: BTreeMap::new(),
+            files: vec![],
+            point: None,
         };
         let v = serde_json::to_value(&s).unwrap();
         let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
@@ -317,8 +491,10 @@ mod tests {
                 "env_steps",
                 "env_steps_per_s",
                 "experiment",
+                "files",
                 "final",
                 "optimum",
+                "overrides",
                 "params",
                 "per_run",
                 "problem",
@@ -331,12 +507,12 @@ mod tests {
             ]
         );
         assert!(v["final"]["steps_sd"].is_null(), "NaN is written as null");
-        let f = Figures::of(&v);
-        assert_eq!((f.final_figures.steps_mean, f.final_figures.steps_sd), (Some(2.5), None));
-        assert_eq!(
-            (f.optimum.steps, f.optimum.reward, f.final_figures.performance),
-            (Some(2.0), Some(1000.0), Some(0.9))
-        );
-        assert!(Figures::of(&Value::Null).final_figures.performance.is_none());
+        let back = GridDoc::read(&v).unwrap();
+        let f = &back.cells[0].final_figures;
+        assert_eq!(f.steps_mean, 2.5);
+        assert!(f.steps_sd.is_nan(), "null reads back as NaN");
+        assert_eq!((back.cells[0].optimum.steps, back.cells[0].optimum.reward, f.performance), (2.0, 1000.0, 0.9));
+        assert_eq!(serde_json::to_value(&back.cells[0]).unwrap(), v, "written out as it was read");
+        assert!(GridDoc::read(&Value::Null).is_err());
     }
 }

@@ -12,13 +12,13 @@
 //! - *Last cover event*: reported trials completed before the last trial in which covering
 //!   created a classifier (0 when no trial covered).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::engine::RunOutput;
 use crate::stats::{mean, sd};
 
 /// The course of one run.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RunCourse {
     /// Reported trials until the optimum is held to the end (`None`: never).
     pub trials_to_optimum: Option<usize>,
@@ -68,10 +68,10 @@ pub fn of_run(run: &RunOutput, opt_steps: f64, opt_reward: f64, w: usize) -> Run
 }
 
 /// The course over runs (`summary.json`'s `time_course`).
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TimeCourse {
     /// What the trial counts count.
-    pub unit: &'static str,
+    pub unit: String,
     /// The window of the optimum mark.
     pub window: usize,
     /// Runs that hold the optimum to the end.
@@ -82,7 +82,8 @@ pub struct TimeCourse {
     pub trials_to_optimum_sd: Option<f64>,
     /// Mean over runs of the last cover event.
     pub last_cover_trial_mean: f64,
-    /// Its sd over runs.
+    /// Its sd over runs (null with one run).
+    #[serde(deserialize_with = "crate::grid::summary::nan_if_null")]
     pub last_cover_trial_sd: f64,
 }
 
@@ -92,7 +93,7 @@ pub fn over_runs(courses: &[RunCourse], unit: &'static str, window: usize) -> Ti
     let covers: Vec<f64> = courses.iter().map(|c| c.last_cover_trial as f64).collect();
     let finite = |x: f64| x.is_finite().then_some(x);
     TimeCourse {
-        unit,
+        unit: unit.to_string(),
         window,
         runs_reaching_optimum: reached.len(),
         trials_to_optimum_mean: if reached.is_empty() { None } else { Some(mean(&reached)) },

@@ -1,0 +1,79 @@
+//! Every `summary.json` and `sweep.json` the lab writes, as one typed [`Summary`].
+//!
+//! The documents themselves are defined beside what writes them: a grid run folder's
+//! [`grid::summary::Summary`], a sweep's [`SweepDoc`] (of grid summaries, for the grid's
+//! multi-treatment rows), a pen preset's [`PenSummary`], `arena-compare`'s
+//! [`CompareSummary`] and `arena-sensitivity`'s [`SensitivitySummary`]. Each is written
+//! through `serde_json::to_value` (so the keys come out sorted, as they always have) and
+//! reads back with [`Summary::read`]; the committed `docs/reproduction-cache` reads back
+//! into them (`tests/cache.rs`).
+
+use serde::Deserialize;
+use serde_json::Value;
+
+use crate::arena_exp::summary::{CompareSummary, PenSummary, SensitivitySummary};
+use crate::grid;
+use crate::sweep::SweepDoc;
+
+/// One summary document of any of the lab's experiments.
+#[derive(Clone, Debug)]
+pub enum Summary {
+    /// A grid experiment's single treatment.
+    Grid(Box<grid::summary::Summary>),
+    /// A grid experiment's treatments (`sweep.json`).
+    GridSweep(Box<SweepDoc<grid::summary::Summary>>),
+    /// A pen preset's run folder.
+    Pen(Box<PenSummary>),
+    /// `arena-compare`.
+    Compare(Box<CompareSummary>),
+    /// `arena-sensitivity`.
+    Sensitivity(Box<SensitivitySummary>),
+}
+
+impl Summary {
+    /// Reads a document by its shape: `cells` (a sweep), the two pen comparisons by name,
+    /// `task` (a pen preset), else a grid treatment.
+    pub fn read(v: &Value) -> Result<Summary, serde_json::Error> {
+        Ok(if v.get("cells").is_some() {
+            Summary::GridSweep(Box::new(Deserialize::deserialize(v)?))
+        } else if v["experiment"] == "arena-compare" {
+            Summary::Compare(Box::new(Deserialize::deserialize(v)?))
+        } else if v["experiment"] == "arena-sensitivity" {
+            Summary::Sensitivity(Box::new(Deserialize::deserialize(v)?))
+        } else if v.get("task").is_some() {
+            Summary::Pen(Box::new(Deserialize::deserialize(v)?))
+        } else {
+            Summary::Grid(Box::new(Deserialize::deserialize(v)?))
+        })
+    }
+
+    /// Which of the documents it is: `grid`, `grid-sweep`, `pen`, `arena-compare` or
+    /// `arena-sensitivity`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Summary::Grid(_) => "grid",
+            Summary::GridSweep(_) => "grid-sweep",
+            Summary::Pen(_) => "pen",
+            Summary::Compare(_) => "arena-compare",
+            Summary::Sensitivity(_) => "arena-sensitivity",
+        }
+    }
+
+    /// The document as written (keys sorted).
+    pub fn to_value(&self) -> Value {
+        let v = match self {
+            Summary::Grid(s) => serde_json::to_value(s),
+            Summary::GridSweep(s) => serde_json::to_value(s),
+            Summary::Pen(s) => serde_json::to_value(s),
+            Summary::Compare(s) => serde_json::to_value(s),
+            Summary::Sensitivity(s) => serde_json::to_value(s),
+        };
+        // Plain data with string keys always serialises.
+        v.unwrap_or_default()
+    }
+}
+
+/// A typed summary as the document written (keys sorted; plain data always serialises).
+pub(crate) fn to_value<T: serde::Serialize>(doc: &T) -> Value {
+    serde_json::to_value(doc).unwrap_or_default()
+}
