@@ -60,6 +60,35 @@ fn each(names: &[&str], variants: &[&str]) -> Vec<String> {
 
 /// The investigation sections, in the order the report prints them.
 pub fn report_sections() -> Vec<Section> {
+    vec![
+        section(
+            "Investigation: specificity",
+            "Why lcsbot's populations on Maze5em are equally general under random and roulette explore, where \
+             the study's random ones are far more specific (Table 4-8): each reading of the measurement \
+             (`specificity.overall`, `macro_unweighted`, `over_visits`, `action_sets`) on each mechanism \
+             alternative, as a named option, at N = 6400 and 15,000 exploit trials.",
+            &specificity_entries(),
+        ),
+        section(
+            "Investigation: action length",
+            "Why TCS and X-TCS take many short actions where the study's take a few long ones: each reading of \
+             the bumpers and of X-TCS's drop decision as a named option, and the pen's factors, on the four pen \
+             presets (`final.action_ends` in each summary counts why the actions ended).",
+            &action_entries(),
+        ),
+        section(
+            "Investigation: ZCS energy accounting",
+            "Why the study's contrast between charging the move cost after and before the reward does not show, \
+             and why type 3's set (a) stays below the optimal reward.",
+            &zcs_entries(),
+        ),
+        section("Investigation: the woods1em optimum", "Which optimum the text defines for woods1em.", &[]),
+    ]
+}
+
+/// The action-length investigation's entries: each bumper reading on the four pen presets,
+/// then the pen's factors.
+fn action_entries() -> Vec<String> {
     let bumpers = [
         "",
         "@bumper_reading=press_or_forward",
@@ -88,7 +117,12 @@ pub fn report_sections() -> Vec<Section> {
         ]
         .map(String::from),
     );
-    let zcs: Vec<String> = [
+    actions
+}
+
+/// The ZCS energy-accounting investigation's entries.
+fn zcs_entries() -> Vec<String> {
+    [
         "zcs-woods1e-t2@runs=100",
         "zcs-woods1e-t2@runs=100@charge_order=before",
         "zcs-woods1e-t2@move_cost=0.05",
@@ -106,8 +140,12 @@ pub fn report_sections() -> Vec<Section> {
         "zcs-woods1e-t3-b@runs=100",
     ]
     .map(String::from)
-    .to_vec();
-    let specificity: Vec<String> = [
+    .to_vec()
+}
+
+/// The specificity investigation's entries: each reading on each mechanism alternative.
+fn specificity_entries() -> Vec<String> {
+    [
         "xcs-specificity",
         "xcs-specificity@p_hash=0.1",
         "xcs-specificity@ga_subsumption=false",
@@ -121,29 +159,5 @@ pub fn report_sections() -> Vec<Section> {
         "xcs-specificity@ga_set=match@ga_subsumption=false",
     ]
     .map(String::from)
-    .to_vec();
-    vec![
-        section(
-            "Investigation: specificity",
-            "Why lcsbot's populations on Maze5em are equally general under random and roulette explore, where \
-             the study's random ones are far more specific (Table 4-8): each reading of the measurement \
-             (`specificity.overall`, `macro_unweighted`, `over_visits`, `action_sets`) on each mechanism \
-             alternative, as a named option, at N = 6400 and 15,000 exploit trials.",
-            &specificity,
-        ),
-        section(
-            "Investigation: action length",
-            "Why TCS and X-TCS take many short actions where the study's take a few long ones: each reading of \
-             the bumpers and of X-TCS's drop decision as a named option, and the pen's factors, on the four pen \
-             presets (`final.action_ends` in each summary counts why the actions ended).",
-            &actions,
-        ),
-        section(
-            "Investigation: ZCS energy accounting",
-            "Why the study's contrast between charging the move cost after and before the reward does not show, \
-             and why type 3's set (a) stays below the optimal reward.",
-            &zcs,
-        ),
-        section("Investigation: the woods1em optimum", "Which optimum the text defines for woods1em.", &[]),
-    ]
+    .to_vec()
 }

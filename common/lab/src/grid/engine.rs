@@ -185,6 +185,64 @@ fn mean_of(sum: f64, n: usize) -> Option<f64> {
     (n > 0).then(|| sum / n as f64)
 }
 
+/// The specificity of the sets formed over the final window: \[M\] summed per step; \[A\]
+/// summed per step, then per trial.
+#[derive(Default)]
+struct Visits {
+    m_sum: f64,
+    m_n: usize,
+    a_sum: f64,
+    a_n: usize,
+}
+
+/// Runs one trial in `mode`, adding the specificity of its sets to `visits` when given:
+/// (the cover events the learner reports for it, environment steps).
+fn run_trial<L: StepLearner<Cond = lcs::Ternary>>(
+    learner: &mut L,
+    env: &mut Environment,
+    rng: &mut Pcg64Mcg,
+    mode: Mode,
+    mut visits: Option<&mut Visits>,
+) -> Result<(u32, u64), EngineError> {
+    learner.start_trial();
+    let mut p = env.reset(rng);
+    let (mut covers, mut steps) = (0, 0u64);
+    let (mut trial_a_sum, mut trial_a_n) = (0.0, 0usize);
+    loop {
+        let a = learner.decide(&to_input(p), mode)?;
+        if let Some(v) = visits.as_deref_mut() {
+            // After the decision, [M] (covers included) and [A] are this step's sets.
+            if let Some(x) = learner.set_specificity(learner.match_set()) {
+                v.m_sum += x;
+                v.m_n += 1;
+            }
+            if let Some(x) = learner.set_specificity(learner.action_set()) {
+                trial_a_sum += x;
+                trial_a_n += 1;
+            }
+        }
+        let out = env.step(a)?;
+        let o = if out.done && out.cut_off {
+            learner.cut_off(out.reward)?
+        } else {
+            learner.reward(out.reward, out.done)?
+        };
+        steps += 1;
+        if let Some(tr) = o.trial {
+            covers = tr.covers;
+        }
+        if out.done {
+            break;
+        }
+        p = out.perception;
+    }
+    if let (Some(v), Some(x)) = (visits, mean_of(trial_a_sum, trial_a_n)) {
+        v.a_sum += x;
+        v.a_n += 1;
+    }
+    Ok((covers, steps))
+}
+
 /// Runs `trials` trials; the specificity of the sets formed is gathered over the reported
 /// trials among the last `window` of them (the final figures' window).
 #[allow(clippy::too_many_arguments)]
@@ -210,47 +268,12 @@ where
     let reported: Vec<usize> =
         (0..trials).filter(|&t| matches!(schedule(t), Mode::Exploit | Mode::Deterministic)).collect();
     let window_start = reported.len().checked_sub(window).map_or(0, |k| reported[k]);
-    // Over the final window: [M] summed per step; [A] summed per step, then per trial.
-    let (mut m_sum, mut m_n, mut a_sum, mut a_n) = (0.0, 0usize, 0.0, 0usize);
+    let mut visits = Visits::default();
     for t in 0..trials {
         let mode = schedule(t);
         let gather = t >= window_start && matches!(mode, Mode::Exploit | Mode::Deterministic);
-        learner.start_trial();
-        let mut p = env.reset(rng);
-        let mut covers = 0;
-        let (mut trial_a_sum, mut trial_a_n) = (0.0, 0usize);
-        loop {
-            let a = learner.decide(&to_input(p), mode)?;
-            if gather {
-                // After the decision, [M] (covers included) and [A] are this step's sets.
-                if let Some(x) = learner.set_specificity(learner.match_set()) {
-                    m_sum += x;
-                    m_n += 1;
-                }
-                if let Some(x) = learner.set_specificity(learner.action_set()) {
-                    trial_a_sum += x;
-                    trial_a_n += 1;
-                }
-            }
-            let out = env.step(a)?;
-            let o = if out.done && out.cut_off {
-                learner.cut_off(out.reward)?
-            } else {
-                learner.reward(out.reward, out.done)?
-            };
-            total_steps += 1;
-            if let Some(tr) = o.trial {
-                covers = tr.covers;
-            }
-            if out.done {
-                break;
-            }
-            p = out.perception;
-        }
-        if let Some(x) = mean_of(trial_a_sum, trial_a_n) {
-            a_sum += x;
-            a_n += 1;
-        }
+        let (covers, steps) = run_trial(learner, &mut env, rng, mode, gather.then_some(&mut visits))?;
+        total_steps += steps;
         let r = env.record();
         let (pop_macro, pop_micro) = pop_size(learner);
         rows.push(TrialRow {
@@ -278,8 +301,8 @@ where
         steps: total_steps,
         specificity,
         specificity_macro,
-        visit_match_specificity: mean_of(m_sum, m_n),
-        visit_action_specificity: mean_of(a_sum, a_n),
+        visit_match_specificity: mean_of(visits.m_sum, visits.m_n),
+        visit_action_specificity: mean_of(visits.a_sum, visits.a_n),
         pop_specificity: st.mean_specificity,
         pop_macro: st.macro_size,
     })

@@ -96,9 +96,54 @@ pub(crate) fn entry(name: &str, note: &str) -> Entry {
     Entry { experiment: name.into(), note: note.into(), render }
 }
 
-/// The grid-world sections of the report, one per system.
+/// The grid-world sections of the report, one per system: ZCS, XCS, and XCS again with each
+/// of the two other parameter sets.
 pub fn report_sections() -> Vec<Section> {
-    let zcs = Section {
+    let xcs = xcs_section();
+    let thesis = rerun(
+        &xcs,
+        "thesis-table",
+        "XCS in the grid worlds with the study's printed table (params = thesis-table)",
+        "The same experiments with the parameter table as the study prints it: nu = 0.1 and F_I = 10 \
+         (lcs.md: values the XCS code the study ran does not use). Everything else as the defaults above, \
+         exploit trials learning.",
+    );
+    let code = rerun(
+        &xcs,
+        "xcs-c-1.1",
+        "XCS in the grid worlds with XCS-C 1.1's own defaults (params = xcs-c-1.1)",
+        "The same experiments with every default of the constants header of Butz's XCS-C 1.1 (gamma 0.95, mu 0.04, \
+         P# 0.6, tournament selection, gradient update, action-set subsumption, children initialised as its mode 3); \
+         the values each experiment of the study states (N, P#, explore policy, ...) stand over the set's.",
+    );
+    // Run in the defaults reading only: the arm the study also ran, beside the random one.
+    let mut xcs = xcs;
+    xcs.entries.push(entry(
+        "xcs-no-offspring-penalty@explore=roulette",
+        "The N sweep without and with the offspring fitness reduction, roulette explore (the study's other arm).",
+    ));
+    vec![zcs_section(), xcs, thesis, code]
+}
+
+/// lcs.md: the defaults are the XCS code's where the printed table is garbled; the printed
+/// table (`thesis-table`) and that code's own header (`xcs-c-1.1`) are reported beside them:
+/// the XCS section's entries again with the named parameter set `set`.
+fn rerun(xcs: &Section, set: &str, title: &str, intro: &str) -> Section {
+    Section {
+        title: title.into(),
+        intro: intro.into(),
+        entries: xcs
+            .entries
+            .iter()
+            .map(|e| Entry { experiment: format!("{}@params={set}", e.experiment), ..e.clone() })
+            .collect(),
+        comparisons: vec![],
+    }
+}
+
+/// The ZCS section.
+fn zcs_section() -> Section {
+    Section {
         title: "ZCS in the grid worlds".into(),
         intro: "ZCS runs its on-line trials (roulette action choice, GA on), then a deterministic phase of 20% more \
                 trials (greedy, GA off, reinforcement on); the figures below are over the last window of that phase. \
@@ -142,8 +187,12 @@ pub fn report_sections() -> Vec<Section> {
                 what: "Wilson's against Bull's parameters".into(),
             },
         ],
-    };
-    let xcs = Section {
+    }
+}
+
+/// The XCS section (defaults reading).
+fn xcs_section() -> Section {
+    Section {
         title: "XCS in the grid worlds".into(),
         intro: "Explore and exploit trials alternate; the figures are over the last window of exploit trials (greedy, \
                 updates on, GA off, as the study's XCS code runs them). Defaults of lcs.md: nu = 5, F_I = 0.01, \
@@ -167,40 +216,7 @@ pub fn report_sections() -> Vec<Section> {
             entry("xcs-specificity", "How specific the matching classifiers are at the end, per explore policy (table per state in the run folder)."),
         ],
         comparisons: vec![],
-    };
-    // lcs.md: the defaults are the XCS code's where the printed table is garbled; the printed
-    // table (`thesis-table`) and that code's own header (`xcs-c-1.1`) are reported beside them.
-    let rerun = |set: &str, title: &str, intro: &str| Section {
-        title: title.into(),
-        intro: intro.into(),
-        entries: xcs
-            .entries
-            .iter()
-            .map(|e| Entry { experiment: format!("{}@params={set}", e.experiment), ..e.clone() })
-            .collect(),
-        comparisons: vec![],
-    };
-    let thesis = rerun(
-        "thesis-table",
-        "XCS in the grid worlds with the study's printed table (params = thesis-table)",
-        "The same experiments with the parameter table as the study prints it: nu = 0.1 and F_I = 10 \
-         (lcs.md: values the XCS code the study ran does not use). Everything else as the defaults above, \
-         exploit trials learning.",
-    );
-    let code = rerun(
-        "xcs-c-1.1",
-        "XCS in the grid worlds with XCS-C 1.1's own defaults (params = xcs-c-1.1)",
-        "The same experiments with every default of the constants header of Butz's XCS-C 1.1 (gamma 0.95, mu 0.04, \
-         P# 0.6, tournament selection, gradient update, action-set subsumption, children initialised as its mode 3); \
-         the values each experiment of the study states (N, P#, explore policy, ...) stand over the set's.",
-    );
-    // Run in the defaults reading only: the arm the study also ran, beside the random one.
-    let mut xcs = xcs;
-    xcs.entries.push(entry(
-        "xcs-no-offspring-penalty@explore=roulette",
-        "The N sweep without and with the offspring fitness reduction, roulette explore (the study's other arm).",
-    ));
-    vec![zcs, xcs, thesis, code]
+    }
 }
 
 #[cfg(test)]
