@@ -5,37 +5,48 @@
 //! the measurement, the conclusion). The entries render as one short line each; their whole
 //! tables are in their run folders.
 
+use serde::Deserialize;
+
+use crate::arena_exp::summary::PenSummary;
 use crate::experiment::RunReport;
+use crate::grid::summary::GridDoc;
 use crate::report::{Entry, Section};
 
 /// One line of an entry's figures: the pen's success, actions and time to goal, or the grid's
 /// steps and reward against the optimum (per treatment).
 pub fn render_line(rep: &RunReport) -> String {
-    let s = &rep.summary;
-    let n = |v: &serde_json::Value, d: usize| v.as_f64().map(|x| format!("{x:.d$}")).unwrap_or_else(|| "-".into());
-    if s["final"]["success_pct_all"].is_number() {
-        let f = &s["final"];
+    let n = |x: Option<f64>, d: usize| {
+        x.filter(|x| x.is_finite()).map(|x| format!("{x:.d$}")).unwrap_or_else(|| "-".into())
+    };
+    let pen = PenSummary::deserialize(&rep.summary).ok();
+    if let Some(f) = pen.as_ref().map(|p| &p.final_figures.figures).filter(|f| f.success_pct_all.is_some()) {
         return format!(
             "Last 20 trials, mean over runs: success {}%, actions {} ({} to the goal), time to goal {} s \
              (exploit) / {} s (explore).\n",
-            n(&f["success_pct_all"], 0),
-            n(&f["actions_mean"], 1),
-            n(&f["actions_to_goal_mean"], 1),
-            n(&f["time_to_goal_exploit_s"], 1),
-            n(&f["time_to_goal_explore_s"], 1),
+            n(f.success_pct_all, 0),
+            n(f.actions_mean, 1),
+            n(f.actions_to_goal_mean, 1),
+            n(f.time_to_goal_exploit_s, 1),
+            n(f.time_to_goal_explore_s, 1),
         );
     }
+    let Ok(grid) = GridDoc::read(&rep.summary) else {
+        // Neither a grid summary nor a pen summary with figures: nothing measured to show.
+        return format!("- steps {0} (optimum {0}), reward {0} (optimum {0}), specificity {0}\n", n(None, 0));
+    };
     let mut out = String::new();
-    for c in crate::findings::cells_of(s) {
-        let point = crate::findings::point_text(c, ", ");
+    for c in &grid.cells {
+        let point = c.point.as_ref().map(|p| p.iter().map(|(k, v)| format!("{k}={v}")).collect::<Vec<_>>());
+        let point = point.map(|p| p.join(", ")).unwrap_or_default();
         let point = if point.is_empty() { point } else { format!("{point}: ") };
+        let (f, o) = (&c.final_figures, &c.optimum);
         out.push_str(&format!(
             "- {point}steps {} (optimum {}), reward {} (optimum {}), specificity {}\n",
-            n(&c["final"]["steps_mean"], 2),
-            n(&c["optimum"]["steps"], 3),
-            n(&c["final"]["reward_mean"], 1),
-            n(&c["optimum"]["reward"], 1),
-            n(&c["specificity"]["overall"], 3),
+            n(Some(f.steps_mean), 2),
+            n(Some(o.steps), 3),
+            n(Some(f.reward_mean), 1),
+            n(Some(o.reward), 1),
+            n(c.specificity.overall, 3),
         ));
     }
     out

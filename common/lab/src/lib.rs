@@ -27,6 +27,23 @@
 //! - [`notes`]: the report's hand-written notes, their figures filled from the entries.
 //! - [`report`]: `docs/reproduction.md`: every experiment run and tabulated, by sections (the
 //!   grid's and the arena's sections are in [`grid::report`] and [`arena_exp::report`]).
+//!
+//! # Results and the direction of dependency
+//!
+//! Every `summary.json` and `sweep.json` is a serde struct beside the code that writes it
+//! ([`grid::summary`], [`arena_exp::summary`], [`sweep::SweepDoc`]; [`summary::Summary`] is
+//! any of them), written through `serde_json::to_value` (keys sorted) and read back by field;
+//! `tests/cache.rs` reads the committed `docs/reproduction-cache` into them. Only
+//! [`findings`] and [`notes`] still look figures up by a dotted path, because the path is
+//! data (written in `docs/study-findings.toml` and the notes), and a sweep over any
+//! experiment reads its cells' `final` figures by name, since the cells' type is the base
+//! experiment's.
+//!
+//! The modules depend one way: the summary types (with what is computed from them alone:
+//! [`grid::summary::at_optimum`], the grid's t-tests) are leaves; [`report`] (the report's
+//! engine: entries, cache, scheduling, header) reads them and defines [`report::Section`];
+//! the sections ([`grid::report`], [`arena_exp::report`], [`investigations`]) use
+//! [`report`]'s types, and [`catalogue`] lists them. [`report`] imports no section module.
 #![deny(missing_docs)]
 
 pub mod arena_exp;
