@@ -8,7 +8,7 @@
 //! reads back with [`Summary::read`]; the committed `docs/reproduction-cache` reads back
 //! into them (`tests/cache.rs`).
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 
 use crate::arena_exp::summary::{CompareSummary, PenSummary, SensitivitySummary};
@@ -76,4 +76,39 @@ impl Summary {
 /// A typed summary as the document written (keys sorted; plain data always serialises).
 pub(crate) fn to_value<T: serde::Serialize>(doc: &T) -> Value {
     serde_json::to_value(doc).unwrap_or_default()
+}
+
+/// A Welch test's outcome as every summary writes it, beside the samples' labels and means
+/// of the document's own test type: `t`, `df`, `t_crit`, `p` null when the test is
+/// undefined (a sample of fewer than two values, or no spread in either), and then not
+/// significant.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
+pub struct Welch {
+    /// Welch's t.
+    pub t: Option<f64>,
+    /// Degrees of freedom.
+    pub df: Option<f64>,
+    /// Critical t at the test's level.
+    pub t_crit: Option<f64>,
+    /// Two-tailed p.
+    pub p: Option<f64>,
+    /// Significant at the test's level.
+    pub significant: bool,
+}
+
+impl Welch {
+    /// The outcome of [`crate::stats::welch`] (a figure that is not finite is undefined).
+    pub fn of(r: Option<&crate::stats::TTest>) -> Welch {
+        let finite = |x: f64| x.is_finite().then_some(x);
+        match r {
+            Some(r) => Welch {
+                t: finite(r.t),
+                df: finite(r.df),
+                t_crit: finite(r.t_crit),
+                p: finite(r.p),
+                significant: r.significant,
+            },
+            None => Welch::default(),
+        }
+    }
 }

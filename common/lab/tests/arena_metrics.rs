@@ -194,10 +194,10 @@ fn t_tests_pair_seeds_by_hand() {
     let r = &tests[0];
     assert_eq!((r.a, r.b, r.n_b), (Some(2.0), Some(4.0), 3));
     // t = (2 - 4) / sqrt(1/3 + 1/3) = -2.449; df = 4; two-tailed 95% critical value 2.776.
-    assert!((r.t.unwrap() - -2.449_49).abs() < 1e-4, "{r:?}");
-    assert!((r.df.unwrap() - 4.0).abs() < 1e-9);
-    assert!((r.t_crit.unwrap() - 2.776).abs() < 1e-3);
-    assert!(!r.significant);
+    assert!((r.test.t.unwrap() - -2.449_49).abs() < 1e-4, "{r:?}");
+    assert!((r.test.df.unwrap() - 4.0).abs() < 1e-9);
+    assert!((r.test.t_crit.unwrap() - 2.776).abs() < 1e-3);
+    assert!(!r.test.significant);
     // The whole-run ratio: X-TCS seed 1 had no success (null), so it and its TCS partner are
     // left out: X-TCS {2, 6} against TCS {6, 10} (seed 3 unpaired).
     let w = &tests[3];
@@ -209,7 +209,7 @@ fn t_tests_pair_seeds_by_hand() {
     // A constant sample pair has no spread: undefined, not significant.
     let flat = summary(&[(0, 1.0), (1, 1.0)]);
     let u = &comparisons(Some(&flat), Some(&flat))[0];
-    assert!(u.t.is_none() && !u.significant);
+    assert!(u.test.t.is_none() && !u.test.significant);
     let mut empty = base.clone();
     empty.final_figures.figures.success_pct_all = None;
     assert!(folder::summary_markdown(&empty).contains("| success % (all trials) | — |"));

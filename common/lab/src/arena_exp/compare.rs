@@ -36,7 +36,6 @@ pub const ALPHA: f64 = 0.05;
 /// One Welch test (see the module docs).
 pub fn ttest(name: &str, a_label: &str, a: &[f64], b_label: &str, b: &[f64]) -> PenTest {
     let mean = |x: &[f64]| (!x.is_empty()).then(|| crate::stats::mean(x));
-    let r = welch(a, b, ALPHA);
     PenTest {
         name: name.to_string(),
         a_label: a_label.to_string(),
@@ -45,11 +44,7 @@ pub fn ttest(name: &str, a_label: &str, a: &[f64], b_label: &str, b: &[f64]) -> 
         b: mean(b),
         n_a: a.len(),
         n_b: b.len(),
-        t: r.map(|r| r.t),
-        df: r.map(|r| r.df),
-        t_crit: r.map(|r| r.t_crit),
-        p: r.map(|r| r.p),
-        significant: r.is_some_and(|r| r.significant),
+        test: crate::summary::Welch::of(welch(a, b, ALPHA).as_ref()),
     }
 }
 
@@ -126,11 +121,11 @@ pub fn tests_markdown(tests: &[PenTest]) -> String {
             t.b_label,
             t.n_b,
             fmt_opt(t.b, 2),
-            fmt_opt(t.t, 2),
-            fmt_opt(t.df, 1),
-            fmt_opt(t.t_crit, 2),
-            fmt_opt(t.p, 3),
-            match (t.significant, t.t.is_none_or(|x| !x.is_finite())) {
+            fmt_opt(t.test.t, 2),
+            fmt_opt(t.test.df, 1),
+            fmt_opt(t.test.t_crit, 2),
+            fmt_opt(t.test.p, 3),
+            match (t.test.significant, t.test.t.is_none()) {
                 (_, true) => "undefined",
                 (true, _) => "yes",
                 _ => "no",

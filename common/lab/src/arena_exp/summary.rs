@@ -216,16 +216,9 @@ pub struct PenTest {
     pub n_a: usize,
     /// Second sample's size.
     pub n_b: usize,
-    /// Welch's t (null when undefined).
-    pub t: Option<f64>,
-    /// Degrees of freedom.
-    pub df: Option<f64>,
-    /// Critical t at 95%.
-    pub t_crit: Option<f64>,
-    /// Two-tailed p.
-    pub p: Option<f64>,
-    /// Significant at 95% (false when undefined).
-    pub significant: bool,
+    /// The test at 95%.
+    #[serde(flatten)]
+    pub test: crate::summary::Welch,
 }
 
 /// `arena-sensitivity`'s `summary.json`: one row per setting and preset.

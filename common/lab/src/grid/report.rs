@@ -77,7 +77,7 @@ pub fn verdict(doc: &GridDoc) -> String {
     if !doc.ttests.is_empty() {
         let mut by_metric: Vec<(String, usize, usize)> = vec![];
         for t in &doc.ttests {
-            let sig = usize::from(t.significant);
+            let sig = usize::from(t.test.significant);
             match by_metric.iter_mut().find(|e| e.0 == t.metric) {
                 Some(e) => {
                     e.1 += sig;

@@ -261,16 +261,9 @@ pub struct TTest {
     /// Second sample's mean.
     #[serde(deserialize_with = "nan_if_null")]
     pub mean_b: f64,
-    /// Welch's t.
-    pub t: Option<f64>,
-    /// Degrees of freedom.
-    pub df: Option<f64>,
-    /// Critical t at 95%.
-    pub t_crit: Option<f64>,
-    /// Two-tailed p.
-    pub p: Option<f64>,
-    /// Significant at 95%.
-    pub significant: bool,
+    /// The test at 95%.
+    #[serde(flatten)]
+    pub test: crate::summary::Welch,
 }
 
 /// The protocol's lengths as `params.json` states them (what the tables quote).
@@ -359,33 +352,15 @@ pub fn at_optimum(c: &Summary) -> bool {
 pub fn ttest_entry(la: &str, a: &Summary, lb: &str, b: &Summary, m: &str) -> TTest {
     let xs = |c: &Summary| -> Vec<f64> { c.per_run.iter().filter_map(|r| r.metric(m)).collect() };
     let (xa, xb) = (xs(a), xs(b));
-    let (a, b, metric) = (la.to_string(), lb.to_string(), m.to_string());
-    match crate::stats::welch(&xa, &xb, 0.05) {
-        Some(t) => TTest {
-            a,
-            b,
-            metric,
-            mean_a: t.mean_a,
-            mean_b: t.mean_b,
-            t: finite(t.t),
-            df: finite(t.df),
-            t_crit: finite(t.t_crit),
-            p: finite(t.p),
-            significant: t.significant,
-        },
+    let t = crate::stats::welch(&xa, &xb, 0.05);
+    TTest {
+        a: la.to_string(),
+        b: lb.to_string(),
+        metric: m.to_string(),
         // No spread in either sample: the test is undefined, nothing is claimed significant.
-        None => TTest {
-            a,
-            b,
-            metric,
-            mean_a: crate::stats::mean(&xa),
-            mean_b: crate::stats::mean(&xb),
-            t: None,
-            df: None,
-            t_crit: None,
-            p: None,
-            significant: false,
-        },
+        mean_a: t.as_ref().map_or_else(|| crate::stats::mean(&xa), |t| t.mean_a),
+        mean_b: t.as_ref().map_or_else(|| crate::stats::mean(&xb), |t| t.mean_b),
+        test: crate::summary::Welch::of(t.as_ref()),
     }
 }
 
@@ -404,11 +379,11 @@ pub fn ttest_table(tests: &[TTest]) -> String {
             t.metric,
             f(t.mean_a),
             f(t.mean_b),
-            o(t.t),
-            o(t.t_crit),
-            if t.t.is_none() {
+            o(t.test.t),
+            o(t.test.t_crit),
+            if t.test.t.is_none() {
                 "undefined (no spread)"
-            } else if t.significant {
+            } else if t.test.significant {
                 "yes"
             } else {
                 "no"
