@@ -281,9 +281,7 @@ fn write_sweep(request: &Value, axes: &[Axis], docs: Vec<Value>, out_dir: &Path)
         ttests: None,
     };
     let doc = serde_json::to_value(&doc).map_err(|e| LabError::Other(e.to_string()))?;
-    let text = serde_json::to_string_pretty(&doc).map_err(|e| LabError::Other(e.to_string()))?;
-    write_atomic(&out_dir.join("sweep.json"), text.as_bytes())?;
-    write_atomic(&out_dir.join("summary.md"), md.as_bytes())?;
+    crate::out::write_summary(out_dir, "sweep.json", &doc, false, &md)?;
     Ok(RunReport { out_dir: out_dir.to_path_buf(), summary_md: md, summary: doc })
 }
 

@@ -139,10 +139,7 @@ impl RunFolder {
         self.list_summary();
         set_files(summary, std::mem::take(&mut self.files));
         let md = markdown(summary);
-        let path = self.dir.join("summary.json");
-        let v = serde_json::to_value(&*summary).map_err(|e| WriteError { path: path.clone(), source: e.into() })?;
-        write_atomic(&path, self.json_text(&v).as_bytes())?;
-        write_atomic(&self.dir.join("summary.md"), md.as_bytes())?;
+        write_summary(&self.dir, "summary.json", &*summary, self.json_newline, &md)?;
         Ok(md)
     }
 
@@ -154,6 +151,29 @@ impl RunFolder {
         }
         s
     }
+}
+
+/// Writes the document `doc` of a folder `dir` as `name` (`summary.json`, or `sweep.json`
+/// for a sweep) and its Markdown `md` as `summary.md`: pretty JSON through a [`Value`], so
+/// the keys come out sorted, ending with a newline when `newline`. [`RunFolder::finish`]
+/// writes a run folder's with it, and folders that only gather others' (a sweep, the pen's
+/// comparisons) write theirs with it directly.
+pub fn write_summary<T: serde::Serialize + ?Sized>(
+    dir: &Path,
+    name: &str,
+    doc: &T,
+    newline: bool,
+    md: &str,
+) -> Result<(), WriteError> {
+    let path = dir.join(name);
+    let v = serde_json::to_value(doc).map_err(|e| WriteError { path: path.clone(), source: e.into() })?;
+    // A Value always serialises.
+    let mut text = serde_json::to_string_pretty(&v).unwrap_or_default();
+    if newline {
+        text.push('\n');
+    }
+    write_atomic(&path, text.as_bytes())?;
+    write_atomic(&dir.join("summary.md"), md.as_bytes())
 }
 
 /// Builds a CSV text: a header row and rows of already-formatted cells.

@@ -231,8 +231,7 @@ impl Experiment for CompareExperiment {
             super::summary_markdown(&xs)
         );
         let summary = to_value(&summary);
-        write_atomic(&opts.out_dir.join("summary.json"), json_text(&summary).as_bytes())?;
-        write_atomic(&opts.out_dir.join("summary.md"), md.as_bytes())?;
+        crate::out::write_summary(&opts.out_dir, "summary.json", &summary, true, &md)?;
         Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary })
     }
 }

@@ -15,12 +15,10 @@
 //! The folder holds one sub-folder per setting and preset (`<setting>/<preset>/`, ordinary
 //! arena run folders) and a `summary.json` whose `rows` carry each cell's figures; the
 //! Markdown table is the report's.
-use super::compare::json_text;
 use super::folder::{fmt_opt, to_value, write_run_folder};
 use super::summary::{SensitivityRow, SensitivitySummary};
 use super::{check_runs, ArenaExperiment};
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
-use crate::out::write_atomic;
 
 /// The presets every setting runs on.
 pub const PRESETS: &[&str] = &["xtcs-one", "xtcs-two", "tcs-one", "tcs-two"];
@@ -112,9 +110,8 @@ impl Experiment for SensitivityExperiment {
             rows,
         };
         let summary = to_value(&summary);
-        write_atomic(&opts.out_dir.join("summary.json"), json_text(&summary).as_bytes())?;
         let md = format!("# arena-sensitivity\n\n{runs} runs per cell (seeds 0..{runs}), {wall_s:.1} s wall.\n\n{md}");
-        write_atomic(&opts.out_dir.join("summary.md"), md.as_bytes())?;
+        crate::out::write_summary(&opts.out_dir, "summary.json", &summary, true, &md)?;
         Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary })
     }
 }

@@ -61,7 +61,7 @@ use serde_json::Value;
 
 use crate::curves::{across_runs, windowed, Band};
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
-use crate::out::{write_atomic, Csv, RunFolder};
+use crate::out::{write_summary, Csv, RunFolder};
 use crate::plot::{line_plot, HLine, Series};
 use crate::stats::{mean, sd};
 use crate::summary::to_value;
@@ -189,10 +189,8 @@ impl GridExperiment {
         doc.ttests = Some(ttests(&doc.cells, axes, &self.compare, &self.metrics));
         doc.describe = Some(self.describe.clone());
         rep.summary = to_value(&doc);
-        let text = serde_json::to_string_pretty(&rep.summary).map_err(|e| LabError::Other(e.to_string()))?;
-        write_atomic(&opts.out_dir.join("sweep.json"), text.as_bytes())?;
         rep.summary_md = render_doc(&GridDoc::of_sweep(doc));
-        write_atomic(&opts.out_dir.join("summary.md"), rep.summary_md.as_bytes())?;
+        write_summary(&opts.out_dir, "sweep.json", &rep.summary, false, &rep.summary_md)?;
         Ok(rep)
     }
 }
