@@ -38,19 +38,21 @@ fn real_main() -> Result<(), String> {
     let report = exp.run(&opts).map_err(|e| e.to_string())?;
     let total_s = t0.elapsed().as_secs_f64();
     let _ = std::fs::remove_dir_all(&out_dir);
-    let s = &report.summary;
-    let runs_wall = s["wall_s"].as_f64().unwrap_or(f64::NAN);
-    let sim = s["sim_time_s"].as_f64().unwrap_or(f64::NAN);
-    let trials: u64 = s["per_run"].as_array().map(|v| v.iter().filter_map(|r| r["trials"].as_u64()).sum()).unwrap_or(0);
+    let lab::summary::Summary::Pen(s) = &report.summary else {
+        return Err(format!("{name}: not a pen summary ({})", report.summary.kind()));
+    };
+    let (runs_wall, sim) = (s.wall_s, s.sim_time_s);
+    let trials: usize = s.per_run.iter().map(|r| r.trials).sum();
     println!("arena bench: {name}, {runs_n} runs, {trials} trials in all, {threads} threads");
     println!("  wall time of the runs:           {runs_wall:8.2} s");
     println!("  wall time incl. writing folder:  {total_s:8.2} s (target < 60 s)");
     println!("  simulated time:                  {sim:8.0} s ({:.2} h)", sim / 3600.0);
     println!("  simulated / wall:                {:8.0} x", sim / runs_wall);
     println!("  simulated / wall, per core:      {:8.0} x", sim / runs_wall / threads as f64);
+    let f = &s.final_figures.figures;
     println!(
         "  final: success % all {:?}, exploit {:?}, explore {:?}",
-        s["final"]["success_pct_all"], s["final"]["success_pct_exploit"], s["final"]["success_pct_explore"]
+        f.success_pct_all, f.success_pct_exploit, f.success_pct_explore
     );
     Ok(())
 }

@@ -194,6 +194,10 @@ impl Experiment for ArenaExperiment {
         let wall_s = t0.elapsed().as_secs_f64();
         let summary = write_run_folder(&opts.out_dir, &self.name, &cfg, &results, wall_s)?;
         let summary_md = summary_markdown(&summary);
-        Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md, summary: folder::to_value(&summary) })
+        Ok(RunReport {
+            out_dir: opts.out_dir.clone(),
+            summary_md,
+            summary: crate::summary::Summary::Pen(Box::new(summary)),
+        })
     }
 }

@@ -78,8 +78,8 @@ pub struct RunReport {
     pub out_dir: PathBuf,
     /// A short Markdown table of the results (also written as `summary.md`).
     pub summary_md: String,
-    /// The `summary.json` (or `sweep.json`) document.
-    pub summary: serde_json::Value,
+    /// The `summary.json` (or `sweep.json`) document, typed.
+    pub summary: crate::summary::Summary,
 }
 
 /// A named, runnable experiment.

@@ -5,12 +5,9 @@
 //! the measurement, the conclusion). The entries render as one short line each; their whole
 //! tables are in their run folders.
 
-use serde::Deserialize;
-
-use crate::arena_exp::summary::PenSummary;
 use crate::experiment::RunReport;
-use crate::grid::summary::GridDoc;
 use crate::report::{Entry, Section};
+use crate::summary::Summary;
 
 /// One line of an entry's figures: the pen's success, actions and time to goal, or the grid's
 /// steps and reward against the optimum (per treatment).
@@ -18,8 +15,11 @@ pub fn render_line(rep: &RunReport) -> String {
     let n = |x: Option<f64>, d: usize| {
         x.filter(|x| x.is_finite()).map(|x| format!("{x:.d$}")).unwrap_or_else(|| "-".into())
     };
-    let pen = PenSummary::deserialize(&rep.summary).ok();
-    if let Some(f) = pen.as_ref().map(|p| &p.final_figures.figures).filter(|f| f.success_pct_all.is_some()) {
+    let pen = match &rep.summary {
+        Summary::Pen(p) => Some(&p.final_figures.figures),
+        _ => None,
+    };
+    if let Some(f) = pen.filter(|f| f.success_pct_all.is_some()) {
         return format!(
             "Last 20 trials, mean over runs: success {}%, actions {} ({} to the goal), time to goal {} s \
              (exploit) / {} s (explore).\n",
@@ -30,7 +30,7 @@ pub fn render_line(rep: &RunReport) -> String {
             n(f.time_to_goal_explore_s, 1),
         );
     }
-    let Ok(grid) = GridDoc::read(&rep.summary) else {
+    let Some(grid) = rep.summary.grid() else {
         // Neither a grid summary nor a pen summary with figures: nothing measured to show.
         return format!("- steps {0} (optimum {0}), reward {0} (optimum {0}), specificity {0}\n", n(None, 0));
     };

@@ -48,7 +48,8 @@ use std::time::Instant;
 use serde_json::Value;
 
 use crate::experiment::{find, Experiment, LabError, Override, RunOptions, RunReport};
-use crate::grid::summary::{at_optimum, ttest_entry, ttest_table, GridDoc};
+use crate::grid::summary::{at_optimum, ttest_entry, ttest_table};
+use crate::summary::Summary;
 
 /// Turns one experiment's report into Markdown.
 pub type Render = fn(&RunReport) -> String;
@@ -231,7 +232,7 @@ fn cached(file: &std::path::Path, run_dir: &std::path::Path, req: &Value) -> Res
     let report = RunReport {
         out_dir: run_dir.to_path_buf(),
         summary_md: summary_md.to_string(),
-        summary: field("summary")?.clone(),
+        summary: Summary::from_value(field("summary")?.clone()),
     };
     Ok(Some((report, wall_s)))
 }
@@ -682,7 +683,7 @@ fn comparisons_md(comparisons: &[Comparison], done: &[Done]) -> String {
     for c in comparisons {
         let get = |n: &str| {
             let d = done.iter().find(|d| d.name == n)?;
-            GridDoc::read(&d.report.summary).ok()?.cells.into_iter().next()
+            d.report.summary.grid()?.cells.into_iter().next()
         };
         let (Some(a), Some(b)) = (get(&c.a), get(&c.b)) else { continue };
         md.push_str(&format!("- {} vs {}: {}.\n", c.a, c.b, c.what));
@@ -719,7 +720,7 @@ pub fn build(
     }
     let mut results = crate::findings::Results::default();
     for d in &done {
-        results.insert(&d.name, d.report.summary.clone());
+        results.insert(&d.name, d.report.summary.to_value());
     }
     let findings = findings.unwrap_or_default();
     let judged = crate::findings::judge(&findings, &results);
@@ -874,7 +875,7 @@ fn lengths(done: &[Done], opts: &ReportOptions<'_>) -> String {
     if !scaled.is_empty() {
         md.push_str("| experiment | scale | trials run | default trials |\n|---|---|---|---|\n");
         for d in &scaled {
-            let (run, default) = match GridDoc::read(&d.report.summary).ok().and_then(|g| g.cells.into_iter().next()) {
+            let (run, default) = match d.report.summary.grid().and_then(|g| g.cells.into_iter().next()) {
                 Some(c) => {
                     let p = c.protocol();
                     (p.scaled_trials.to_string(), p.trials.to_string())
@@ -895,7 +896,7 @@ fn overview(done: &[Done]) -> String {
     );
     for d in done {
         // Not a grid experiment (the arena's have their own tables): no optimum to count.
-        let Ok(g) = GridDoc::read(&d.report.summary) else { continue };
+        let Some(g) = d.report.summary.grid() else { continue };
         let perfs: Vec<f64> = g.cells.iter().map(|c| c.final_figures.performance).filter(|p| p.is_finite()).collect();
         if perfs.is_empty() {
             continue;
@@ -950,7 +951,9 @@ mod tests {
             Ok(RunReport {
                 out_dir: opts.out_dir.clone(),
                 summary_md: format!("run {n}"),
-                summary: serde_json::json!({"final": {"performance": 0.5, "steps_mean": 3.0, "reward_mean": 1.0}}),
+                summary: Summary::Other(
+                    serde_json::json!({"final": {"performance": 0.5, "steps_mean": 3.0, "reward_mean": 1.0}}),
+                ),
             })
         }
     }
@@ -1010,7 +1013,9 @@ mod tests {
             Ok(RunReport {
                 out_dir: opts.out_dir.clone(),
                 summary_md: format!("ran {label}"),
-                summary: serde_json::json!({"final": {"performance": 0.5, "steps_mean": 3.0, "reward_mean": 1.0}}),
+                summary: Summary::Other(
+                    serde_json::json!({"final": {"performance": 0.5, "steps_mean": 3.0, "reward_mean": 1.0}}),
+                ),
             })
         }
     }

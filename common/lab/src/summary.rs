@@ -13,6 +13,7 @@ use serde_json::Value;
 
 use crate::arena_exp::summary::{CompareSummary, PenSummary, SensitivitySummary};
 use crate::grid;
+use crate::grid::summary::GridDoc;
 use crate::sweep::SweepDoc;
 
 /// One summary document of any of the lab's experiments.
@@ -28,6 +29,15 @@ pub enum Summary {
     Compare(Box<CompareSummary>),
     /// `arena-sensitivity`.
     Sensitivity(Box<SensitivitySummary>),
+    /// A document of no type above, kept as written: a sweep over a pen experiment (its
+    /// cells are that experiment's documents) or a sweep shard's file.
+    Other(Value),
+}
+
+impl serde::Serialize for Summary {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.to_value().serialize(s)
+    }
 }
 
 impl Summary {
@@ -47,6 +57,20 @@ impl Summary {
         })
     }
 
+    /// [`Summary::read`], or [`Summary::Other`] when the document is none of the typed ones.
+    pub fn from_value(v: Value) -> Summary {
+        Summary::read(&v).unwrap_or(Summary::Other(v))
+    }
+
+    /// A grid experiment's treatments and t-tests (`None` for the other experiments).
+    pub fn grid(&self) -> Option<GridDoc> {
+        match self {
+            Summary::Grid(s) => Some(GridDoc::of_one(s)),
+            Summary::GridSweep(d) => Some(GridDoc::of_sweep((**d).clone())),
+            _ => None,
+        }
+    }
+
     /// Which of the documents it is: `grid`, `grid-sweep`, `pen`, `arena-compare` or
     /// `arena-sensitivity`.
     pub fn kind(&self) -> &'static str {
@@ -56,6 +80,7 @@ impl Summary {
             Summary::Pen(_) => "pen",
             Summary::Compare(_) => "arena-compare",
             Summary::Sensitivity(_) => "arena-sensitivity",
+            Summary::Other(_) => "other",
         }
     }
 
@@ -67,6 +92,7 @@ impl Summary {
             Summary::Pen(s) => serde_json::to_value(s),
             Summary::Compare(s) => serde_json::to_value(s),
             Summary::Sensitivity(s) => serde_json::to_value(s),
+            Summary::Other(v) => Ok(v.clone()),
         };
         // Plain data with string keys always serialises.
         v.unwrap_or_default()

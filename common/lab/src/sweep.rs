@@ -7,6 +7,7 @@
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
 use crate::out::write_atomic;
 use crate::plot::heat_map;
+use crate::summary::Summary;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -197,7 +198,7 @@ pub fn run_sweep_shard(
                 grid.len()
             );
             write_atomic(&opts.out_dir.join("summary.md"), md.as_bytes())?;
-            Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary: doc })
+            Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary: Summary::Other(doc) })
         }
     }
 }
@@ -213,7 +214,7 @@ fn run_cell(base: &dyn Experiment, cell: &[Override], opts: &RunOptions<'_>) -> 
     overrides.extend(cell.iter().cloned());
     let dir = opts.out_dir.join(cell_dir(cell));
     let sub = RunOptions { runs: opts.runs, overrides, out_dir: dir, threads: opts.threads, progress: opts.progress };
-    let mut doc = base.run(&sub)?.summary;
+    let mut doc = base.run(&sub)?.summary.to_value();
     let point: serde_json::Map<String, Value> = cell.iter().map(|o| (o.key.clone(), json!(o.value))).collect();
     doc["point"] = Value::Object(point);
     Ok(doc)
@@ -282,7 +283,7 @@ fn write_sweep(request: &Value, axes: &[Axis], docs: Vec<Value>, out_dir: &Path)
     };
     let doc = serde_json::to_value(&doc).map_err(|e| LabError::Other(e.to_string()))?;
     crate::out::write_summary(out_dir, "sweep.json", &doc, false, &md)?;
-    Ok(RunReport { out_dir: out_dir.to_path_buf(), summary_md: md, summary: doc })
+    Ok(RunReport { out_dir: out_dir.to_path_buf(), summary_md: md, summary: Summary::from_value(doc) })
 }
 
 /// One shard's folder as read back.

@@ -74,7 +74,7 @@ fn a_short_run_writes_every_file_and_every_key() {
     }
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(tmp.0.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(s, rep.summary);
+    assert_eq!(s, rep.summary.to_value());
     for k in ["experiment", "system", "runs", "seeds", "params", "per_run", "wall_s", "final"] {
         assert!(s.get(k).is_some(), "summary.json lacks {k}");
     }
@@ -151,7 +151,8 @@ fn a_short_run_writes_every_file_and_every_key() {
 fn tcs_has_no_exploit_series() {
     let tmp = TempDir::new("tcs");
     let rep = run("tcs-two", &["trials=6", "teleport_home=true"], 1, &tmp.0);
-    let f = &rep.summary["final"];
+    let summary = rep.summary.to_value();
+    let f = &summary["final"];
     assert!(f["success_pct_exploit"].is_null() && f["time_to_goal_exploit_s"].is_null());
     assert!(f["success_pct_all"].is_number());
     assert_eq!(f["success_pct_all"], f["success_pct_explore"]);
@@ -199,7 +200,8 @@ fn compare_writes_both_folders_and_the_tests_and_the_report_reads_them() {
     ] {
         assert!(tmp.0.join("cmp").join(f).is_file(), "{f} missing");
     }
-    let tests = rep.summary["tests"].as_array().unwrap();
+    let summary = rep.summary.to_value();
+    let tests = summary["tests"].as_array().unwrap();
     assert_eq!(tests.len(), 7);
     for (i, t) in tests.iter().enumerate() {
         for k in ["a", "b", "t", "t_crit", "significant"] {

@@ -198,8 +198,9 @@ fn combined_arena_experiments_give_a_named_set_to_xtcs_alone() {
         ["params=thesis-table", "trials=4"].iter().map(|s| s.parse().unwrap()).collect();
     let opts = lab::RunOptions { runs: Some(1), overrides, out_dir: dir.clone(), threads: 1, progress: &|_, _| {} };
     let rep = lab::arena_exp::CompareExperiment::new().unwrap().run(&opts).unwrap();
-    assert_eq!(rep.summary["params"]["xtcs-two"]["xtcs"]["params"], "thesis-table", "{}", rep.summary["params"]);
-    assert_eq!(rep.summary["params"]["xtcs-two"]["xtcs"]["nu"], 0.1);
-    assert_eq!(rep.summary["params"]["tcs-two"]["system"], "tcs");
+    let summary = rep.summary.to_value();
+    assert_eq!(summary["params"]["xtcs-two"]["xtcs"]["params"], "thesis-table", "{}", summary["params"]);
+    assert_eq!(summary["params"]["xtcs-two"]["xtcs"]["nu"], 0.1);
+    assert_eq!(summary["params"]["tcs-two"]["system"], "tcs");
     let _ = std::fs::remove_dir_all(&dir);
 }

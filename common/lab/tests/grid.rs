@@ -146,7 +146,7 @@ fn a_run_folder_holds_the_summary_keys_and_every_file() {
     let rep = find(&cat, "xcs-woods1").unwrap().run(&opts(&dir, &["trials=60", "window=20"], 2)).unwrap();
     let text = std::fs::read_to_string(dir.join("summary.json")).unwrap();
     let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
-    assert_eq!(doc, rep.summary);
+    assert_eq!(doc, rep.summary.to_value());
     for k in ["experiment", "system", "runs", "seeds", "params", "optimum", "final", "per_run", "wall_s"] {
         assert!(doc.get(k).is_some(), "summary.json lacks {k}");
     }
@@ -190,7 +190,7 @@ fn goal_choice_figures_count_correct_goals_and_the_charge_first_mismatches() {
         let dir = tmp(&format!("choice-{name}-{}", items.join("-")));
         let rep = find(&cat, name).unwrap().run(&opts(&dir, items, 2)).unwrap();
         std::fs::remove_dir_all(&dir).unwrap();
-        rep.summary["final"].clone()
+        rep.summary.to_value()["final"].clone()
     };
     // Without energy the figures are null.
     let f = final_of("xcs-woods1", &["trials=40", "window=20"]);
@@ -233,7 +233,7 @@ fn a_multi_treatment_run_writes_cells_and_ttests() {
     let rep = e.run(&opts(&dir, &["trials=40", "window=10"], 3)).unwrap();
     let doc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("sweep.json")).unwrap()).unwrap();
-    assert_eq!(doc, rep.summary);
+    assert_eq!(doc, rep.summary.to_value());
     let cells = doc["cells"].as_array().unwrap();
     assert_eq!(cells.len(), 3);
     assert_eq!(cells[2]["params"]["lcs"]["n"].as_u64(), Some(3200));
@@ -251,8 +251,8 @@ fn a_multi_treatment_run_writes_cells_and_ttests() {
     assert!(dir.join("n=1600").join("summary.json").is_file());
     // Giving the treatment key runs just that treatment.
     let one = e.run(&opts(&dir.join("one"), &["trials=40", "n=1600"], 2)).unwrap();
-    assert!(one.summary.get("cells").is_none());
-    assert_eq!(one.summary["params"]["lcs"]["n"].as_u64(), Some(1600));
+    let lab::summary::Summary::Grid(one) = &one.summary else { panic!("one treatment: {}", one.summary.kind()) };
+    assert_eq!(one.params["lcs"]["n"].as_u64(), Some(1600));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

@@ -230,8 +230,8 @@ impl Experiment for CompareExperiment {
             super::summary_markdown(&ts),
             super::summary_markdown(&xs)
         );
-        let summary = to_value(&summary);
         crate::out::write_summary(&opts.out_dir, "summary.json", &summary, true, &md)?;
+        let summary = crate::summary::Summary::Compare(Box::new(summary));
         Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary })
     }
 }

@@ -10,9 +10,10 @@
 use super::compare::{comparisons, tests_markdown};
 use super::folder::fmt_opt;
 use super::metrics::FINAL_WINDOW;
-use super::summary::{CompareSummary, PenSummary, SensitivitySummary};
+use super::summary::PenSummary;
 use crate::experiment::LabError;
 use crate::out::write_atomic;
+use crate::summary::Summary;
 use serde::Deserialize;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -182,15 +183,25 @@ fn picture_md(run_dir: &Path, name: &str) -> String {
 /// experiments' tables and the learned trajectory of xtcs-two. A summary that does not read
 /// as the pen's says so in its place.
 pub fn render(rep: &crate::RunReport) -> String {
-    let s = &rep.summary;
-    let unreadable = |e: serde_json::Error| format!("(the summary of {} does not read: {e})\n", rep.out_dir.display());
-    if s["experiment"] == "arena-compare" {
-        let tests = match CompareSummary::deserialize(s) {
-            Ok(c) => c.tests,
-            Err(e) => return unreadable(e),
-        };
+    let p = match &rep.summary {
+        Summary::Pen(p) => p,
+        Summary::Compare(c) => return render_compare(rep, &c.tests),
+        other => return not_the_pens(rep, other),
+    };
+    format!("{}\n{}", table_of(p), band_verdict(p))
+}
+
+/// What a pen renderer says of a summary of another kind.
+fn not_the_pens(rep: &crate::RunReport, s: &Summary) -> String {
+    format!("(the summary of {} is a {} summary, not the pen's)\n", rep.out_dir.display(), s.kind())
+}
+
+/// `arena-compare`'s report: the tests, both presets' tables (from their run folders) and
+/// the learned trajectory of xtcs-two.
+fn render_compare(rep: &crate::RunReport, tests: &[super::summary::PenTest]) -> String {
+    {
         let mut md = String::from("Two-tailed Welch t-tests at 95%, runs paired by seed:\n\n");
-        md.push_str(&tests_markdown(&tests));
+        md.push_str(&tests_markdown(tests));
         for name in ["tcs-two", "xtcs-two"] {
             let sub = rep.out_dir.join(name);
             if let Ok(v) = read_summary(&sub) {
@@ -199,19 +210,15 @@ pub fn render(rep: &crate::RunReport) -> String {
         }
         md.push('\n');
         md.push_str(&picture_md(&rep.out_dir.join("xtcs-two"), "xtcs-two"));
-        return md;
-    }
-    match PenSummary::deserialize(s) {
-        Ok(p) => format!("{}\n{}", table_of(&p), band_verdict(&p)),
-        Err(e) => unreadable(e),
+        md
     }
 }
 
 /// Renders `arena-sensitivity`'s report: its table (or that the summary does not read).
 fn render_sensitivity(rep: &crate::RunReport) -> String {
-    match SensitivitySummary::deserialize(&rep.summary) {
-        Ok(s) => super::sensitivity::table(&s.rows),
-        Err(e) => format!("(the summary of {} does not read: {e})\n", rep.out_dir.display()),
+    match &rep.summary {
+        Summary::Sensitivity(s) => super::sensitivity::table(&s.rows),
+        other => not_the_pens(rep, other),
     }
 }
 

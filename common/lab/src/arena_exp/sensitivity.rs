@@ -15,7 +15,7 @@
 //! The folder holds one sub-folder per setting and preset (`<setting>/<preset>/`, ordinary
 //! arena run folders) and a `summary.json` whose `rows` carry each cell's figures; the
 //! Markdown table is the report's.
-use super::folder::{fmt_opt, to_value, write_run_folder};
+use super::folder::{fmt_opt, write_run_folder};
 use super::summary::{SensitivityRow, SensitivitySummary};
 use super::{check_runs, ArenaExperiment};
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
@@ -109,9 +109,9 @@ impl Experiment for SensitivityExperiment {
             wall_s,
             rows,
         };
-        let summary = to_value(&summary);
         let md = format!("# arena-sensitivity\n\n{runs} runs per cell (seeds 0..{runs}), {wall_s:.1} s wall.\n\n{md}");
         crate::out::write_summary(&opts.out_dir, "summary.json", &summary, true, &md)?;
+        let summary = crate::summary::Summary::Sensitivity(Box::new(summary));
         Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary })
     }
 }

@@ -57,14 +57,13 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use gridworld::{optimum, Optimum};
-use serde_json::Value;
+use serde::Deserialize;
 
 use crate::curves::{across_runs, windowed, Band};
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
 use crate::out::{write_summary, Csv, RunFolder};
 use crate::plot::{line_plot, HLine, Series};
 use crate::stats::{mean, sd};
-use crate::summary::to_value;
 use crate::sweep::{Axis, SweepDoc};
 use engine::{RunOutput, TrialRow};
 pub use report::report_sections;
@@ -156,8 +155,12 @@ impl GridExperiment {
         let mut doc = summary(&ran, wall_s);
         doc.overrides = opts.overrides.iter().map(|o| (o.key.clone(), o.value.clone())).collect();
         let folder = write_run_folder(opts, &ran, &doc)?;
-        let md = folder.finish_with(&mut doc, |d, files| d.files = files, |d| render(&to_value(d)))?;
-        Ok(RunReport { out_dir: opts.out_dir.clone(), summary_md: md, summary: to_value(&doc) })
+        let md = folder.finish_with(&mut doc, |d, files| d.files = files, |d| render(&GridDoc::of_one(d)))?;
+        Ok(RunReport {
+            out_dir: opts.out_dir.clone(),
+            summary_md: md,
+            summary: crate::summary::Summary::Grid(Box::new(doc)),
+        })
     }
 
     fn run_treatments(&self, axes: &[Axis], opts: &RunOptions<'_>) -> Result<RunReport, LabError> {
@@ -184,13 +187,13 @@ impl GridExperiment {
         };
         // Each cell overrides every axis key, so the nested run is a single treatment.
         let mut rep = crate::sweep::run_sweep(self, axes, &sub)?;
-        let mut doc: SweepDoc<Summary> = serde_json::from_value(std::mem::take(&mut rep.summary))
+        let mut doc: SweepDoc<Summary> = SweepDoc::deserialize(&rep.summary.to_value())
             .map_err(|e| LabError::Other(format!("{}: a treatment's summary does not read back: {e}", self.name)))?;
         doc.ttests = Some(ttests(&doc.cells, axes, &self.compare, &self.metrics));
         doc.describe = Some(self.describe.clone());
-        rep.summary = to_value(&doc);
-        rep.summary_md = render_doc(&GridDoc::of_sweep(doc));
-        write_summary(&opts.out_dir, "sweep.json", &rep.summary, false, &rep.summary_md)?;
+        rep.summary_md = render(&GridDoc::of_sweep(doc.clone()));
+        write_summary(&opts.out_dir, "sweep.json", &doc, false, &rep.summary_md)?;
+        rep.summary = crate::summary::Summary::GridSweep(Box::new(doc));
         Ok(rep)
     }
 }
@@ -708,17 +711,8 @@ fn fmt(x: Option<f64>, prec: usize) -> String {
 }
 
 /// Markdown of one summary (single treatment) or sweep document (several): a table of the
-/// measured figures beside the optimum, and the t-tests. A document that does not read as
-/// a grid summary says so.
-pub fn render(doc: &Value) -> String {
-    match GridDoc::read(doc) {
-        Ok(d) => render_doc(&d),
-        Err(e) => format!("(not a grid summary: {e})\n"),
-    }
-}
-
-/// [`render`] of a document read.
-pub fn render_doc(doc: &GridDoc) -> String {
+/// measured figures beside the optimum, and the t-tests.
+pub fn render(doc: &GridDoc) -> String {
     let mut md = String::new();
     let Some(first) = doc.cells.first() else { return "(no treatments)\n".into() };
     let proto = first.protocol();

@@ -10,11 +10,14 @@ use crate::report::{Comparison, Entry, Section};
 /// The renderer of grid experiments: [`super::render`] of the summary plus a paragraph on how
 /// far the measured figures are from the optimum.
 pub fn render(rep: &RunReport) -> String {
-    let doc = match GridDoc::read(&rep.summary) {
-        Ok(d) => d,
-        Err(e) => return format!("(the summary of {} does not read: {e})\n", rep.out_dir.display()),
+    let Some(doc) = rep.summary.grid() else {
+        return format!(
+            "(the summary of {} is a {} summary, not a grid one)\n",
+            rep.out_dir.display(),
+            rep.summary.kind()
+        );
     };
-    let mut md = super::render_doc(&doc);
+    let mut md = super::render(&doc);
     md.push('\n');
     md.push_str(&verdict(&doc));
     md.push('\n');

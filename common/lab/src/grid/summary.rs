@@ -330,9 +330,13 @@ impl GridDoc {
         if doc.get("cells").is_some() {
             Ok(GridDoc::of_sweep(crate::sweep::SweepDoc::deserialize(doc)?))
         } else {
-            let s = Summary::deserialize(doc)?;
-            Ok(GridDoc { experiment: s.experiment.clone(), cells: vec![s], ttests: vec![] })
+            Ok(GridDoc::of_one(&Summary::deserialize(doc)?))
         }
+    }
+
+    /// One treatment's summary.
+    pub fn of_one(s: &Summary) -> GridDoc {
+        GridDoc { experiment: s.experiment.clone(), cells: vec![s.clone()], ttests: vec![] }
     }
 
     /// A sweep's document.
