@@ -32,8 +32,9 @@
 //!
 //! Every `summary.json` and `sweep.json` is a serde struct beside the code that writes it
 //! ([`grid::summary`], [`arena_exp::summary`], [`sweep::SweepDoc`]; [`summary::Summary`] is
-//! any of them), written through `serde_json::to_value` (keys sorted) and read back by field;
-//! `tests/cache.rs` reads the committed `docs/reproduction-cache` into them. Only
+//! any of them, and what [`RunReport::summary`] carries), written through
+//! `serde_json::to_value` (keys sorted) and read back by field; `tests/cache.rs` reads the
+//! committed `docs/reproduction-cache` into them. Only
 //! [`findings`] and [`notes`] still look figures up by a dotted path, because the path is
 //! data (written in `docs/study-findings.toml` and the notes), and a sweep over any
 //! experiment reads its cells' `final` figures by name, since the cells' type is the base

@@ -4,8 +4,10 @@
 //! A report is a list of [`Section`]s; each holds [`Entry`]s (an experiment name, a note, and
 //! a [`Render`] function turning the experiment's [`RunReport`] into Markdown) and optional
 //! cross-experiment [`Comparison`]s (Welch t-tests between two single-treatment experiments).
-//! [`grid::report_sections`] gives the grid-world part and [`crate::arena_exp::report_sections`]
-//! the arena's, each with its own renderer; the caller passes the list to [`build`].
+//! [`crate::grid::report_sections`] gives the grid-world part and [`crate::arena_exp::report_sections`]
+//! the arena's, each with its own renderer; the caller passes the list to [`build`]. This
+//! module imports none of them: it reads the typed summaries ([`crate::summary`],
+//! [`crate::grid::summary`]) and the section modules depend on its [`Section`] and [`Entry`].
 //!
 //! Lengths: [`ReportOptions::scale`] is handed to every experiment as the override
 //! `scale=F` (grid experiments multiply their trial counts by it; an experiment added later
