@@ -193,7 +193,7 @@ pub fn render(rep: &crate::RunReport) -> String {
 
 /// What a pen renderer says of a summary of another kind.
 fn not_the_pens(rep: &crate::RunReport, s: &Summary) -> String {
-    format!("(the summary of {} is a {} summary, not the pen's)\n", rep.out_dir.display(), s.kind())
+    format!("(the summary of {} is not the pen's: it reads as `{}`)\n", rep.out_dir.display(), s.kind())
 }
 
 /// `arena-compare`'s report: the tests, both presets' tables (from their run folders) and

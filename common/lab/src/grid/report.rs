@@ -12,7 +12,7 @@ use crate::report::{Comparison, Entry, Section};
 pub fn render(rep: &RunReport) -> String {
     let Some(doc) = rep.summary.grid() else {
         return format!(
-            "(the summary of {} is a {} summary, not a grid one)\n",
+            "(the summary of {} is not a grid summary: it reads as `{}`)\n",
             rep.out_dir.display(),
             rep.summary.kind()
         );
