@@ -13,6 +13,7 @@
 //! # Layout
 //! - [`experiment`]: the [`Experiment`] trait, run options, overrides, errors.
 //! - [`sweep`]: grids of parameter values over any experiment, `sweep.json`, heat-maps.
+//! - [`summary`]: every `summary.json` and `sweep.json` as one typed [`summary::Summary`].
 //! - [`stats`]: mean, sd, Welch's t-test with critical values for fractional df.
 //! - [`curves`]: trailing-window means, averaging over runs.
 //! - [`runner`]: seeded jobs over all cores, results in seed order.
@@ -26,6 +27,24 @@
 //! - [`notes`]: the report's hand-written notes, their figures filled from the entries.
 //! - [`report`]: `docs/reproduction.md`: every experiment run and tabulated, by sections (the
 //!   grid's and the arena's sections are in [`grid::report`] and [`arena_exp::report`]).
+//!
+//! # Results and the direction of dependency
+//!
+//! Every `summary.json` and `sweep.json` is a serde struct beside the code that writes it
+//! ([`grid::summary`], [`arena_exp::summary`], [`sweep::SweepDoc`]; [`summary::Summary`] is
+//! any of them, and what [`RunReport::summary`] carries), written through
+//! `serde_json::to_value` (keys sorted) and read back by field; `tests/cache.rs` reads the
+//! committed `docs/reproduction-cache` into them. Only
+//! [`findings`] and [`notes`] still look figures up by a dotted path, because the path is
+//! data (written in `docs/study-findings.toml` and the notes), and a sweep over any
+//! experiment reads its cells' `final` figures by name, since the cells' type is the base
+//! experiment's.
+//!
+//! The modules depend one way: the summary types (with what is computed from them alone:
+//! [`grid::summary::at_optimum`], the grid's t-tests) are leaves; [`report`] (the report's
+//! engine: entries, cache, scheduling, header) reads them and defines [`report::Section`];
+//! the sections ([`grid::report`], [`arena_exp::report`], [`investigations`]) use
+//! [`report`]'s types, and [`catalogue`] lists them. [`report`] imports no section module.
 #![deny(missing_docs)]
 
 pub mod arena_exp;
@@ -40,6 +59,7 @@ pub mod plot;
 pub mod report;
 pub mod runner;
 pub mod stats;
+pub mod summary;
 pub mod sweep;
 
 /// Atomic file writes, CSV and the run-folder writer (the `lcsbot-runfolder` crate, which the

@@ -124,16 +124,22 @@ impl RunFolder {
 
     /// Puts the list of files into `summary` under `"files"`, writes `summary.json` and the
     /// `summary.md` that `markdown` renders from it, and returns that Markdown.
-    pub fn finish(
+    pub fn finish(self, summary: &mut Value, markdown: impl FnOnce(&Value) -> String) -> Result<String, WriteError> {
+        self.finish_with(summary, |s, files| s["files"] = Value::from(files), markdown)
+    }
+
+    /// [`RunFolder::finish`] for a typed summary: `set_files` puts the list of files into
+    /// it; `summary.json` is written through a [`Value`], so its keys come out sorted.
+    pub fn finish_with<T: serde::Serialize>(
         mut self,
-        summary: &mut Value,
-        markdown: impl FnOnce(&Value) -> String,
+        summary: &mut T,
+        set_files: impl FnOnce(&mut T, Vec<String>),
+        markdown: impl FnOnce(&T) -> String,
     ) -> Result<String, WriteError> {
         self.list_summary();
-        summary["files"] = Value::from(std::mem::take(&mut self.files));
+        set_files(summary, std::mem::take(&mut self.files));
         let md = markdown(summary);
-        write_atomic(&self.dir.join("summary.json"), self.json_text(summary).as_bytes())?;
-        write_atomic(&self.dir.join("summary.md"), md.as_bytes())?;
+        write_summary(&self.dir, "summary.json", &*summary, self.json_newline, &md)?;
         Ok(md)
     }
 
@@ -145,6 +151,29 @@ impl RunFolder {
         }
         s
     }
+}
+
+/// Writes the document `doc` of a folder `dir` as `name` (`summary.json`, or `sweep.json`
+/// for a sweep) and its Markdown `md` as `summary.md`: pretty JSON through a [`Value`], so
+/// the keys come out sorted, ending with a newline when `newline`. [`RunFolder::finish`]
+/// writes a run folder's with it, and folders that only gather others' (a sweep, the pen's
+/// comparisons) write theirs with it directly.
+pub fn write_summary<T: serde::Serialize + ?Sized>(
+    dir: &Path,
+    name: &str,
+    doc: &T,
+    newline: bool,
+    md: &str,
+) -> Result<(), WriteError> {
+    let path = dir.join(name);
+    let v = serde_json::to_value(doc).map_err(|e| WriteError { path: path.clone(), source: e.into() })?;
+    // A Value always serialises.
+    let mut text = serde_json::to_string_pretty(&v).unwrap_or_default();
+    if newline {
+        text.push('\n');
+    }
+    write_atomic(&path, text.as_bytes())?;
+    write_atomic(&dir.join("summary.md"), md.as_bytes())
 }
 
 /// Builds a CSV text: a header row and rows of already-formatted cells.
