@@ -27,7 +27,8 @@
 //! bridge.stop();
 //! ```
 
-use crate::{zen::ZPub, Bus, BusError, Payload, Publisher, Subscriber, Transport};
+use crate::error::{BusError, Payload};
+use crate::{zen::ZPub, Bus, Publisher, Subscriber, Transport};
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;

@@ -16,7 +16,7 @@
 //! assert_eq!(cfg.backend_for("sensors"), bus::Transport::Iceoryx2);
 //! cfg.validate().unwrap();
 //! ```
-use crate::BusError;
+use crate::error::BusError;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -99,8 +99,8 @@ impl BusConfig {
         if self.iceoryx2.max_publishers == 0 || self.iceoryx2.max_subscribers == 0 {
             return bad("iceoryx2.max_publishers and max_subscribers must be at least 1".into());
         }
-        crate::check_key_part("zenoh.key_prefix", &self.zenoh.key_prefix)?;
-        crate::check_key_part("node_name", &self.node_name)?;
+        crate::error::check_key_part("zenoh.key_prefix", &self.zenoh.key_prefix)?;
+        crate::error::check_key_part("node_name", &self.node_name)?;
         if self.zenoh.lease_ms < 100 {
             return bad(format!("zenoh.lease_ms {} is below 100 ms", self.zenoh.lease_ms));
         }

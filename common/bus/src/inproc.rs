@@ -3,7 +3,7 @@
 //! Also home of [`Mailbox`], the bounded blocking queue the zenoh back-end delivers into.
 
 use crate::config::WhenFull;
-use crate::BusError;
+use crate::error::BusError;
 use std::any::Any;
 use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, Condvar, Mutex, MutexGuard, Weak};

@@ -16,7 +16,7 @@
 //! in one process or across processes.
 
 use crate::config::{BusConfig, WhenFull};
-use crate::{BusError, Payload};
+use crate::error::{BusError, Payload};
 use iceoryx2::node::{NodeState, NodeView};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;

@@ -6,8 +6,8 @@
 //! [`Mailbox`]; the subscriber decodes on its own thread.
 
 use crate::config::{BusConfig, WhenFull, ZenohMode};
+use crate::error::BusError;
 use crate::inproc::Mailbox;
-use crate::BusError;
 use serde_json::json;
 use std::collections::BTreeSet;
 use std::sync::{Arc, Mutex};
