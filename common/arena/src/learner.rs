@@ -698,6 +698,30 @@ impl TrialProtocol {
         s: &SensorSample,
         events: &mut Vec<TrialEvent>,
     ) -> Result<(Action, Option<(f32, f32)>), LearnerError> {
+        match self.phase {
+            Phase::CalBright | Phase::TurnAway { .. } | Phase::Settle { .. } | Phase::CalDark => {
+                self.calibration_sample(s, events)
+            }
+            Phase::ReturnHome { .. } => {
+                if self.cfg.teleport_home {
+                    Ok((Action::Stop, None))
+                } else {
+                    Ok((Action::Wheels, Some(self.wander(s))))
+                }
+            }
+            Phase::Orient { since_ns, dir, streak } => self.orient(s, since_ns, dir, streak, events),
+            Phase::Trial { start_ns } => self.trial_sample(s, start_ns, events),
+            Phase::Done => Ok((Action::Stop, None)),
+        }
+    }
+
+    /// A sample during the calibration: readings facing the lamp, the half turn away, the
+    /// settling, readings facing away; then the calibration and the way home.
+    fn calibration_sample(
+        &mut self,
+        s: &SensorSample,
+        events: &mut Vec<TrialEvent>,
+    ) -> Result<(Action, Option<(f32, f32)>), LearnerError> {
         let now = s.header.stamp_ns;
         let n = self.cfg.calib_readings;
         match self.phase {
@@ -735,58 +759,60 @@ impl TrialProtocol {
                 }
                 Ok((Action::Stop, None))
             }
-            Phase::ReturnHome { .. } => {
-                if self.cfg.teleport_home {
-                    Ok((Action::Stop, None))
-                } else {
-                    Ok((Action::Wheels, Some(self.wander(s))))
-                }
-            }
-            Phase::Orient { since_ns, dir, streak } => self.orient(s, since_ns, dir, streak, events),
-            Phase::Trial { start_ns } => {
-                let t = now.saturating_sub(start_ns) as f64 / 1e9;
-                if t >= self.cfg.timeout_s {
-                    if self.cfg.timeout_as_zero_reward {
-                        self.agent.reward(0.0, t)?;
-                    } else {
-                        self.agent.timeout(t)?;
-                    }
-                    self.flight.timed_out = true;
-                    self.flight.ends.trial_timeout += 1;
-                    self.flight.time_to_goal_s = self.cfg.timeout_s;
-                    self.end_trial(now, events);
-                    return self.handle_sample(s, events);
-                }
-                self.input(s)?;
-                let e = &mut self.flight.ends;
-                e.samples += 1;
-                e.samples_bumped += u32::from(s.bumped());
-                e.samples_ir += u32::from(s.ir_any());
-                e.wall_meetings += u32::from(s.bumped() && !self.last_physical);
-                let on = self.cfg.bumper_source.on(s);
-                let press = on && !self.last_bumped;
-                let forward = self.action == Action::Forward;
-                let bump = match self.cfg.bumper_reading {
-                    BumperReading::PressOrForward => press || (on && forward),
-                    BumperReading::Press => press,
-                    BumperReading::Level => on,
-                };
-                if bump {
-                    let e = &mut self.flight.ends;
-                    match (press, forward) {
-                        (true, _) => e.bumper_press += 1,
-                        (false, true) => e.bumper_contact_forward += 1,
-                        (false, false) => e.bumper_contact_turn += 1,
-                    }
-                    self.agent.bump(t)?;
-                    self.action = self.start_action(t)?;
-                } else if self.offer(t)? == Offer::End {
-                    self.action = self.start_action(t)?;
-                }
-                Ok((self.action, None))
-            }
-            Phase::Done => Ok((Action::Stop, None)),
+            // Not a calibration phase ([`Self::handle_sample`] passes none).
+            _ => Ok((Action::Stop, None)),
         }
+    }
+
+    /// A sample while the learner is in control of the trial that began at `start_ns`: the
+    /// trial's timeout, else the input offered to the running action or a bump.
+    fn trial_sample(
+        &mut self,
+        s: &SensorSample,
+        start_ns: u64,
+        events: &mut Vec<TrialEvent>,
+    ) -> Result<(Action, Option<(f32, f32)>), LearnerError> {
+        let now = s.header.stamp_ns;
+        let t = now.saturating_sub(start_ns) as f64 / 1e9;
+        if t >= self.cfg.timeout_s {
+            if self.cfg.timeout_as_zero_reward {
+                self.agent.reward(0.0, t)?;
+            } else {
+                self.agent.timeout(t)?;
+            }
+            self.flight.timed_out = true;
+            self.flight.ends.trial_timeout += 1;
+            self.flight.time_to_goal_s = self.cfg.timeout_s;
+            self.end_trial(now, events);
+            return self.handle_sample(s, events);
+        }
+        self.input(s)?;
+        let e = &mut self.flight.ends;
+        e.samples += 1;
+        e.samples_bumped += u32::from(s.bumped());
+        e.samples_ir += u32::from(s.ir_any());
+        e.wall_meetings += u32::from(s.bumped() && !self.last_physical);
+        let on = self.cfg.bumper_source.on(s);
+        let press = on && !self.last_bumped;
+        let forward = self.action == Action::Forward;
+        let bump = match self.cfg.bumper_reading {
+            BumperReading::PressOrForward => press || (on && forward),
+            BumperReading::Press => press,
+            BumperReading::Level => on,
+        };
+        if bump {
+            let e = &mut self.flight.ends;
+            match (press, forward) {
+                (true, _) => e.bumper_press += 1,
+                (false, true) => e.bumper_contact_forward += 1,
+                (false, false) => e.bumper_contact_turn += 1,
+            }
+            self.agent.bump(t)?;
+            self.action = self.start_action(t)?;
+        } else if self.offer(t)? == Offer::End {
+            self.action = self.start_action(t)?;
+        }
+        Ok((self.action, None))
     }
 
     /// Offers the current input to the running action and counts what the agent found.

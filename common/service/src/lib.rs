@@ -18,10 +18,17 @@
 //! - [`Shutdown`]: SIGINT/SIGTERM as a flag.
 //! - [`lockstep`]: the cross-process lockstep protocol and the `[run]` settings.
 //! - [`golden`]: a service in a thread over the in-process bus (golden tests).
+//! - [`run_end`]: the run's end (`RunFinished`) sent until every process that stops on it
+//!   has acknowledged it.
+//! - [`wait`]: bounded waits ([`recv_until`]) and their timeout error.
 #![deny(missing_docs)]
 
 pub mod golden;
 pub mod lockstep;
+pub mod run_end;
+pub mod wait;
+
+pub use wait::{await_ready, recv_until, WaitTimeout, Waited};
 
 use anyhow::{Context as _, Result};
 use bus::{Bus, BusConfig, Transport};

@@ -5,7 +5,7 @@
 //! `WorldState` the simulated sensors read and the `ClockTick` that paces the graph. It
 //! teleports the robot home after a trial when the experiment asks for it, from the same
 //! seeded stream as the in-process rig. It exits when the learner announces the end of the
-//! run, or on SIGINT/SIGTERM.
+//! run (once it has acknowledged it, [`service::run_end`]), or on SIGINT/SIGTERM.
 
 use anyhow::{Context as _, Result};
 use arena::rig::{calibration_pose, random_home_pose};
@@ -14,7 +14,7 @@ use bus::{Local, Publisher, Subscriber};
 use msgs::{topics, ClockTick, Header, LockstepAck, MotorState, RobotPose, TrialEvent, TrialEventKind, WorldState};
 use service::lockstep::{is_ready, participant_id, RunSpec, READY_TO_CALIBRATE};
 use service::{Context, Shutdown};
-use std::collections::{BTreeSet, VecDeque};
+use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
 
@@ -33,6 +33,8 @@ struct Ports {
     /// dropping a subscriber while its publisher runs was measured to delay that publisher's
     /// deliveries by ms.
     others: Vec<Subscriber<LockstepAck, Local>>,
+    /// This process's acknowledgement topic (it answers only the run's end) and its id.
+    end_ack: (Publisher<LockstepAck, Local>, u32),
 }
 
 /// Runs the arena until the run finishes or a stop is requested.
@@ -66,6 +68,8 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
             while sub.try_recv()?.is_some() {}
         }
         if answer.take_events(&mut ports.trial, &mut pen)? {
+            let (acks, me) = &mut ports.end_ack;
+            service::run_end::acknowledge_end(acks, *me, &mut ports.trial, stop)?;
             break;
         }
         pen.step_group(&mut ports, &spec, g)?;
@@ -101,8 +105,8 @@ fn wait_for_graph(
         .map(|p| (participant_id(ctx, p.name.get_ref()), p.name.get_ref().clone(), p.kind))
         .collect();
     let mut ready_subs = Vec::new();
-    for (id, name, _) in &participants {
-        ready_subs.push((*id, local.subscriber(topics::ack(name))?));
+    for (_, name, _) in &participants {
+        ready_subs.push((name.clone(), local.subscriber(topics::ack(name))?));
     }
     let learner = participants.iter().find(|(_, _, k)| *k == graph::ProcessKind::Learner);
     let learner_id = learner.map(|(id, _, _)| *id);
@@ -111,33 +115,17 @@ fn wait_for_graph(
     let pose = local.publisher(topics::POSE)?;
     let world = local.publisher(topics::WORLD_STATE)?;
     let clock = local.publisher(topics::CLOCK)?;
+    let end_ack = (local.publisher(topics::ack(ctx.name()))?, participant_id(ctx, ctx.name()));
     // Start-up: every lockstep participant of the graph must be ready.
-    let mut waiting: BTreeSet<u32> = participants.iter().map(|(id, _, _)| *id).collect();
-    info!(participants = waiting.len(), lockstep = spec.lockstep, "waiting for the graph");
-    let start_wait = Instant::now();
-    while !waiting.is_empty() {
-        if stop.requested() {
-            return Ok(None);
-        }
-        for (id, sub) in ready_subs.iter_mut() {
-            while let Some(a) = sub.try_recv()? {
-                if is_ready(a.tick) {
-                    waiting.remove(id);
-                }
-            }
-        }
-        if start_wait.elapsed() > Duration::from_secs(60) {
-            let names: Vec<&str> =
-                participants.iter().filter(|(id, _, _)| waiting.contains(id)).map(|(_, n, _)| n.as_str()).collect();
-            anyhow::bail!("{} did not become ready within 60 s", names.join(", "));
-        }
-        std::thread::sleep(Duration::from_millis(2));
+    info!(participants = participants.len(), lockstep = spec.lockstep, "waiting for the graph");
+    if !service::await_ready(&mut ready_subs, Duration::from_secs(60), stop)? {
+        return Ok(None);
     }
     // The learner's acknowledgements come on the start-up subscriber of its topic: one
     // subscriber per topic and process, none dropped while the run goes.
-    let acks = ready_subs.iter().position(|(id, _)| Some(*id) == learner_id).map(|i| ready_subs.swap_remove(i).1);
+    let acks = participants.iter().position(|(id, _, _)| Some(*id) == learner_id).map(|i| ready_subs.swap_remove(i).1);
     let others = ready_subs.into_iter().map(|(_, s)| s).collect();
-    Ok(Some((Ports { pose, world, clock, motor, acks, trial, others }, learner_id)))
+    Ok(Some((Ports { pose, world, clock, motor, acks, trial, others, end_ack }, learner_id)))
 }
 
 /// The simulated pen and what the arena keeps between groups.
@@ -265,21 +253,8 @@ impl Answer {
             }
             let now = Instant::now();
             if !answered && now >= ack_deadline {
-                if !self.silent {
-                    if have_ack {
-                        warn!(
-                            group = g,
-                            seen = self.events_seen,
-                            covered = self.covers,
-                            "trial events the learner acknowledged did not arrive in time; stepping on"
-                        );
-                    } else {
-                        warn!(group = g, "learner silent: stepping on without it");
-                    }
-                    self.silent = true;
-                }
+                self.step_on_without_learner(g, have_ack);
                 have_ack = true;
-                self.covers = 0;
                 skipped = true;
                 continue;
             }
@@ -290,29 +265,62 @@ impl Answer {
                 pen.last_target = (0.0, 0.0);
                 return Ok(Some(true));
             }
-            // Bounded so a stop request is seen within STOP_CHECK.
-            match ports.acks.as_mut() {
-                Some(acks) if !have_ack => {
-                    let slice = (ack_deadline - now).min(STOP_CHECK);
-                    if let Some(a) = service::recv(acks, slice)? {
-                        self.note_ack(&a, learner, g, &mut have_ack, &mut pen.recalibrate);
-                    }
+            let deadline = if answered { state_deadline } else { ack_deadline };
+            self.sleep_on_missing(ports, pen, learner, g, &mut have_ack, (deadline - now).min(STOP_CHECK))?;
+        }
+    }
+
+    /// Out of time for the learner's answer to group `g`: say so once (until it answers
+    /// again) and stop waiting for the trial events its last ack covers.
+    fn step_on_without_learner(&mut self, g: u64, have_ack: bool) {
+        if !self.silent {
+            if have_ack {
+                warn!(
+                    group = g,
+                    seen = self.events_seen,
+                    covered = self.covers,
+                    "trial events the learner acknowledged did not arrive in time; stepping on"
+                );
+            } else {
+                warn!(group = g, "learner silent: stepping on without it");
+            }
+            self.silent = true;
+        }
+        self.covers = 0;
+    }
+
+    /// Sleeps up to `slice` on the input of group `g` still missing: the learner's ack, then
+    /// the trial events it covers, then the motor driver's wheel targets (whatever arrives is
+    /// taken; the others are drained on waking).
+    fn sleep_on_missing(
+        &mut self,
+        ports: &mut Ports,
+        pen: &mut Pen,
+        learner: Option<u32>,
+        g: u64,
+        have_ack: &mut bool,
+        slice: Duration,
+    ) -> Result<()> {
+        let answered = *have_ack && self.events_seen >= self.covers;
+        match ports.acks.as_mut() {
+            Some(acks) if !*have_ack => {
+                if let Some(a) = service::recv(acks, slice)? {
+                    self.note_ack(&a, learner, g, have_ack, &mut pen.recalibrate);
                 }
-                Some(_) if !answered => {
-                    let slice = (ack_deadline - now).min(STOP_CHECK);
-                    if let Some(e) = service::recv(&mut ports.trial, slice)? {
-                        self.events_seen = self.events_seen.max(e.header.seq + 1);
-                        self.trial_events.push(e);
-                    }
+            }
+            Some(_) if !answered => {
+                if let Some(e) = service::recv(&mut ports.trial, slice)? {
+                    self.events_seen = self.events_seen.max(e.header.seq + 1);
+                    self.trial_events.push(e);
                 }
-                _ => {
-                    let slice = (state_deadline - now).min(STOP_CHECK);
-                    if let Some(s) = service::recv(&mut ports.motor, slice)? {
-                        pen.targets.push_back(s);
-                    }
+            }
+            _ => {
+                if let Some(s) = service::recv(&mut ports.motor, slice)? {
+                    pen.targets.push_back(s);
                 }
             }
         }
+        Ok(())
     }
 
     /// Takes one of the learner's acknowledgements: an answer for group `g` (or later) sets

@@ -33,7 +33,7 @@ use service::lockstep::{announce, is_ready, participant_id, process_of_kind, Run
 use service::{Context, Shutdown};
 use std::path::Path;
 use std::time::{Duration, Instant};
-use tracing::{info, info_span, warn};
+use tracing::{error, info, info_span, warn};
 
 const CHECKPOINT: &str = "checkpoint.lcsbot";
 const MAGIC_NAME: &str = "LCSBOT-LEARNER-CHECKPOINT ";
@@ -107,6 +107,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let period_ns = spec.period_ticks * spec.dt_ns;
     while !stop.requested() {
         round.note_clock(&mut ports.clock)?;
+        ports.drain_end_acks()?;
         let s = match first_sample.take() {
             Some(s) => s,
             None => match service::recv(&mut ports.samples, Duration::from_millis(200))? {
@@ -161,7 +162,10 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         info!(trials_done = book.all().len(), "learner stopped before the end of the run");
         return Ok(());
     }
-    finish(ctx, &spec, &learner, &book, &mut ports, round, wall0.elapsed().as_secs_f64())
+    let end = round.finished_event;
+    finish(ctx, &spec, &learner, &book, &mut ports, round, wall0.elapsed().as_secs_f64())?;
+    ports.announce_end(end, stop);
+    Ok(())
 }
 
 /// The learner of the run: resumed from the checkpoint (with the trials done before it) on
@@ -192,6 +196,9 @@ fn declare_liveliness(ctx: &Context) -> Result<Option<bus::Liveliness>> {
     Ok(Some(ctx.bus.liveliness().context("declaring the learner's liveliness")?))
 }
 
+/// A subscriber of another process's acknowledgements.
+type AckSub = bus::Subscriber<LockstepAck, bus::Local>;
+
 /// The learner's ports.
 struct Ports {
     samples: bus::Subscriber<SensorSample, bus::Local>,
@@ -206,6 +213,9 @@ struct Ports {
     /// machine); none on hardware, where nothing acknowledges and a tile report comes when
     /// the supply answers (a late report counts from the newest sample).
     monitor: Option<(u32, bus::Subscriber<LockstepAck, bus::Local>)>,
+    /// The acknowledgement topics of the other processes that stop at the run's end
+    /// ([`service::run_end::receivers`]), `None` for the tile monitor's when it is `monitor`.
+    end_acks: Vec<(String, u32, Option<AckSub>)>,
 }
 
 impl Ports {
@@ -222,7 +232,47 @@ impl Ports {
             Some((name, id)) if wait_for_monitor => Some((id, local.subscriber(topics::ack(name))?)),
             _ => None,
         };
-        Ok(Ports { samples, tiles, clock, cmds, events, stats, ack, me, monitor })
+        let mut end_acks = Vec::new();
+        for (name, id) in service::run_end::receivers(ctx) {
+            let own = monitor.as_ref().is_none_or(|(m, _)| *m != id);
+            let sub = if own { Some(local.subscriber(topics::ack(&name))?) } else { None };
+            end_acks.push((name, id, sub));
+        }
+        Ok(Ports { samples, tiles, clock, cmds, events, stats, ack, me, monitor, end_acks })
+    }
+
+    /// Drops what came on the end-acknowledgement topics during the run (nothing there
+    /// answers a round, and a full queue would block its publisher in lockstep).
+    fn drain_end_acks(&mut self) -> Result<()> {
+        for (_, _, sub) in self.end_acks.iter_mut() {
+            if let Some(sub) = sub {
+                while sub.try_recv()?.is_some() {}
+            }
+        }
+        Ok(())
+    }
+
+    /// Leaves only once every process that stops at the run's end (`end`) has acknowledged
+    /// it, sending it again to whoever has not, up to [`service::run_end::ANSWER_WITHIN`]:
+    /// one on another machine hears it through two bridges, and the launcher stops the
+    /// bridges as soon as the learner exits. The run is written by then, so one that does not
+    /// answer is reported as an error, not made a failure of the run (which would restart
+    /// the learner).
+    fn announce_end(&mut self, end: Option<TrialEvent>, stop: &Shutdown) {
+        let Some(end) = end else { return };
+        if let Err(e) = self.send_end(&end, stop) {
+            error!("{e:#}; they may still be running (is their clock/ack/<name> topic bridged to this machine?)");
+        }
+    }
+
+    fn send_end(&mut self, end: &TrialEvent, stop: &Shutdown) -> Result<()> {
+        let mut monitor = self.monitor.as_mut().map(|(_, acks)| acks);
+        let mut receivers = Vec::new();
+        for (name, id, sub) in self.end_acks.iter_mut() {
+            let Some(acks) = sub.as_mut().or_else(|| monitor.take()) else { continue };
+            receivers.push(service::run_end::Receiver { name, id: *id, acks });
+        }
+        service::run_end::announce_end(&mut self.events, end, &mut receivers, stop)
     }
 
     /// Start-up: a resumed learner abandons the trial in flight when it died; then it
@@ -270,7 +320,7 @@ struct Round {
     first_t: Option<u64>,
     /// Trials abandoned because samples were missed mid-trial.
     abandoned: u64,
-    /// The run's end, to repeat before leaving.
+    /// The run's end, to be acknowledged before leaving.
     finished_event: Option<TrialEvent>,
     /// Rounds that went on without an answer: the arena's count (on its clock ticks) and the
     /// waits for the tile monitor that timed out here.
@@ -329,24 +379,29 @@ impl Round {
         take_tiles(&mut ports.tiles, learner, &mut self.tiles_seen)?;
         let Some((m, acks)) = ports.monitor.as_mut() else { return Ok(()) };
         let deadline = Instant::now() + timeout;
-        while (self.monitor_acked < tick || self.tiles_seen < self.monitor_covers)
-            && Instant::now() < deadline
-            && !stop.requested()
-        {
-            if self.monitor_acked < tick {
-                if let Some(a) = service::recv(acks, Duration::from_millis(20))? {
-                    if a.participant == *m && !is_ready(a.tick) && a.tick >= self.monitor_acked {
-                        self.monitor_acked = a.tick;
-                        self.monitor_covers = self.monitor_covers.max(a.covers);
-                    }
+        if self.monitor_acked < tick {
+            let tiles = &mut ports.tiles;
+            let seen = &mut self.tiles_seen;
+            let (acked, covers) = (&mut self.monitor_acked, &mut self.monitor_covers);
+            service::recv_until(acks, deadline, stop, |a| {
+                if a.participant == *m && !is_ready(a.tick) && a.tick >= *acked {
+                    *acked = a.tick;
+                    *covers = (*covers).max(a.covers);
                 }
-            } else if let Some(r) = service::recv(&mut ports.tiles, Duration::from_millis(20))? {
-                // The ack is in; wait on the reports it covers.
-                self.tiles_seen = self.tiles_seen.max(r.header.seq + 1);
-                learner.on_tile_report(&r);
-            }
-            take_tiles(&mut ports.tiles, learner, &mut self.tiles_seen)?;
+                take_tiles(tiles, learner, seen)?;
+                Ok(*acked >= tick)
+            })?;
         }
+        if self.monitor_acked >= tick && self.tiles_seen < self.monitor_covers {
+            // The ack is in; wait on the reports it covers.
+            let (seen, covers) = (&mut self.tiles_seen, self.monitor_covers);
+            service::recv_until(&mut ports.tiles, deadline, stop, |r| {
+                *seen = (*seen).max(r.header.seq + 1);
+                learner.on_tile_report(&r);
+                Ok(*seen >= covers)
+            })?;
+        }
+        take_tiles(&mut ports.tiles, learner, &mut self.tiles_seen)?;
         if self.monitor_acked < tick || self.tiles_seen < self.monitor_covers {
             self.own_skips += 1;
         }
@@ -424,8 +479,7 @@ fn save_checkpoint(
 }
 
 /// The end of a finished run: the run in `run.json` (from which `lcsbot run` writes the run
-/// folder), a warning if lockstep rounds went on without an answer, and the end said a few
-/// more times.
+/// folder) and a warning if lockstep rounds went on without an answer.
 fn finish(
     ctx: &Context,
     spec: &RunSpec,
@@ -471,14 +525,6 @@ fn finish(
             learner = round.own_skips,
             "lockstep rounds went on without an answer: this run is not comparable with the in-process one"
         );
-    }
-    // Say that the run is over a few more times before leaving: a process on another machine
-    // hears it through two bridges, and the launcher stops the bridges as soon as we exit.
-    if let Some(fin) = round.finished_event {
-        for _ in 0..10 {
-            ports.events.send(&fin)?;
-            std::thread::sleep(Duration::from_millis(100));
-        }
     }
     info!(trials = n, wall_s, dir = %ctx.run_dir.display(), "run finished; run written");
     Ok(())

@@ -61,59 +61,16 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
         };
         let t = tick.header.stamp_ns;
         stamp = t;
-        while let Some(st) = peers.try_recv()? {
-            if Some(st.participant) != learner_id {
-                continue;
-            }
-            if st.is_alive() {
-                info!("learner reachable again");
-            } else {
-                warn!(at_s = t as f64 * 1e-9, "learner lost (its liveliness token vanished): wheels stopped");
-                driver.peer_lost();
-            }
-        }
+        note_peers(&mut peers, learner_id, &mut driver, Some(t))?;
         // From the second group on, the learner answers the sample stamped t with a command.
         if tick.tick > 0 {
-            let deadline = Instant::now() + spec.timeout;
-            let mut got = false;
-            loop {
-                let left = deadline.saturating_duration_since(Instant::now());
-                let c = if left.is_zero() {
-                    cmds.try_recv()?
-                } else {
-                    service::recv(&mut cmds, left.min(Duration::from_millis(20)))?
-                };
-                match c {
-                    Some(c) => {
-                        take(&mut driver, &cfg, &mut last_cmd, &c);
-                        if c.header.stamp_ns >= t {
-                            got = true;
-                            break;
-                        }
-                    }
-                    None if left.is_zero() => break,
-                    None => {
-                        if stop.requested() {
-                            break;
-                        }
-                    }
-                }
-            }
+            let got = await_command(&mut cmds, &mut driver, &cfg, &mut last_cmd, t, spec.timeout, stop)?;
             if !got && !waited_out {
                 warn!(stamp_s = t as f64 * 1e-9, "no motor command for this sample; the watchdog decides");
             }
             waited_out = !got;
         }
-        for k in 0..p {
-            let (_, state) = driver.update(t + k * dt);
-            let stopped = state.stop_reason() == StopReason::Watchdog && last_cmd.is_some();
-            if stopped && !reported_stop {
-                let last_cmd_s = last_cmd.map(|c| c.header.stamp_ns as f64 * 1e-9).unwrap_or(0.0);
-                warn!(at_s = (t + k * dt) as f64 * 1e-9, last_cmd_s, "watchdog: commands stale, wheels stopped");
-            }
-            reported_stop = stopped;
-            states.send(&state)?;
-        }
+        publish_group(&mut states, &mut driver, last_cmd.as_ref(), &mut reported_stop, t, p, dt)?;
     }
     // Fail safe on the way out.
     states.send(&MotorState {
@@ -122,6 +79,75 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
         ..MotorState::default()
     })?;
     info!(stale_updates = driver.stale_count(), rx = ?cmds.stats(), "motor driver stopped, wheels stopped");
+    Ok(())
+}
+
+/// Takes every command that arrives, until one answers the sample stamped `t` (`true`) or
+/// `timeout` passes (`false`: the watchdog decides).
+fn await_command(
+    cmds: &mut bus::Subscriber<MotorCommand, bus::Local>,
+    driver: &mut MotorDriver,
+    cfg: &arena::MotorConfig,
+    last_cmd: &mut Option<MotorCommand>,
+    t: u64,
+    timeout: Duration,
+    stop: &Shutdown,
+) -> Result<bool> {
+    let waited = service::recv_until(cmds, Instant::now() + timeout, stop, |c| {
+        take(driver, cfg, last_cmd, &c);
+        Ok(c.header.stamp_ns >= t)
+    })?;
+    Ok(waited.done())
+}
+
+/// The wheel targets of the `p` ticks of the group starting at `t` (`dt` apart), saying once
+/// when the watchdog stops the wheels.
+fn publish_group(
+    states: &mut bus::Publisher<MotorState, bus::Local>,
+    driver: &mut MotorDriver,
+    last_cmd: Option<&MotorCommand>,
+    reported_stop: &mut bool,
+    t: u64,
+    p: u64,
+    dt: u64,
+) -> Result<()> {
+    for k in 0..p {
+        let (_, state) = driver.update(t + k * dt);
+        let stopped = state.stop_reason() == StopReason::Watchdog && last_cmd.is_some();
+        if stopped && !*reported_stop {
+            let last_cmd_s = last_cmd.map(|c| c.header.stamp_ns as f64 * 1e-9).unwrap_or(0.0);
+            warn!(at_s = (t + k * dt) as f64 * 1e-9, last_cmd_s, "watchdog: commands stale, wheels stopped");
+        }
+        *reported_stop = stopped;
+        states.send(&state)?;
+    }
+    Ok(())
+}
+
+/// Reads what this machine's bridge says about the other machines' processes: the learner
+/// gone stops the wheels at once (before the watchdog would), until it commands again.
+/// `at_ns`: the graph clock's time, when there is one, for the log.
+pub(crate) fn note_peers(
+    peers: &mut bus::Subscriber<msgs::PeerStatus, bus::Local>,
+    learner_id: Option<u32>,
+    driver: &mut MotorDriver,
+    at_ns: Option<u64>,
+) -> Result<()> {
+    while let Some(st) = peers.try_recv()? {
+        if Some(st.participant) != learner_id {
+            continue;
+        }
+        if st.is_alive() {
+            info!("learner reachable again");
+        } else {
+            const LOST: &str = "learner lost (its liveliness token vanished): wheels stopped";
+            match at_ns {
+                Some(t) => warn!(at_s = t as f64 * 1e-9, "{LOST}"),
+                None => warn!("{LOST}"),
+            }
+            driver.peer_lost();
+        }
+    }
     Ok(())
 }
 

@@ -69,16 +69,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
             );
             next = cmds.try_recv()?;
         }
-        while let Some(st) = peers.try_recv()? {
-            if Some(st.participant) == learner_id {
-                if st.is_alive() {
-                    info!("learner reachable again");
-                } else {
-                    warn!("learner lost (its liveliness token vanished): wheels stopped");
-                    driver.peer_lost();
-                }
-            }
-        }
+        crate::note_peers(&mut peers, learner_id, &mut driver, None)?;
         let (_, state) = driver.update(monotonic_ns());
         let stopped = state.stop_reason() == StopReason::Watchdog && last_cmd.is_some();
         if stopped && !reported_stop {

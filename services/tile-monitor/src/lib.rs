@@ -58,11 +58,9 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
             None => match service::recv(&mut clock, Duration::from_millis(100))? {
                 Some(t) => t,
                 None => {
-                    while let Some(e) = trial.try_recv()? {
-                        if e.kind() == msgs::TrialEventKind::RunFinished {
-                            info!("run finished");
-                            stop.request();
-                        }
+                    if rec::replay::run_finished(&mut trial)? {
+                        service::run_end::acknowledge_end(&mut acks, me, &mut trial, stop)?;
+                        break;
                     }
                     // Poses may flow without ticks (realtime arena before a tick): keep up.
                     while let Some(p) = poses.try_recv()? {
@@ -93,11 +91,9 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
             }
         }
         acks.send(&ack(tick.tick, tick.header.stamp_ns, reports.next_seq()))?;
-        while let Some(e) = trial.try_recv()? {
-            if e.kind() == msgs::TrialEventKind::RunFinished {
-                info!("run finished");
-                stop.request();
-            }
+        if rec::replay::run_finished(&mut trial)? {
+            service::run_end::acknowledge_end(&mut acks, me, &mut trial, stop)?;
+            break;
         }
     }
     info!(reports = sent, rx = ?poses.stats(), "tile monitor stopped");

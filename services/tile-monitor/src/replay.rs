@@ -46,6 +46,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                 Some(s) => s,
                 None => {
                     if run_finished(&mut trial)? {
+                        service::run_end::acknowledge_end(&mut acks, me, &mut trial, stop)?;
                         break;
                     }
                     continue;
@@ -58,6 +59,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         }
         acks.send(&ack(t / group_ns, t, reports.next_seq()))?;
         if run_finished(&mut trial)? {
+            service::run_end::acknowledge_end(&mut acks, me, &mut trial, stop)?;
             break;
         }
     }

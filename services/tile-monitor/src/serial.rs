@@ -7,14 +7,14 @@
 //! published per answered or failed query, stamped with the machine's monotonic clock; a
 //! supply that stops answering or whose port vanishes is marked stale in the reports (and
 //! in the log, once per change) while it is reopened with back-off, the others going on.
-//! Outside lockstep there are no acknowledgements; the run's end (`RunFinished`) still
-//! stops the monitor.
+//! Outside lockstep there are no acknowledgements of rounds; the run's end (`RunFinished`)
+//! still stops the monitor, once it has acknowledged it ([`service::run_end`]).
 use anyhow::{bail, Context as _, Result};
 use graph::SerialSettings;
 use hw::calibration::TileCalibration;
 use hw::port::{monotonic_ns, Backoff, SerialOpener};
 use hw::tiles::{MonitorSettings, SupplySetup, TileMonitorSerial, TILES};
-use msgs::{topics, TrialEventKind};
+use msgs::topics;
 use service::{Context, Shutdown};
 use std::time::Duration;
 use tracing::{info, warn};
@@ -55,6 +55,9 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let local = ctx.bus.local();
     let mut reports = local.publisher(topics::TILE)?;
     let mut trial = local.subscriber(topics::TRIAL)?;
+    // Nothing acknowledges rounds here; this topic answers only the run's end.
+    let mut acks = local.publisher(topics::ack(ctx.name()))?;
+    let me = service::lockstep::participant_id(ctx, ctx.name());
     let settings = MonitorSettings {
         timeout: set.timeout,
         poll: set.poll,
@@ -84,11 +87,9 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
             reports.send(&r)?;
             sent += 1;
         }
-        while let Some(e) = trial.try_recv()? {
-            if e.kind() == TrialEventKind::RunFinished {
-                info!("run finished");
-                stop.request();
-            }
+        if rec::replay::run_finished(&mut trial)? {
+            service::run_end::acknowledge_end(&mut acks, me, &mut trial, stop)?;
+            break;
         }
     }
     for (tile, c) in TILES.iter().zip(monitor.counts()) {
