@@ -8,20 +8,14 @@ use systest::*;
 const KILLS: usize = 20;
 const TRIALS: usize = 200;
 
-/// Checks a checkpoint the way the learner reads it: magic line, FNV-1a checksum line, JSON.
+/// Checks a checkpoint the way the learner reads it: its checksummed envelope (magic,
+/// version, kind, length, FNV-1a 64 of the body), then the JSON body.
 fn checkpoint_whole(path: &std::path::Path) -> Result<serde_json::Value, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let text = String::from_utf8(bytes).map_err(|_| "not text".to_string())?;
-    let mut parts = text.splitn(3, '\n');
-    let (magic, sum, body) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""), parts.next().unwrap_or(""));
-    if magic != "LCSBOT-LEARNER-CHECKPOINT 1" {
-        return Err(format!("first line {magic:?}"));
-    }
-    let want = sum.strip_prefix("fnv1a64 ").and_then(|h| u64::from_str_radix(h, 16).ok());
-    if want != Some(lcs::persist::fnv1a64(body.as_bytes())) {
-        return Err("checksum mismatch: a torn checkpoint".into());
-    }
-    serde_json::from_str(body).map_err(|e| format!("body: {e}"))
+    let envelope =
+        lcs::persist::Envelope { magic: "LCSBOT-LEARNER-CHECKPOINT", version: 2, kind: "learner-checkpoint" };
+    let body = envelope.open(&bytes).map_err(|e| format!("a torn checkpoint: {e}"))?;
+    serde_json::from_slice(body).map_err(|e| format!("body: {e}"))
 }
 
 /// A number in `lo..hi` from a fixed-seed generator (64-bit LCG, high bits).

@@ -36,8 +36,15 @@ use std::time::{Duration, Instant};
 use tracing::{error, info, info_span, warn};
 
 const CHECKPOINT: &str = "checkpoint.lcsbot";
-const MAGIC_NAME: &str = "LCSBOT-LEARNER-CHECKPOINT ";
-const MAGIC: &str = "LCSBOT-LEARNER-CHECKPOINT 1";
+
+/// The checkpoint's checksummed envelope (the one of `lcs::persist`).
+const ENVELOPE: lcs::persist::Envelope<'static> =
+    lcs::persist::Envelope { magic: "LCSBOT-LEARNER-CHECKPOINT", version: 2, kind: "learner-checkpoint" };
+
+/// The first line of a checkpoint of the format before the envelope ("... 1", then an
+/// `fnv1a64` line and the JSON body): still read, so a run checkpointed by an older build
+/// resumes.
+const LEGACY_MAGIC: &str = "LCSBOT-LEARNER-CHECKPOINT ";
 
 /// What a checkpoint holds.
 #[derive(Debug, Serialize, Deserialize)]
@@ -54,37 +61,52 @@ pub struct Checkpoint {
     pub stamp_ns: u64,
 }
 
-/// Writes a checkpoint atomically: magic line, checksum line, JSON.
+/// Writes a checkpoint atomically, in its checksummed envelope ([`ENVELOPE`]) around the JSON.
 pub fn write_checkpoint(dir: &Path, c: &Checkpoint) -> Result<()> {
-    let body = serde_json::to_string(c).context("encoding the checkpoint")?;
-    let text = format!("{MAGIC}\nfnv1a64 {:016x}\n{body}", lcs::persist::fnv1a64(body.as_bytes()));
-    runfolder::write_durable(&dir.join(CHECKPOINT), text.as_bytes())?;
+    let body = serde_json::to_vec(c).context("encoding the checkpoint")?;
+    runfolder::write_durable(&dir.join(CHECKPOINT), &ENVELOPE.seal(&body))?;
     Ok(())
 }
 
-/// Reads a checkpoint, rejecting a truncated or corrupt file with the reason.
+/// Reads a checkpoint (also one of the format before the envelope), rejecting a truncated or
+/// corrupt file with the reason and the file's name.
 pub fn read_checkpoint(dir: &Path) -> Result<Checkpoint> {
     let path = dir.join(CHECKPOINT);
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let mut parts = text.splitn(3, '\n');
-    let (magic, sum, body) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""), parts.next().unwrap_or(""));
-    if magic != MAGIC {
-        if let Some(v) = magic.strip_prefix(MAGIC_NAME) {
-            bail!(
-                "{}: a learner checkpoint of format version {}, this build reads {}",
-                path.display(),
-                v.trim(),
-                MAGIC.strip_prefix(MAGIC_NAME).unwrap_or("").trim()
-            );
-        }
-        bail!("{}: not a learner checkpoint (first line {magic:?})", path.display());
+    let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+    let body = match bytes.strip_prefix(LEGACY_MAGIC.as_bytes()) {
+        Some(rest) => legacy_body(rest),
+        None => ENVELOPE.open(&bytes).map_err(|e| match e {
+            lcs::StateError::BadMagic => {
+                let first = bytes.split(|b| *b == b'\n').next().unwrap_or_default();
+                anyhow::anyhow!("not a learner checkpoint (first line {:?})", String::from_utf8_lossy(first))
+            }
+            lcs::StateError::Version { found, reads } => {
+                anyhow::anyhow!("a learner checkpoint of format version {found}, this build reads {reads} (and 1)")
+            }
+            e => anyhow::anyhow!("{e}"),
+        }),
+    };
+    let body = body.with_context(|| path.display().to_string())?;
+    serde_json::from_slice(body).with_context(|| format!("{}: decoding", path.display()))
+}
+
+/// The body of a checkpoint of format 1 (`rest`: what follows its magic and the space):
+/// `1`, then `fnv1a64 <hex>` and the JSON body on the following lines.
+fn legacy_body(rest: &[u8]) -> Result<&[u8]> {
+    let mut parts = rest.splitn(3, |b| *b == b'\n');
+    let (version, sum, body) = (parts.next().unwrap_or(b""), parts.next().unwrap_or(b""), parts.next().unwrap_or(b""));
+    if version != b"1" {
+        let v = String::from_utf8_lossy(version);
+        bail!("a learner checkpoint of format version {}, this build reads {} (and 1)", v.trim(), ENVELOPE.version);
     }
-    let want = sum.strip_prefix("fnv1a64 ").and_then(|h| u64::from_str_radix(h, 16).ok());
-    let got = lcs::persist::fnv1a64(body.as_bytes());
-    if want != Some(got) {
-        bail!("{}: checksum mismatch (truncated or corrupt checkpoint)", path.display());
+    let want = std::str::from_utf8(sum)
+        .ok()
+        .and_then(|s| s.strip_prefix("fnv1a64 "))
+        .and_then(|h| u64::from_str_radix(h, 16).ok());
+    if want != Some(lcs::persist::fnv1a64(body)) {
+        bail!("checksum mismatch (truncated or corrupt checkpoint)");
     }
-    serde_json::from_str(body).with_context(|| format!("{}: decoding", path.display()))
+    Ok(body)
 }
 
 /// Runs the learner until its trials are done (then leaves the run in `run.json`) or a stop.
@@ -575,19 +597,35 @@ mod tests {
         write_checkpoint(&d, &sample()).expect("write");
         let path = d.join(CHECKPOINT);
         let good = std::fs::read(&path).expect("read back");
-        let body_at = good.iter().enumerate().filter(|(_, b)| **b == b'\n').nth(1).map(|(i, _)| i + 1).unwrap();
+        let body_at = good.iter().enumerate().filter(|(_, b)| **b == b'\n').nth(4).map(|(i, _)| i + 1).unwrap();
         let mut flipped = good.clone();
         flipped[body_at + 5] ^= 0x01;
+        let legacy = |version: u32, body: &str| {
+            format!(
+                "LCSBOT-LEARNER-CHECKPOINT {version}\nfnv1a64 {:016x}\n{body}",
+                lcs::persist::fnv1a64(body.as_bytes())
+            )
+        };
         let cases: Vec<(&str, Vec<u8>, &str)> = vec![
             ("one bit flipped in the body", flipped, "checksum mismatch"),
-            ("cut in the body", good[..good.len() - 7].to_vec(), "checksum mismatch"),
-            ("cut after the magic line", good[..body_at - 10].to_vec(), "checksum mismatch"),
+            ("cut in the body", good[..good.len() - 7].to_vec(), "truncated"),
+            ("cut in the header", good[..body_at - 10].to_vec(), "header"),
             ("empty", Vec::new(), "not a learner checkpoint"),
             ("another file", b"hello\n".to_vec(), "not a learner checkpoint"),
             (
                 "a newer format",
-                String::from_utf8(good.clone()).unwrap().replacen("CHECKPOINT 1", "CHECKPOINT 2", 1).into_bytes(),
-                "format version 2, this build reads 1",
+                String::from_utf8(good.clone()).unwrap().replacen("version 2", "version 3", 1).into_bytes(),
+                "format version 3, this build reads 2",
+            ),
+            (
+                "a torn checkpoint of format 1",
+                b"LCSBOT-LEARNER-CHECKPOINT 1\nfnv1a64 0123456789abcdef\n{\"next_trial\": 4".to_vec(),
+                "checksum mismatch",
+            ),
+            (
+                "a format-1 magic of another version",
+                legacy(9, "{}").into_bytes(),
+                "format version 9, this build reads 2",
             ),
         ];
         for (what, bytes, want) in cases {
@@ -597,6 +635,18 @@ mod tests {
             assert!(e.contains(&path.display().to_string()), "{what}: the error does not name the file: {e}");
             assert_eq!(std::fs::read(&path).expect("still there"), bytes, "{what}: the file was changed");
         }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_checkpoint_written_in_format_1_still_reads() {
+        let d = scratch("legacy");
+        let body = serde_json::to_string(&sample()).expect("encode");
+        let text =
+            format!("LCSBOT-LEARNER-CHECKPOINT 1\nfnv1a64 {:016x}\n{body}", lcs::persist::fnv1a64(body.as_bytes()));
+        std::fs::write(d.join(CHECKPOINT), text).expect("write");
+        let c = read_checkpoint(&d).expect("read");
+        assert_eq!((c.next_trial, c.agent.as_str(), c.stamp_ns), (3, "state", 42));
         let _ = std::fs::remove_dir_all(&d);
     }
 }
