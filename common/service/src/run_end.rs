@@ -65,15 +65,16 @@ pub struct Receiver<'a, F: Flavour> {
 
 /// The sending side: `end` (the `RunFinished` already sent once) is acknowledged by every
 /// one of `receivers`, sending it again every [`RESEND_EVERY`] while an answer is missing.
-/// `Ok(())` once all have answered (or on a stop); after [`ANSWER_WITHIN`] an error
-/// ([`WaitTimeout`]) naming those that did not.
+/// `Ok(())` once all have answered (or on a stop); after `within` ([`ANSWER_WITHIN`] in the
+/// learner) an error ([`WaitTimeout`]) naming those that did not.
 pub fn announce_end<F: Flavour>(
     events: &mut Publisher<TrialEvent, F>,
     end: &TrialEvent,
     receivers: &mut [Receiver<'_, F>],
+    within: Duration,
     stop: &Shutdown,
 ) -> Result<()> {
-    let deadline = Instant::now() + ANSWER_WITHIN;
+    let deadline = Instant::now() + within;
     let mut missing: Vec<usize> = (0..receivers.len()).collect();
     loop {
         let round_end = (Instant::now() + RESEND_EVERY).min(deadline);
@@ -95,7 +96,7 @@ pub fn announce_end<F: Flavour>(
             missing.sort_unstable();
             let names: Vec<&str> = missing.iter().map(|&i| receivers[i].name).collect();
             let what = format!("the acknowledgement of the run's end (RunFinished) from {}", names.join(", "));
-            return Err(WaitTimeout { what, after: ANSWER_WITHIN }.into());
+            return Err(WaitTimeout { what, after: within }.into());
         }
         events.send(end)?;
     }
@@ -115,5 +116,58 @@ pub fn acknowledge_end<F: Flavour>(
         if !recv_until(trial, Instant::now() + QUIET, stop, again)?.done() {
             return Ok(());
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use msgs::{topics, Header};
+
+    fn end_event() -> TrialEvent {
+        TrialEvent { header: Header::new(0, 7), kind: TrialEventKind::RunFinished as u8, ..Default::default() }
+    }
+
+    #[test]
+    fn the_end_is_sent_again_until_acknowledged_then_the_sender_leaves() {
+        let bus = bus::Bus::new(bus::BusConfig::default()).expect("in-process bus");
+        let mut acks = bus.subscriber(topics::ack("arena")).expect("subscriber");
+        let mut events = bus.publisher(topics::TRIAL).expect("publisher");
+        // The receiver misses the first copy (it subscribes after it), answers the resend.
+        let receiver = {
+            let bus = bus.clone();
+            std::thread::spawn(move || -> Result<u32> {
+                let mut trial = bus.subscriber(topics::TRIAL)?;
+                let mut out = bus.publisher(topics::ack("arena"))?;
+                let stop = Shutdown::never();
+                let heard = |e: TrialEvent| Ok(e.kind() == TrialEventKind::RunFinished);
+                assert!(recv_until(&mut trial, Instant::now() + Duration::from_secs(10), &stop, heard)?.done());
+                acknowledge_end(&mut out, 3, &mut trial, &stop)?;
+                Ok(3)
+            })
+        };
+        let t0 = Instant::now();
+        events.send(&end_event()).expect("first copy");
+        let mut rs = [Receiver { name: "arena", id: 3, acks: &mut acks }];
+        announce_end(&mut events, &end_event(), &mut rs, Duration::from_secs(10), &Shutdown::never())
+            .expect("acknowledged");
+        assert!(t0.elapsed() < Duration::from_secs(10));
+        assert_eq!(receiver.join().expect("receiver thread").expect("receiver"), 3);
+    }
+
+    #[test]
+    fn a_receiver_that_never_answers_is_named_in_the_error() {
+        let bus = bus::Bus::new(bus::BusConfig::default()).expect("in-process bus");
+        let mut a = bus.subscriber(topics::ack("arena")).expect("subscriber");
+        let mut b = bus.subscriber(topics::ack("tile-monitor")).expect("subscriber");
+        let mut answer = bus.publisher(topics::ack("arena")).expect("publisher");
+        answer.send(&LockstepAck::new(1, RUN_END, 0, 0)).expect("the arena's answer");
+        let mut events = bus.publisher(topics::TRIAL).expect("publisher");
+        let mut rs =
+            [Receiver { name: "arena", id: 1, acks: &mut a }, Receiver { name: "tile-monitor", id: 2, acks: &mut b }];
+        let e = announce_end(&mut events, &end_event(), &mut rs, Duration::from_millis(300), &Shutdown::never())
+            .expect_err("the tile monitor never answers");
+        let w = e.downcast_ref::<WaitTimeout>().expect("a WaitTimeout");
+        assert_eq!(w.what, "the acknowledgement of the run's end (RunFinished) from tile-monitor");
     }
 }

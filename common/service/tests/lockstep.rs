@@ -382,8 +382,10 @@ impl Round {
         self.expect_group(want)
     }
 
-    /// The learner ends the run: the arena stops without stepping the group.
+    /// The learner ends the run: the arena acknowledges it and stops without stepping the
+    /// group.
     fn finish(mut self) {
+        let mut end_acks = self.bus.subscriber(topics::ack("arena")).unwrap();
         let a = Answer { motor: true, learner: true, events: &[TrialEventKind::RunFinished] };
         self.answer(a);
         let h = self.arena.take().expect("arena thread");
@@ -395,6 +397,10 @@ impl Round {
             std::thread::sleep(Duration::from_millis(5));
         }
         h.join().expect("arena thread").expect("the arena's run");
+        match end_acks.try_recv().unwrap() {
+            Some(a) if a.tick == service::run_end::RUN_END => {}
+            other => self.fail(&format!("the arena did not acknowledge RunFinished: {other:?}")),
+        }
         let (t, p) = (self.ticks.try_recv().unwrap(), self.poses.try_recv().unwrap());
         if t.is_some() || p.is_some() {
             self.fail(&format!("the arena stepped after RunFinished: {t:?} {p:?}"));

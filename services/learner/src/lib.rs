@@ -294,7 +294,7 @@ impl Ports {
             let Some(acks) = sub.as_mut().or_else(|| monitor.take()) else { continue };
             receivers.push(service::run_end::Receiver { name, id: *id, acks });
         }
-        service::run_end::announce_end(&mut self.events, end, &mut receivers, stop)
+        service::run_end::announce_end(&mut self.events, end, &mut receivers, service::run_end::ANSWER_WITHIN, stop)
     }
 
     /// Start-up: a resumed learner abandons the trial in flight when it died; then it

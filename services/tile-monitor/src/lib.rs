@@ -60,6 +60,7 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
                 None => {
                     if rec::replay::run_finished(&mut trial)? {
                         service::run_end::acknowledge_end(&mut acks, me, &mut trial, stop)?;
+                        stop.request();
                         break;
                     }
                     // Poses may flow without ticks (realtime arena before a tick): keep up.
@@ -93,6 +94,7 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
         acks.send(&ack(tick.tick, tick.header.stamp_ns, reports.next_seq()))?;
         if rec::replay::run_finished(&mut trial)? {
             service::run_end::acknowledge_end(&mut acks, me, &mut trial, stop)?;
+            stop.request();
             break;
         }
     }

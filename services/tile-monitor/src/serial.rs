@@ -89,6 +89,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         }
         if rec::replay::run_finished(&mut trial)? {
             service::run_end::acknowledge_end(&mut acks, me, &mut trial, stop)?;
+            stop.request();
             break;
         }
     }

@@ -44,6 +44,7 @@ fn the_serial_back_end_reports_the_supplies_and_stops_at_the_runs_end() {
     std::fs::write(dir.path().join("hw.tiles.toml"), calibration(&ports)).unwrap();
     let mut rx = bus.subscriber(topics::TILE).unwrap();
     let mut trial = bus.publisher(topics::TRIAL).unwrap();
+    let mut acks = bus.subscriber(topics::ack("tiles")).unwrap();
     let ctx = context(dir.path(), &ports, &bus);
     let stop = Shutdown::never();
     let svc = {
@@ -68,12 +69,20 @@ fn the_serial_back_end_reports_the_supplies_and_stops_at_the_runs_end() {
     s[0].unplug();
     let r = until(&mut rx, &|r| r.is_stale(0));
     assert_eq!(r.tile(), Tile::Black);
-    // The run's end stops the monitor by itself.
+    // The run's end stops the monitor by itself, once it has acknowledged it: the end is
+    // sent (again, as the learner does, until the answer comes), then nothing more.
     let end = TrialEvent { header: Header::new(0, 0), kind: TrialEventKind::RunFinished as u8, ..Default::default() };
     let deadline = Instant::now() + Duration::from_secs(30);
+    loop {
+        assert!(Instant::now() < deadline, "the monitor did not acknowledge the run's end");
+        trial.send(&end).unwrap();
+        let a = acks.recv_timeout(Duration::from_millis(200)).unwrap();
+        if a.is_some_and(|a| a.tick == service::run_end::RUN_END) {
+            break;
+        }
+    }
     while !svc.is_finished() {
         assert!(Instant::now() < deadline, "the monitor did not stop at the run's end");
-        trial.send(&end).unwrap();
         let _ = rx.recv_timeout(Duration::from_millis(100)).unwrap();
     }
     svc.join().unwrap().unwrap();
