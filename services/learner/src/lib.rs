@@ -17,7 +17,8 @@
 //! atomically (population, RNG state, calibration, the trial records so far, the next trial);
 //! `--resume` continues from it: the trial in flight when the learner died is abandoned (a
 //! `TrialEvent` of kind `Abandoned`), the robot wanders home, and the run goes on. When the
-//! last trial is done it writes the run ([`arena::FinishedRun`], `run.json`) and exits;
+//! last trial is done it writes the run ([`arena::FinishedRun`], `run.json`) and exits once
+//! every process that stops at the run's end has acknowledged it ([`service::run_end`]);
 //! `lcsbot run` then writes the run folder from it (per-trial CSV, plots, `summary.json`, as
 //! `lcsbot lab run` does), so this service does not depend on the lab and its plotting.
 
