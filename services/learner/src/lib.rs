@@ -17,7 +17,8 @@
 //! atomically (population, RNG state, calibration, the trial records so far, the next trial);
 //! `--resume` continues from it: the trial in flight when the learner died is abandoned (a
 //! `TrialEvent` of kind `Abandoned`), the robot wanders home, and the run goes on. When the
-//! last trial is done it writes the run ([`robot::FinishedRun`], `run.json`) and exits;
+//! last trial is done it writes the run ([`robot::FinishedRun`], `run.json`) and exits once
+//! every process that stops at the run's end has acknowledged it ([`service::run_end`]);
 //! `lcsbot run` then writes the run folder from it (per-trial CSV, plots, `summary.json`, as
 //! `lcsbot lab run` does), so this service does not depend on the lab and its plotting.
 
@@ -33,11 +34,18 @@ use service::lockstep::{announce, is_ready, participant_id, process_of_kind, Run
 use service::{Context, Shutdown};
 use std::path::Path;
 use std::time::{Duration, Instant};
-use tracing::{info, info_span, warn};
+use tracing::{error, info, info_span, warn};
 
 const CHECKPOINT: &str = "checkpoint.lcsbot";
-const MAGIC_NAME: &str = "LCSBOT-LEARNER-CHECKPOINT ";
-const MAGIC: &str = "LCSBOT-LEARNER-CHECKPOINT 1";
+
+/// The checkpoint's checksummed envelope (the one of `lcs::persist`).
+const ENVELOPE: lcs::persist::Envelope<'static> =
+    lcs::persist::Envelope { magic: "LCSBOT-LEARNER-CHECKPOINT", version: 2, kind: "learner-checkpoint" };
+
+/// The first line of a checkpoint of the format before the envelope ("... 1", then an
+/// `fnv1a64` line and the JSON body): still read, so a run checkpointed by an older build
+/// resumes.
+const LEGACY_MAGIC: &str = "LCSBOT-LEARNER-CHECKPOINT ";
 
 /// What a checkpoint holds.
 #[derive(Debug, Serialize, Deserialize)]
@@ -54,37 +62,52 @@ pub struct Checkpoint {
     pub stamp_ns: u64,
 }
 
-/// Writes a checkpoint atomically: magic line, checksum line, JSON.
+/// Writes a checkpoint atomically, in its checksummed envelope ([`ENVELOPE`]) around the JSON.
 pub fn write_checkpoint(dir: &Path, c: &Checkpoint) -> Result<()> {
-    let body = serde_json::to_string(c).context("encoding the checkpoint")?;
-    let text = format!("{MAGIC}\nfnv1a64 {:016x}\n{body}", lcs::persist::fnv1a64(body.as_bytes()));
-    runfolder::write_durable(&dir.join(CHECKPOINT), text.as_bytes())?;
+    let body = serde_json::to_vec(c).context("encoding the checkpoint")?;
+    runfolder::write_durable(&dir.join(CHECKPOINT), &ENVELOPE.seal(&body))?;
     Ok(())
 }
 
-/// Reads a checkpoint, rejecting a truncated or corrupt file with the reason.
+/// Reads a checkpoint (also one of the format before the envelope), rejecting a truncated or
+/// corrupt file with the reason and the file's name.
 pub fn read_checkpoint(dir: &Path) -> Result<Checkpoint> {
     let path = dir.join(CHECKPOINT);
-    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-    let mut parts = text.splitn(3, '\n');
-    let (magic, sum, body) = (parts.next().unwrap_or(""), parts.next().unwrap_or(""), parts.next().unwrap_or(""));
-    if magic != MAGIC {
-        if let Some(v) = magic.strip_prefix(MAGIC_NAME) {
-            bail!(
-                "{}: a learner checkpoint of format version {}, this build reads {}",
-                path.display(),
-                v.trim(),
-                MAGIC.strip_prefix(MAGIC_NAME).unwrap_or("").trim()
-            );
-        }
-        bail!("{}: not a learner checkpoint (first line {magic:?})", path.display());
+    let bytes = std::fs::read(&path).with_context(|| format!("reading {}", path.display()))?;
+    let body = match bytes.strip_prefix(LEGACY_MAGIC.as_bytes()) {
+        Some(rest) => legacy_body(rest),
+        None => ENVELOPE.open(&bytes).map_err(|e| match e {
+            lcs::StateError::BadMagic => {
+                let first = bytes.split(|b| *b == b'\n').next().unwrap_or_default();
+                anyhow::anyhow!("not a learner checkpoint (first line {:?})", String::from_utf8_lossy(first))
+            }
+            lcs::StateError::Version { found, reads } => {
+                anyhow::anyhow!("a learner checkpoint of format version {found}, this build reads {reads} (and 1)")
+            }
+            e => anyhow::anyhow!("{e}"),
+        }),
+    };
+    let body = body.with_context(|| path.display().to_string())?;
+    serde_json::from_slice(body).with_context(|| format!("{}: decoding", path.display()))
+}
+
+/// The body of a checkpoint of format 1 (`rest`: what follows its magic and the space):
+/// `1`, then `fnv1a64 <hex>` and the JSON body on the following lines.
+fn legacy_body(rest: &[u8]) -> Result<&[u8]> {
+    let mut parts = rest.splitn(3, |b| *b == b'\n');
+    let (version, sum, body) = (parts.next().unwrap_or(b""), parts.next().unwrap_or(b""), parts.next().unwrap_or(b""));
+    if version != b"1" {
+        let v = String::from_utf8_lossy(version);
+        bail!("a learner checkpoint of format version {}, this build reads {} (and 1)", v.trim(), ENVELOPE.version);
     }
-    let want = sum.strip_prefix("fnv1a64 ").and_then(|h| u64::from_str_radix(h, 16).ok());
-    let got = lcs::persist::fnv1a64(body.as_bytes());
-    if want != Some(got) {
-        bail!("{}: checksum mismatch (truncated or corrupt checkpoint)", path.display());
+    let want = std::str::from_utf8(sum)
+        .ok()
+        .and_then(|s| s.strip_prefix("fnv1a64 "))
+        .and_then(|h| u64::from_str_radix(h, 16).ok());
+    if want != Some(lcs::persist::fnv1a64(body)) {
+        bail!("checksum mismatch (truncated or corrupt checkpoint)");
     }
-    serde_json::from_str(body).with_context(|| format!("{}: decoding", path.display()))
+    Ok(body)
 }
 
 /// Runs the learner until its trials are done (then leaves the run in `run.json`) or a stop.
@@ -107,6 +130,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let period_ns = spec.period_ticks * spec.dt_ns;
     while !stop.requested() {
         round.note_clock(&mut ports.clock)?;
+        ports.drain_end_acks()?;
         let s = match first_sample.take() {
             Some(s) => s,
             None => match service::recv(&mut ports.samples, Duration::from_millis(200))? {
@@ -161,7 +185,10 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         info!(trials_done = book.all().len(), "learner stopped before the end of the run");
         return Ok(());
     }
-    finish(ctx, &spec, &learner, &book, &mut ports, round, wall0.elapsed().as_secs_f64())
+    let end = round.finished_event;
+    finish(ctx, &spec, &learner, &book, &mut ports, round, wall0.elapsed().as_secs_f64())?;
+    ports.announce_end(end, stop);
+    Ok(())
 }
 
 /// The learner of the run: resumed from the checkpoint (with the trials done before it) on
@@ -192,6 +219,9 @@ fn declare_liveliness(ctx: &Context) -> Result<Option<bus::Liveliness>> {
     Ok(Some(ctx.bus.liveliness().context("declaring the learner's liveliness")?))
 }
 
+/// A subscriber of another process's acknowledgements.
+type AckSub = bus::Subscriber<LockstepAck, bus::Local>;
+
 /// The learner's ports.
 struct Ports {
     samples: bus::Subscriber<SensorSample, bus::Local>,
@@ -206,6 +236,9 @@ struct Ports {
     /// machine); none on hardware, where nothing acknowledges and a tile report comes when
     /// the supply answers (a late report counts from the newest sample).
     monitor: Option<(u32, bus::Subscriber<LockstepAck, bus::Local>)>,
+    /// The acknowledgement topics of the other processes that stop at the run's end
+    /// ([`service::run_end::receivers`]), `None` for the tile monitor's when it is `monitor`.
+    end_acks: Vec<(String, u32, Option<AckSub>)>,
 }
 
 impl Ports {
@@ -222,7 +255,47 @@ impl Ports {
             Some((name, id)) if wait_for_monitor => Some((id, local.subscriber(topics::ack(name))?)),
             _ => None,
         };
-        Ok(Ports { samples, tiles, clock, cmds, events, stats, ack, me, monitor })
+        let mut end_acks = Vec::new();
+        for (name, id) in service::run_end::receivers(ctx) {
+            let own = monitor.as_ref().is_none_or(|(m, _)| *m != id);
+            let sub = if own { Some(local.subscriber(topics::ack(&name))?) } else { None };
+            end_acks.push((name, id, sub));
+        }
+        Ok(Ports { samples, tiles, clock, cmds, events, stats, ack, me, monitor, end_acks })
+    }
+
+    /// Drops what came on the end-acknowledgement topics during the run (nothing there
+    /// answers a round, and a full queue would block its publisher in lockstep).
+    fn drain_end_acks(&mut self) -> Result<()> {
+        for (_, _, sub) in self.end_acks.iter_mut() {
+            if let Some(sub) = sub {
+                while sub.try_recv()?.is_some() {}
+            }
+        }
+        Ok(())
+    }
+
+    /// Leaves only once every process that stops at the run's end (`end`) has acknowledged
+    /// it, sending it again to whoever has not, up to [`service::run_end::ANSWER_WITHIN`]:
+    /// one on another machine hears it through two bridges, and the launcher stops the
+    /// bridges as soon as the learner exits. The run is written by then, so one that does not
+    /// answer is reported as an error, not made a failure of the run (which would restart
+    /// the learner).
+    fn announce_end(&mut self, end: Option<TrialEvent>, stop: &Shutdown) {
+        let Some(end) = end else { return };
+        if let Err(e) = self.send_end(&end, stop) {
+            error!("{e:#}; they may still be running (is their clock/ack/<name> topic bridged to this machine?)");
+        }
+    }
+
+    fn send_end(&mut self, end: &TrialEvent, stop: &Shutdown) -> Result<()> {
+        let mut monitor = self.monitor.as_mut().map(|(_, acks)| acks);
+        let mut receivers = Vec::new();
+        for (name, id, sub) in self.end_acks.iter_mut() {
+            let Some(acks) = sub.as_mut().or_else(|| monitor.take()) else { continue };
+            receivers.push(service::run_end::Receiver { name, id: *id, acks });
+        }
+        service::run_end::announce_end(&mut self.events, end, &mut receivers, service::run_end::ANSWER_WITHIN, stop)
     }
 
     /// Start-up: a resumed learner abandons the trial in flight when it died; then it
@@ -270,7 +343,7 @@ struct Round {
     first_t: Option<u64>,
     /// Trials abandoned because samples were missed mid-trial.
     abandoned: u64,
-    /// The run's end, to repeat before leaving.
+    /// The run's end, to be acknowledged before leaving.
     finished_event: Option<TrialEvent>,
     /// Rounds that went on without an answer: the arena's count (on its clock ticks) and the
     /// waits for the tile monitor that timed out here.
@@ -329,24 +402,29 @@ impl Round {
         take_tiles(&mut ports.tiles, learner, &mut self.tiles_seen)?;
         let Some((m, acks)) = ports.monitor.as_mut() else { return Ok(()) };
         let deadline = Instant::now() + timeout;
-        while (self.monitor_acked < tick || self.tiles_seen < self.monitor_covers)
-            && Instant::now() < deadline
-            && !stop.requested()
-        {
-            if self.monitor_acked < tick {
-                if let Some(a) = service::recv(acks, Duration::from_millis(20))? {
-                    if a.participant == *m && !is_ready(a.tick) && a.tick >= self.monitor_acked {
-                        self.monitor_acked = a.tick;
-                        self.monitor_covers = self.monitor_covers.max(a.covers);
-                    }
+        if self.monitor_acked < tick {
+            let tiles = &mut ports.tiles;
+            let seen = &mut self.tiles_seen;
+            let (acked, covers) = (&mut self.monitor_acked, &mut self.monitor_covers);
+            service::recv_until(acks, deadline, stop, |a| {
+                if a.participant == *m && !is_ready(a.tick) && a.tick >= *acked {
+                    *acked = a.tick;
+                    *covers = (*covers).max(a.covers);
                 }
-            } else if let Some(r) = service::recv(&mut ports.tiles, Duration::from_millis(20))? {
-                // The ack is in; wait on the reports it covers.
-                self.tiles_seen = self.tiles_seen.max(r.header.seq + 1);
-                learner.on_tile_report(&r);
-            }
-            take_tiles(&mut ports.tiles, learner, &mut self.tiles_seen)?;
+                take_tiles(tiles, learner, seen)?;
+                Ok(*acked >= tick)
+            })?;
         }
+        if self.monitor_acked >= tick && self.tiles_seen < self.monitor_covers {
+            // The ack is in; wait on the reports it covers.
+            let (seen, covers) = (&mut self.tiles_seen, self.monitor_covers);
+            service::recv_until(&mut ports.tiles, deadline, stop, |r| {
+                *seen = (*seen).max(r.header.seq + 1);
+                learner.on_tile_report(&r);
+                Ok(*seen >= covers)
+            })?;
+        }
+        take_tiles(&mut ports.tiles, learner, &mut self.tiles_seen)?;
         if self.monitor_acked < tick || self.tiles_seen < self.monitor_covers {
             self.own_skips += 1;
         }
@@ -424,8 +502,7 @@ fn save_checkpoint(
 }
 
 /// The end of a finished run: the run in `run.json` (from which `lcsbot run` writes the run
-/// folder), a warning if lockstep rounds went on without an answer, and the end said a few
-/// more times.
+/// folder) and a warning if lockstep rounds went on without an answer.
 fn finish(
     ctx: &Context,
     spec: &RunSpec,
@@ -471,14 +548,6 @@ fn finish(
             learner = round.own_skips,
             "lockstep rounds went on without an answer: this run is not comparable with the in-process one"
         );
-    }
-    // Say that the run is over a few more times before leaving: a process on another machine
-    // hears it through two bridges, and the launcher stops the bridges as soon as we exit.
-    if let Some(fin) = round.finished_event {
-        for _ in 0..10 {
-            ports.events.send(&fin)?;
-            std::thread::sleep(Duration::from_millis(100));
-        }
     }
     info!(trials = n, wall_s, dir = %ctx.run_dir.display(), "run finished; run written");
     Ok(())
@@ -529,19 +598,35 @@ mod tests {
         write_checkpoint(&d, &sample()).expect("write");
         let path = d.join(CHECKPOINT);
         let good = std::fs::read(&path).expect("read back");
-        let body_at = good.iter().enumerate().filter(|(_, b)| **b == b'\n').nth(1).map(|(i, _)| i + 1).unwrap();
+        let body_at = good.iter().enumerate().filter(|(_, b)| **b == b'\n').nth(4).map(|(i, _)| i + 1).unwrap();
         let mut flipped = good.clone();
         flipped[body_at + 5] ^= 0x01;
+        let legacy = |version: u32, body: &str| {
+            format!(
+                "LCSBOT-LEARNER-CHECKPOINT {version}\nfnv1a64 {:016x}\n{body}",
+                lcs::persist::fnv1a64(body.as_bytes())
+            )
+        };
         let cases: Vec<(&str, Vec<u8>, &str)> = vec![
             ("one bit flipped in the body", flipped, "checksum mismatch"),
-            ("cut in the body", good[..good.len() - 7].to_vec(), "checksum mismatch"),
-            ("cut after the magic line", good[..body_at - 10].to_vec(), "checksum mismatch"),
+            ("cut in the body", good[..good.len() - 7].to_vec(), "truncated"),
+            ("cut in the header", good[..body_at - 10].to_vec(), "header"),
             ("empty", Vec::new(), "not a learner checkpoint"),
             ("another file", b"hello\n".to_vec(), "not a learner checkpoint"),
             (
                 "a newer format",
-                String::from_utf8(good.clone()).unwrap().replacen("CHECKPOINT 1", "CHECKPOINT 2", 1).into_bytes(),
-                "format version 2, this build reads 1",
+                String::from_utf8(good.clone()).unwrap().replacen("version 2", "version 3", 1).into_bytes(),
+                "format version 3, this build reads 2",
+            ),
+            (
+                "a torn checkpoint of format 1",
+                b"LCSBOT-LEARNER-CHECKPOINT 1\nfnv1a64 0123456789abcdef\n{\"next_trial\": 4".to_vec(),
+                "checksum mismatch",
+            ),
+            (
+                "a format-1 magic of another version",
+                legacy(9, "{}").into_bytes(),
+                "format version 9, this build reads 2",
             ),
         ];
         for (what, bytes, want) in cases {
@@ -551,6 +636,18 @@ mod tests {
             assert!(e.contains(&path.display().to_string()), "{what}: the error does not name the file: {e}");
             assert_eq!(std::fs::read(&path).expect("still there"), bytes, "{what}: the file was changed");
         }
+        let _ = std::fs::remove_dir_all(&d);
+    }
+
+    #[test]
+    fn a_checkpoint_written_in_format_1_still_reads() {
+        let d = scratch("legacy");
+        let body = serde_json::to_string(&sample()).expect("encode");
+        let text =
+            format!("LCSBOT-LEARNER-CHECKPOINT 1\nfnv1a64 {:016x}\n{body}", lcs::persist::fnv1a64(body.as_bytes()));
+        std::fs::write(d.join(CHECKPOINT), text).expect("write");
+        let c = read_checkpoint(&d).expect("read");
+        assert_eq!((c.next_trial, c.agent.as_str(), c.stamp_ns), (3, "state", 42));
         let _ = std::fs::remove_dir_all(&d);
     }
 }
