@@ -134,6 +134,54 @@ impl<M: bus::Payload> AnySubscriber for Typed<M> {
     }
 }
 
+/// What [`drain`] hands the messages to: the recorder's file, the viewer's server.
+pub trait Drain {
+    /// Takes message `m` of subscriber `i`, received at unix time `t` (ns).
+    fn take(&mut self, i: usize, m: &dyn AnyMessage, t: u64) -> anyhow::Result<()>;
+    /// A pass over every subscriber found nothing (e.g. flush what is buffered).
+    fn idle(&mut self) {}
+    /// When the run's end was seen, if it was.
+    fn ended(&self) -> Option<std::time::Instant>;
+}
+
+/// The longest burst taken from one subscriber before the next is looked at, so one busy
+/// topic cannot starve the others' queues.
+const BURST: usize = 256;
+/// The pause when a pass over every subscriber found nothing (a lockstep graph's queues of
+/// 256 take well over a millisecond to fill).
+const IDLE: std::time::Duration = std::time::Duration::from_micros(500);
+
+/// Hands every message of `subs` to `to` until a stop is asked for, or the run has ended and
+/// the graph has been quiet for `quiet`; the first error ends it.
+pub fn drain(
+    subs: &mut [Box<dyn AnySubscriber>],
+    to: &mut dyn Drain,
+    stop: &service::Shutdown,
+    quiet: std::time::Duration,
+) -> anyhow::Result<()> {
+    let mut last_msg = std::time::Instant::now();
+    loop {
+        let stopping = stop.requested();
+        let mut any = false;
+        for (i, sub) in subs.iter_mut().enumerate() {
+            for _ in 0..BURST {
+                let Some(m) = sub.try_next()? else { break };
+                any = true;
+                to.take(i, m.as_ref(), unix_ns())?;
+            }
+        }
+        if any {
+            last_msg = std::time::Instant::now();
+            continue;
+        }
+        to.idle();
+        if stopping || to.ended().is_some_and(|_| last_msg.elapsed() >= quiet) {
+            return Ok(());
+        }
+        std::thread::sleep(IDLE);
+    }
+}
+
 /// Opens a subscriber to `topic` on `bus` (the transport the bus's config gives it).
 pub fn subscribe(bus: &Bus, topic: &TopicInfo) -> Result<Box<dyn AnySubscriber>, RecError> {
     let bus_err = |source| RecError::Bus { topic: topic.name.clone(), source };

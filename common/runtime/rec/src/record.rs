@@ -21,10 +21,6 @@ use std::time::{Duration, Instant};
 /// How long the recorder keeps reading after the run's end, once no message comes.
 pub const QUIET_AFTER_END: Duration = Duration::from_millis(300);
 
-/// How long the recorder sleeps when no topic had anything (a poll over every subscriber;
-/// a lockstep graph's queues of 256 take well over a millisecond to fill).
-const IDLE: Duration = Duration::from_micros(500);
-
 /// An MCAP file being written: one postcard channel per topic and, with
 /// [`McapSink::with_view`], the view channels beside them (zstd chunks, message and chunk
 /// indexes, summary with statistics: what rosbag2's MCAP storage writes).
@@ -263,7 +259,7 @@ pub fn record(
         trial: topics.iter().position(|t| t.name == msgs::topics::TRIAL.name()),
         ended: None,
     };
-    let result = tally.drain(&mut subs, &mut sink, stop);
+    let result = live::drain(&mut subs, &mut Recorder { tally: &mut tally, sink: &mut sink }, stop, QUIET_AFTER_END);
     // Finalise whatever happened: a recording cut short by an error is still readable.
     let view_counts = sink.view_counts();
     let fin = sink.finish();
@@ -280,6 +276,24 @@ pub fn record(
     Ok(RecordSummary { counts, run_ended: tally.ended.is_some() })
 }
 
+/// What the recorder's [`live::drain`] writes to: the file, and the tally.
+struct Recorder<'a> {
+    tally: &'a mut Tally,
+    sink: &'a mut McapSink,
+}
+
+impl live::Drain for Recorder<'_> {
+    fn take(&mut self, i: usize, m: &dyn AnyMessage, t: u64) -> anyhow::Result<()> {
+        self.tally.note_run_end(i, m);
+        self.sink.write(i, m, t)?;
+        self.tally.counts[i] += 1;
+        Ok(())
+    }
+    fn ended(&self) -> Option<Instant> {
+        self.tally.ended
+    }
+}
+
 /// The recorder's state between messages: messages written per subscriber, which one carries
 /// trial events, and when the run's end was seen.
 struct Tally {
@@ -289,39 +303,6 @@ struct Tally {
 }
 
 impl Tally {
-    /// Writes every message to `sink` until a stop is asked for, or the run has ended and
-    /// the graph has been quiet for [`QUIET_AFTER_END`]; the first error ends it.
-    fn drain(
-        &mut self,
-        subs: &mut [Box<dyn AnySubscriber>],
-        sink: &mut McapSink,
-        stop: &service::Shutdown,
-    ) -> anyhow::Result<()> {
-        let mut last_msg = Instant::now();
-        loop {
-            let stopping = stop.requested();
-            let mut any = false;
-            for (i, sub) in subs.iter_mut().enumerate() {
-                // A bounded burst per topic, so one busy topic cannot starve the others' queues.
-                for _ in 0..256 {
-                    let Some(m) = sub.try_next()? else { break };
-                    any = true;
-                    self.note_run_end(i, m.as_ref());
-                    sink.write(i, m.as_ref(), live::unix_ns())?;
-                    self.counts[i] += 1;
-                }
-            }
-            if any {
-                last_msg = Instant::now();
-                continue;
-            }
-            if stopping || self.ended.is_some_and(|_| last_msg.elapsed() >= QUIET_AFTER_END) {
-                return Ok(());
-            }
-            std::thread::sleep(IDLE);
-        }
-    }
-
     /// Notes the run's end when message `m` of subscriber `i` is the trial topic's
     /// `RunFinished`.
     fn note_run_end(&mut self, i: usize, m: &dyn AnyMessage) {

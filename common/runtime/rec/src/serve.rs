@@ -35,7 +35,6 @@ pub const DEFAULT_PORT: u16 = 8765;
 pub const SCENE_WALL_INTERVAL: Duration = Duration::from_millis(50);
 /// The least wall time between two messages of a per-sample channel sent live.
 pub const SAMPLE_WALL_INTERVAL: Duration = Duration::from_millis(20);
-const IDLE: Duration = Duration::from_micros(500);
 
 /// What to serve, and where.
 #[derive(Debug, Clone)]
@@ -158,7 +157,7 @@ pub fn serve(
     for (i, m, t) in early {
         st.take(i, m.as_ref(), t);
     }
-    let result = st.pump(&mut subs, stop);
+    let result = live::drain(&mut subs, &mut st, stop, crate::record::QUIET_AFTER_END);
     st.out.flush();
     let sent = chans.iter().map(|c| c.topic.to_string()).zip(st.out.sent.iter().copied()).collect();
     server.stop().wait_blocking();
@@ -228,32 +227,6 @@ struct Live<'a> {
 }
 
 impl Live<'_> {
-    /// Takes every message until a stop is asked for, or the run has ended and the graph has
-    /// been quiet for [`crate::record::QUIET_AFTER_END`].
-    fn pump(&mut self, subs: &mut [Box<dyn AnySubscriber>], stop: &service::Shutdown) -> anyhow::Result<()> {
-        let mut last_msg = Instant::now();
-        loop {
-            let stopping = stop.requested();
-            let mut any = false;
-            for (i, sub) in subs.iter_mut().enumerate() {
-                for _ in 0..256 {
-                    let Some(m) = sub.try_next()? else { break };
-                    any = true;
-                    self.take(i, m.as_ref(), live::unix_ns());
-                }
-            }
-            if any {
-                last_msg = Instant::now();
-                continue;
-            }
-            self.out.flush();
-            if stopping || self.ended.is_some_and(|_| last_msg.elapsed() >= crate::record::QUIET_AFTER_END) {
-                return Ok(());
-            }
-            std::thread::sleep(IDLE);
-        }
-    }
-
     fn take(&mut self, i: usize, m: &dyn AnyMessage, t: u64) {
         self.received[i] += 1;
         if Some(i) == self.trial {
@@ -268,6 +241,19 @@ impl Live<'_> {
             let lt = self.view.view_time(vm.stamp_ns);
             self.out.offer(vm, lt);
         }
+    }
+}
+
+impl live::Drain for Live<'_> {
+    fn take(&mut self, i: usize, m: &dyn AnyMessage, t: u64) -> anyhow::Result<()> {
+        Live::take(self, i, m, t);
+        Ok(())
+    }
+    fn idle(&mut self) {
+        self.out.flush();
+    }
+    fn ended(&self) -> Option<Instant> {
+        self.ended
     }
 }
 
