@@ -62,7 +62,7 @@ pub struct Checkpoint {
     pub stamp_ns: u64,
 }
 
-/// Writes a checkpoint atomically, in its checksummed envelope ([`ENVELOPE`]) around the JSON.
+/// Writes a checkpoint atomically, in its checksummed envelope (`ENVELOPE`) around the JSON.
 pub fn write_checkpoint(dir: &Path, c: &Checkpoint) -> Result<()> {
     let body = serde_json::to_vec(c).context("encoding the checkpoint")?;
     runfolder::write_durable(&dir.join(CHECKPOINT), &ENVELOPE.seal(&body))?;
