@@ -271,15 +271,24 @@ pub fn protocol_of(cfg: &RigExperiment) -> ProtocolConfig {
 /// The learner (trial protocol + learning system) of `cfg` for `seed`, exactly as the
 /// in-process rig builds it: the learner service runs this one.
 pub fn build_learner(cfg: &RigExperiment, seed: u64) -> Result<crate::learner::TrialProtocol, ExperimentError> {
+    protocol_with(cfg, build_agent(cfg, seed)?, seed)
+        .map_err(|e| ExperimentError::Config { system: cfg.system.name(), reason: e.to_string() })
+}
+
+/// The trial protocol of `cfg` for `seed` driving `agent`: what [`build_learner`] and
+/// [`RigExperiment::validate`] build.
+fn protocol_with(
+    cfg: &RigExperiment,
+    agent: Box<dyn CycleAgent>,
+    seed: u64,
+) -> Result<crate::learner::TrialProtocol, crate::learner::LearnerError> {
     let protocol = learner_protocol(&cfg.sim, protocol_of(cfg));
-    let learner = crate::learner::TrialProtocol::new(
+    crate::learner::TrialProtocol::new(
         protocol,
-        build_agent(cfg, seed)?,
+        agent,
         build_plan(cfg, seed),
         crate::rng::stream(seed, "learner.wander"),
     )
-    .map_err(|e| ExperimentError::Config { system: cfg.system.name(), reason: e.to_string() })?;
-    Ok(learner)
 }
 
 impl RigExperiment {
@@ -290,14 +299,7 @@ impl RigExperiment {
     pub fn validate(&self) -> Result<(), ExperimentError> {
         let agent = build_agent(self, 0)?;
         self.sim.check()?;
-        let protocol = learner_protocol(&self.sim, protocol_of(self));
-        crate::learner::TrialProtocol::new(
-            protocol,
-            agent,
-            build_plan(self, 0),
-            crate::rng::stream(0, "learner.wander"),
-        )
-        .map_err(RigError::from)?;
+        protocol_with(self, agent, 0).map_err(RigError::from)?;
         Ok(())
     }
 }
