@@ -53,6 +53,9 @@ pub enum PenError {
     /// Every planned trial has run.
     #[error("the pen ran all {0} planned trials; make a new environment")]
     Finished(usize),
+    /// [`PenEnv::send`] twice, or [`PenEnv::receive`] without a send.
+    #[error("send and receive must alternate: {0}")]
+    Alternation(&'static str),
 }
 
 /// What one [`PenEnv::step`] returns.
@@ -216,6 +219,8 @@ pub struct PenEnv {
     energy: f64,
     stopped: Option<PenError>,
     dims: usize,
+    /// An action was sent and its step not yet received.
+    awaiting: bool,
 }
 
 impl std::fmt::Debug for PenEnv {
@@ -266,6 +271,7 @@ impl PenEnv {
             energy: 0.5,
             stopped: None,
             dims,
+            awaiting: false,
         })
     }
 
@@ -299,6 +305,9 @@ impl PenEnv {
     /// Runs the pen to the first decision of the next trial and returns its observation
     /// (with the trial's number and energy in the info).
     pub fn reset(&mut self) -> Result<(Vec<f64>, StepInfo), PenError> {
+        if self.awaiting {
+            self.receive()?;
+        }
         // A trial in flight runs out on its running action: the question pending since the
         // last step gets it, and so does every later one until the trial ends.
         if self.in_episode {
@@ -334,16 +343,39 @@ impl PenEnv {
         }
     }
 
-    /// Drives the wheels with `action` until the next decision or the end of the trial.
+    /// Drives the wheels with `action` until the next decision or the end of the trial:
+    /// [`PenEnv::send`] then [`PenEnv::receive`].
     pub fn step(&mut self, action: i64) -> Result<PenStep, PenError> {
+        self.send(action)?;
+        self.receive()
+    }
+
+    /// The first half of [`PenEnv::step`]: hands `action` to the pen, whose thread then runs
+    /// on to the next decision while the caller does something else — a batch of pens sends
+    /// to every pen before it receives from any, so the pens run side by side. Each pen still
+    /// runs alone against its own agent, so its stream is the same as with `step`.
+    pub fn send(&mut self, action: i64) -> Result<(), PenError> {
         if !(0..N_ACTIONS as i64).contains(&action) {
             return Err(PenError::BadAction(action));
         }
         if !self.in_episode {
             return Err(PenError::NoEpisode);
         }
+        if self.awaiting {
+            return Err(PenError::Alternation("an action is on its way; receive its step first"));
+        }
         self.running = action as usize;
         self.answer(action as usize)?;
+        self.awaiting = true;
+        Ok(())
+    }
+
+    /// The second half of [`PenEnv::step`]: waits for the pen to reach its next decision or
+    /// the end of the trial. Call once after each [`PenEnv::send`].
+    pub fn receive(&mut self) -> Result<PenStep, PenError> {
+        if !std::mem::take(&mut self.awaiting) {
+            return Err(PenError::Alternation("nothing sent; send an action first"));
+        }
         match self.next()? {
             Ask::Decide { x, t_s, bump } => {
                 self.last = x.clone();

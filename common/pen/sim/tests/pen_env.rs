@@ -20,8 +20,11 @@ fn policy(x: &[f64]) -> i64 {
     }
 }
 
-/// Runs `episodes` episodes; per episode (steps, reward, terminated, truncated, first obs).
-fn episodes(e: &mut PenEnv, n: usize) -> Vec<(usize, f64, bool, bool, Vec<f64>)> {
+/// One episode: (steps, reward, terminated, truncated, first obs).
+type Episode = (usize, f64, bool, bool, Vec<f64>);
+
+/// Runs `episodes` episodes.
+fn episodes(e: &mut PenEnv, n: usize) -> Vec<Episode> {
     let mut out = Vec::new();
     for _ in 0..n {
         let (mut x, _) = e.reset().unwrap();
@@ -114,4 +117,50 @@ fn misuse_is_refused_and_a_reset_mid_trial_runs_it_out() {
     let (_, i1) = e.reset().unwrap();
     assert_eq!(i1.trial, i0.trial + 1);
     assert_eq!(i1.t_s, 0.0);
+}
+
+#[test]
+fn send_then_receive_is_step_and_pens_sent_together_keep_their_streams() {
+    // Two pens stepped as a batch does (send to both, then receive from both) give each the
+    // episodes it gives alone with `step`.
+    let alone: Vec<_> = [5, 6].iter().map(|&s| episodes(&mut env("xtcs-two", s), 3)).collect();
+    let mut pens = [env("xtcs-two", 5), env("xtcs-two", 6)];
+    let mut x: Vec<Vec<f64>> = pens.iter_mut().map(|p| p.reset().unwrap().0).collect();
+    let mut firsts: Vec<Vec<f64>> = x.clone();
+    let mut steps = [0usize; 2];
+    let mut got: [Vec<Episode>; 2] = [Vec::new(), Vec::new()];
+    while got.iter().any(|g| g.len() < 3) {
+        for (p, xi) in pens.iter_mut().zip(&x) {
+            p.send(policy(xi)).unwrap();
+        }
+        for i in 0..2 {
+            let s = pens[i].receive().unwrap();
+            steps[i] += 1;
+            x[i] = s.observation;
+            if s.terminated || s.truncated {
+                got[i].push((steps[i], s.reward, s.terminated, s.truncated, firsts[i].clone()));
+                steps[i] = 0;
+                x[i] = pens[i].reset().unwrap().0;
+                firsts[i] = x[i].clone();
+            }
+        }
+    }
+    for i in 0..2 {
+        assert_eq!(got[i][..3], alone[i][..]);
+    }
+}
+
+#[test]
+fn send_and_receive_must_alternate() {
+    let mut e = env("xtcs-one", 1);
+    assert!(matches!(e.receive(), Err(PenError::Alternation(_))));
+    let (x, _) = e.reset().unwrap();
+    e.send(policy(&x)).unwrap();
+    assert!(matches!(e.send(1), Err(PenError::Alternation(_))));
+    assert!(e.receive().is_ok());
+    assert!(matches!(e.receive(), Err(PenError::Alternation(_))));
+    // A reset with a step on its way takes the step first, then runs the trial out.
+    e.send(1).unwrap();
+    let (x, _) = e.reset().unwrap();
+    assert!(e.step(policy(&x)).is_ok());
 }
