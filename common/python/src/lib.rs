@@ -11,6 +11,7 @@ use pyo3::prelude::*;
 mod args;
 mod lab;
 mod systems;
+mod vec;
 mod worlds;
 
 /// The extension module.
@@ -22,6 +23,8 @@ fn _lcsbot(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<systems::Xtcs>()?;
     m.add_class::<worlds::GridWorld>()?;
     m.add_class::<worlds::Pen>()?;
+    m.add_class::<vec::GridVec>()?;
+    m.add_class::<vec::PenVec>()?;
     m.add_function(wrap_pyfunction!(worlds::grid_problems, m)?)?;
     m.add_function(wrap_pyfunction!(worlds::pen_presets, m)?)?;
     m.add_function(wrap_pyfunction!(lab::lab_list, m)?)?;

@@ -2,7 +2,7 @@
 //! package (`lcsbot.envs`).
 use crate::args;
 use arena::{PenEnv, PenError};
-use gridworld::{optimum, Environment, Problem, ProblemKind};
+use gridworld::{optimum, Environment, Perception, Problem, ProblemKind, StepOutcome};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -35,12 +35,70 @@ fn problem_kind(name: &str) -> PyResult<ProblemKind> {
 /// limit; observations are the perception bits as the systems see them.
 #[pyclass(name = "GridWorld", module = "lcsbot._lcsbot")]
 pub struct GridWorld {
+    core: GridCore,
+}
+
+/// One grid world and its random stream: what a single environment and each world of a
+/// batch (`vec::GridVec`) step.
+#[derive(Clone, Debug)]
+pub(crate) struct GridCore {
     env: Environment,
     rng: Pcg64Mcg,
     started: bool,
 }
 
-fn bits(p: gridworld::Perception) -> Vec<u8> {
+impl GridCore {
+    pub(crate) fn new(problem: Problem, seed: u64) -> Self {
+        Self { env: Environment::new(problem), rng: Pcg64Mcg::seed_from_u64(seed), started: false }
+    }
+
+    pub(crate) fn env(&self) -> &Environment {
+        &self.env
+    }
+
+    /// Starts a trial (the world anew from `seed` when given).
+    pub(crate) fn reset(&mut self, seed: Option<u64>) -> Perception {
+        if let Some(s) = seed {
+            // The world's own trial sequence (e.g. the maintenance problems' blocks of goal
+            // needs) starts over too, so a seed fixes everything that follows.
+            self.env = Environment::new(self.env.problem().clone());
+            self.rng = Pcg64Mcg::seed_from_u64(s);
+        }
+        self.started = true;
+        self.env.reset(&mut self.rng)
+    }
+
+    /// One move, the action checked first.
+    pub(crate) fn step(&mut self, action: i64) -> PyResult<StepOutcome> {
+        check_grid_action(action)?;
+        if !self.started {
+            return Err(PyRuntimeError::new_err("step before reset"));
+        }
+        self.env.step(action as usize).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+}
+
+/// `action` is a move 0..7.
+pub(crate) fn check_grid_action(action: i64) -> PyResult<()> {
+    if (0..8).contains(&action) {
+        return Ok(());
+    }
+    Err(PyValueError::new_err(format!("action = {action}: expected 0..7 (N, NE, E, SE, S, SW, W, NW)")))
+}
+
+/// The problem by name with an optional step limit, both read from Python arguments.
+pub(crate) fn grid_problem(problem: &Bound<'_, PyAny>, step_limit: Option<&Bound<'_, PyAny>>) -> PyResult<Problem> {
+    let p = Problem::new(problem_kind(&args::text(problem, "problem")?)?);
+    let step_limit = args::opt(step_limit, "step_limit", args::count)?
+        .map(|l| u32::try_from(l).map_err(|_| PyValueError::new_err(format!("step_limit = {l}: too large"))))
+        .transpose()?;
+    match step_limit {
+        Some(limit) => p.with_step_limit(limit).map_err(|e| PyValueError::new_err(format!("step_limit: {e}"))),
+        None => Ok(p),
+    }
+}
+
+fn bits(p: Perception) -> Vec<u8> {
     p.iter().map(u8::from).collect()
 }
 
@@ -54,38 +112,32 @@ impl GridWorld {
         step_limit: Option<&Bound<'_, PyAny>>,
         seed: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let mut p = Problem::new(problem_kind(&args::text(problem, "problem")?)?);
+        let p = grid_problem(problem, step_limit)?;
         let seed = args::opt(seed, "seed", args::count)?.unwrap_or(0);
-        let step_limit = args::opt(step_limit, "step_limit", args::count)?
-            .map(|l| u32::try_from(l).map_err(|_| PyValueError::new_err(format!("step_limit = {l}: too large"))))
-            .transpose()?;
-        if let Some(limit) = step_limit {
-            p = p.with_step_limit(limit).map_err(|e| PyValueError::new_err(format!("step_limit: {e}")))?;
-        }
-        Ok(Self { env: Environment::new(p), rng: Pcg64Mcg::seed_from_u64(seed), started: false })
+        Ok(Self { core: GridCore::new(p, seed) })
     }
 
     /// Length of a perception (bits).
     #[getter]
     fn perception_len(&self) -> usize {
-        self.env.problem().perception_len()
+        self.core.env().problem().perception_len()
     }
 
     /// The step limit of a trial.
     #[getter]
     fn step_limit(&self) -> u32 {
-        self.env.problem().step_limit()
+        self.core.env().problem().step_limit()
     }
 
     /// The problem's name.
     #[getter]
     fn problem(&self) -> &'static str {
-        self.env.problem().kind().name()
+        self.core.env().problem().kind().name()
     }
 
     /// The computed optimum: mean steps to a goal over the trial mix, mean reward.
     fn optimum<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let o = optimum(self.env.problem());
+        let o = optimum(self.core.env().problem());
         let d = PyDict::new(py);
         d.set_item("steps_mean", o.steps_mean)?;
         d.set_item("reward_mean", o.reward_mean)?;
@@ -96,29 +148,14 @@ impl GridWorld {
     /// as bytes of 0/1.
     #[pyo3(signature = (seed = None))]
     fn reset(&mut self, seed: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<u8>> {
-        if let Some(s) = args::opt(seed, "seed", args::count)? {
-            // The world's own trial sequence (e.g. the maintenance problems' blocks of goal
-            // needs) starts over too, so a seed fixes everything that follows.
-            self.env = Environment::new(self.env.problem().clone());
-            self.rng = Pcg64Mcg::seed_from_u64(s);
-        }
-        self.started = true;
-        Ok(bits(self.env.reset(&mut self.rng)))
+        let seed = args::opt(seed, "seed", args::count)?;
+        Ok(bits(self.core.reset(seed)))
     }
 
     /// One move (0..7 clockwise from North): (perception, reward, terminated, truncated,
     /// info). `terminated`: a goal ended the trial; `truncated`: the step limit did.
     fn step<'py>(&mut self, py: Python<'py>, action: &Bound<'py, PyAny>) -> PyResult<Step<'py, Vec<u8>>> {
-        let action = args::int(action, "action")?;
-        if !(0..8).contains(&action) {
-            return Err(PyValueError::new_err(format!(
-                "action = {action}: expected 0..7 (N, NE, E, SE, S, SW, W, NW)"
-            )));
-        }
-        if !self.started {
-            return Err(PyRuntimeError::new_err("step before reset"));
-        }
-        let out = self.env.step(action as usize).map_err(|e| PyRuntimeError::new_err(e.to_string()))?;
+        let out = self.core.step(args::int(action, "action")?)?;
         let info = PyDict::new(py);
         info.set_item("steps", out.steps)?;
         info.set_item("goal", out.goal.map(|g| g.name()))?;
@@ -127,7 +164,7 @@ impl GridWorld {
     }
 }
 
-fn pen_err(e: PenError) -> PyErr {
+pub(crate) fn pen_err(e: PenError) -> PyErr {
     match e {
         PenError::BadAction(_) | PenError::Config(_) => PyValueError::new_err(e.to_string()),
         _ => PyRuntimeError::new_err(e.to_string()),
@@ -152,6 +189,22 @@ fn info_dict<'py>(py: Python<'py>, i: &arena::StepInfo) -> PyResult<Bound<'py, P
     Ok(d)
 }
 
+/// The pen's experiment from the Python arguments `preset` (default `xtcs-two`) and
+/// `teleport_home` (default false).
+pub(crate) fn pen_config(
+    preset: Option<&Bound<'_, PyAny>>,
+    teleport_home: Option<&Bound<'_, PyAny>>,
+) -> PyResult<arena::RigExperiment> {
+    let preset = args::opt(preset, "preset", args::text)?.unwrap_or_else(|| "xtcs-two".into());
+    let preset = preset.as_str();
+    let teleport_home = args::opt(teleport_home, "teleport_home", args::flag)?.unwrap_or(false);
+    let mut cfg = arena::preset(preset).ok_or_else(|| {
+        PyValueError::new_err(format!("preset = {preset:?}: expected one of {}", arena::PRESETS.join(", ")))
+    })?;
+    cfg.teleport_home = teleport_home;
+    Ok(cfg)
+}
+
 impl Pen {
     fn lock(&self) -> PyResult<std::sync::MutexGuard<'_, PenEnv>> {
         self.env.lock().map_err(|_| PyRuntimeError::new_err("the pen failed earlier"))
@@ -170,14 +223,8 @@ impl Pen {
         seed: Option<&Bound<'_, PyAny>>,
         teleport_home: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let preset = args::opt(preset, "preset", args::text)?.unwrap_or_else(|| "xtcs-two".into());
-        let preset = preset.as_str();
+        let cfg = pen_config(preset, teleport_home)?;
         let seed = args::opt(seed, "seed", args::count)?.unwrap_or(0);
-        let teleport_home = args::opt(teleport_home, "teleport_home", args::flag)?.unwrap_or(false);
-        let mut cfg = arena::preset(preset).ok_or_else(|| {
-            PyValueError::new_err(format!("preset = {preset:?}: expected one of {}", arena::PRESETS.join(", ")))
-        })?;
-        cfg.teleport_home = teleport_home;
         let env = PenEnv::new(&cfg, seed).map_err(pen_err)?;
         Ok(Self { cfg, env: Mutex::new(env) })
     }

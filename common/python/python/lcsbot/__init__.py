@@ -10,6 +10,12 @@ experiments, backed by the Rust implementation:
 - :mod:`lcsbot.envs` registers Gymnasium environments on import: every grid problem
   (``lcsbot/Woods1-v0`` ... ``lcsbot/Maze5em-v0``) and the pen (``lcsbot/Pen-one-v0``,
   ``lcsbot/Pen-two-v0``).
+- :mod:`lcsbot.vector`: native vector environments (K worlds stepped in Rust per call) for
+  every grid id and the pen, through ``gym.make_vec(id, num_envs=K,
+  vectorization_mode="vector_entry_point")``; :mod:`lcsbot.sb3` adapts them to
+  Stable-Baselines3's ``VecEnv``.
+- :mod:`lcsbot.mo` registers the multi-objective problems as MO-Gymnasium environments
+  (``lcsbot/<name>-mo-v0``: a ``reward_space`` and one reward component per objective).
 - :mod:`lcsbot.lab` runs the study's experiments by name.
 
 Configs are keyword arguments with the names and validation of ``lcsbot lab run --set``;
@@ -22,8 +28,10 @@ a bad key or value raises ``ValueError`` naming it::
 """
 
 from lcsbot._lcsbot import (
+    GridVec,
     GridWorld,
     Pen,
+    PenVec,
     Tcs,
     Xcs,
     Xtcs,
@@ -32,7 +40,7 @@ from lcsbot._lcsbot import (
     grid_problems,
     pen_presets,
 )
-from lcsbot import envs, lab
+from lcsbot import envs, lab, mo, vector
 
 __all__ = [
     "Zcs",
@@ -41,9 +49,13 @@ __all__ = [
     "Xtcs",
     "GridWorld",
     "Pen",
+    "GridVec",
+    "PenVec",
     "grid_problems",
     "pen_presets",
     "envs",
     "lab",
+    "vector",
+    "mo",
     "__version__",
 ]

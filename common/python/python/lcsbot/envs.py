@@ -122,13 +122,27 @@ class PenEnv(gym.Env):
 
 
 def register() -> None:
-    """Registers every environment with Gymnasium (done on import; repeated calls are no-ops)."""
+    """Registers every environment with Gymnasium (done on import; repeated calls are no-ops).
+
+    Each id has a native vector env too (:mod:`lcsbot.vector`): ``gym.make_vec(id,
+    num_envs=K, vectorization_mode="vector_entry_point")``; the multi-objective ids
+    (``lcsbot/<name>-mo-v0``) come from :mod:`lcsbot.mo`."""
     for env_id, problem in GRID_IDS.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point="lcsbot.envs:GridEnv", kwargs={"problem": problem})
+            gym.register(
+                id=env_id,
+                entry_point="lcsbot.envs:GridEnv",
+                vector_entry_point="lcsbot.vector:GridVectorEnv",
+                kwargs={"problem": problem},
+            )
     for env_id, preset in PEN_IDS.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point="lcsbot.envs:PenEnv", kwargs={"preset": preset})
+            gym.register(
+                id=env_id,
+                entry_point="lcsbot.envs:PenEnv",
+                vector_entry_point="lcsbot.vector:PenVectorEnv",
+                kwargs={"preset": preset},
+            )
 
 
 register()
