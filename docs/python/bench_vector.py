@@ -17,7 +17,7 @@ import time
 import gymnasium as gym
 import numpy as np
 
-import lcsbot  # noqa: F401  (registers the ids)
+import lcsbot  # registers the ids
 
 
 def timed(step, seconds: float):
@@ -38,6 +38,15 @@ def bench_vector(env, n_actions: int, seconds: float, seed: int = 0):
     env.reset(seed=seed)
     n = env.num_envs
     calls, wall, cpu = timed(lambda: env.step(rng.integers(0, n_actions, size=n)), seconds)
+    return calls * n, wall, cpu
+
+
+def bench_core(problem: str, n: int, seconds: float, seed: int = 0):
+    """The raw batch: no Gymnasium wrapper, no info dict, no copies of the arrays."""
+    rng = np.random.default_rng(seed)
+    core = lcsbot.GridVec(problem, n)
+    core.reset(list(range(seed, seed + n)))
+    calls, wall, cpu = timed(lambda: core.step(rng.integers(0, 8, size=n)), seconds)
     return calls * n, wall, cpu
 
 
@@ -71,6 +80,7 @@ def main() -> None:
     mk = dict(num_envs=k, vectorization_mode="vector_entry_point")
     row(f"{pid} native vector, {k} worlds", bench_vector(gym.make_vec(pid, **mk), 8, s))
     row(f"{pid} native vector, {k} worlds, copy=False", bench_vector(gym.make_vec(pid, copy=False, **mk), 8, s))
+    row(f"{pid} the Rust batch alone (lcsbot.GridVec), {k} worlds", bench_core(gym.spec(pid).kwargs["problem"], k, s))
     row(f"{pid} SyncVectorEnv, {k} single envs", bench_vector(gym.make_vec(pid, num_envs=k, vectorization_mode="sync"), 8, s))
     row(f"{pid} one single env (unwrapped)", bench_single(gym.make(pid).unwrapped, 8, s))
     p, pen = args.pens, "lcsbot/Pen-two-v0"

@@ -6,6 +6,7 @@ An example, not a test (torch is large). Needs stable-baselines3 in the environm
     .venv/bin/python docs/python/pen_baseline.py                 # 3 seeds, 200 trials, DQN
     .venv/bin/python docs/python/pen_baseline.py --algo ppo --runs 1 --trials 100
     .venv/bin/python docs/python/pen_baseline.py --runs 2 --trials 1000   # longer runs
+    .venv/bin/python docs/python/pen_baseline.py --algo ppo --envs 8      # 8 pens batched
 
 The task is the two-objective pen, `lcsbot/Pen-two-v0`, with the robot teleported home
 between trials (`teleport_home=True`) so every trial starts from the same place and the
@@ -15,9 +16,11 @@ run is quicker; the wander home is part of the study's protocol but no agent act
   set={"teleport_home": True, "trials": T})`: seeds 0..R-1, explore and exploit trials
   alternating in blocks of four (two low-energy, two high-energy), the study's settings.
   Its per-trial CSV gives each trial's success.
-- DQN/PPO: one fresh model per seed s (`seed=s`, so the pen is `reset(seed=s)`: the same
-  pen and the same energy schedule as X-TCS's run s), trained on-line until T episodes
-  (trials) have finished (`--sb3-trials` sets another number). Rewards are divided by
+- DQN/PPO: one fresh model per seed s on `lcsbot.sb3.LcsbotVecEnv` (the pens batched in
+  Rust, SB3's VecEnv conventions; `--envs K` pens, 1 by default). SB3 seeds it with `s`,
+  so pen i is `reset(seed=s + i)`: with one pen, the same pen and the same energy schedule
+  as X-TCS's run s. Trained on-line until T episodes (trials, over all pens) have finished
+  (`--sb3-trials` sets another number). Rewards are divided by
   10,000 (the correct goal's undiscounted reward) for the network; this scales, it does
   not reshape. Every other setting is the library's default except where noted in
   `make_model`; torch runs on one thread.
@@ -41,11 +44,11 @@ import tempfile
 import time
 from typing import Dict, List, Optional
 
-import gymnasium as gym
 import numpy as np
 
 import lcsbot
 import lcsbot.envs  # noqa: F401  (registers the environments)
+from lcsbot.sb3 import LcsbotVecEnv
 
 ENV_ID = "lcsbot/Pen-two-v0"
 REWARD_SCALE = 1e-4
@@ -78,12 +81,23 @@ class EpisodeLog:
         self.goal: List[Optional[str]] = []
 
 
-class ScaleReward(gym.RewardWrapper):
-    def reward(self, reward: float) -> float:  # type: ignore[override]
-        return reward * REWARD_SCALE
+def scaled(venv):
+    """`venv` with its rewards times REWARD_SCALE (an SB3 VecEnvWrapper; scales, no
+    running statistics as VecNormalize would have)."""
+    from stable_baselines3.common.vec_env import VecEnvWrapper
+
+    class ScaleReward(VecEnvWrapper):
+        def reset(self):
+            return self.venv.reset()
+
+        def step_wait(self):
+            obs, rewards, dones, infos = self.venv.step_wait()
+            return obs, rewards * REWARD_SCALE, dones, infos
+
+    return ScaleReward(venv)
 
 
-def make_model(algo: str, env: gym.Env, seed: int):
+def make_model(algo: str, env, seed: int):
     if algo == "dqn":
         from stable_baselines3 import DQN
 
@@ -95,7 +109,7 @@ def make_model(algo: str, env: gym.Env, seed: int):
     return PPO("MlpPolicy", env, seed=seed, verbose=0)
 
 
-def sb3_run(algo: str, seed: int, trials: int, eval_episodes: int) -> dict:
+def sb3_run(algo: str, seed: int, trials: int, eval_episodes: int, n_envs: int = 1) -> dict:
     from stable_baselines3.common.callbacks import BaseCallback
 
     log = EpisodeLog()
@@ -108,21 +122,20 @@ def sb3_run(algo: str, seed: int, trials: int, eval_episodes: int) -> dict:
                     log.goal.append(info.get("goal"))
             return len(log.success) < trials
 
-    env = ScaleReward(gym.make(ENV_ID, teleport_home=True))
+    env = scaled(LcsbotVecEnv(ENV_ID, num_envs=n_envs, teleport_home=True))
     model = make_model(algo, env, seed)
     t0, c0 = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=trials * MAX_STEPS_PER_TRIAL, callback=StopAfterTrials())
     train_wall, train_cpu = time.perf_counter() - t0, time.process_time() - c0
 
-    # Greedy episodes on the same pen, going on from where training stopped.
+    # Greedy episodes on the same pens, going on from where training stopped.
     venv = model.get_env()
     evals: List[bool] = []
     obs = venv.reset()
     while len(evals) < eval_episodes:
         action, _ = model.predict(obs, deterministic=True)
         obs, _, dones, infos = venv.step(action)
-        if dones[0]:
-            evals.append(bool(infos[0].get("success", False)))
+        evals.extend(bool(info.get("success", False)) for done, info in zip(dones, infos) if done)
     return {
         "train": log.success,
         "eval": evals,
@@ -144,6 +157,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--window", type=int, default=50)
     ap.add_argument("--eval", type=int, default=50, help="greedy episodes after training (DQN/PPO)")
     ap.add_argument("--algo", choices=["dqn", "ppo"], default="dqn")
+    ap.add_argument("--envs", type=int, default=1, help="pens batched for DQN/PPO (lcsbot.sb3)")
     ap.add_argument("--threads", type=int, default=None, help="threads of the X-TCS runs")
     ap.add_argument("--skip-xtcs", action="store_true")
     ap.add_argument("--skip-sb3", action="store_true")
@@ -171,7 +185,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         torch.set_num_threads(1)
         print(f"stable-baselines3 {stable_baselines3.__version__}, torch {torch.__version__}, 1 torch thread")
         for seed in range(args.runs):
-            r = sb3_run(args.algo, seed, args.sb3_trials or args.trials, args.eval)
+            r = sb3_run(args.algo, seed, args.sb3_trials or args.trials, args.eval, args.envs)
             note = f"{r['steps']} steps, {r['wall_s']:.0f} s wall, {r['cpu_s']:.0f} s CPU"
             rows.append((args.algo.upper(), seed, pct(r["train"][-w:]), pct(r["eval"]), len(r["train"]), note))
             print(f"  {args.algo} seed {seed}: {note}", flush=True)

@@ -144,7 +144,8 @@ struct Batch<W: World> {
     worlds: Vec<W>,
     dim: usize,
     mode: Autoreset,
-    started: bool,
+    /// The world has been reset at least once.
+    started: Vec<bool>,
     /// A world's trial ended on the last call (next-step: this call resets it).
     autoreset: Vec<bool>,
     info: Vec<W::Info>,
@@ -163,7 +164,7 @@ impl<W: World> Batch<W> {
             worlds,
             dim,
             mode,
-            started: false,
+            started: vec![false; n],
             autoreset: vec![false; n],
             info: vec![W::Info::default(); n],
             has_info: vec![false; n],
@@ -191,16 +192,13 @@ impl<W: World> Batch<W> {
             out.terminated[i] = false;
             out.truncated[i] = false;
             self.autoreset[i] = false;
+            self.started[i] = true;
         }
-        self.started = true;
         Ok(())
     }
 
     /// Checks a call's actions before any world moves.
     fn check(&self, actions: &[i64]) -> PyResult<()> {
-        if !self.started {
-            return Err(PyRuntimeError::new_err("step before reset"));
-        }
         if actions.len() != self.worlds.len() {
             return Err(PyValueError::new_err(format!(
                 "actions: {} given for {} environments",
@@ -209,6 +207,9 @@ impl<W: World> Batch<W> {
             )));
         }
         for (i, &a) in actions.iter().enumerate() {
+            if !self.started[i] {
+                return Err(PyRuntimeError::new_err(format!("sub-environment {i}: step before reset")));
+            }
             let resets = self.mode == Autoreset::NextStep && self.autoreset[i];
             if self.mode == Autoreset::Disabled && self.autoreset[i] {
                 return Err(PyRuntimeError::new_err(format!(

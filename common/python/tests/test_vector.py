@@ -153,14 +153,21 @@ def test_bad_actions_are_named_and_leave_the_worlds_alone():
     with pytest.raises(ValueError, match=r"actions\[1\].*0\.\.7"):
         env.step(np.array([0, 8, 0]))
     core = lcsbot.GridVec("woods1", 2)
-    with pytest.raises(RuntimeError, match="step before reset"):
+    with pytest.raises(RuntimeError, match="sub-environment 0: step before reset"):
+        core.step(np.zeros(2, dtype=np.int64))
+    core.reset([0, None], np.array([True, False]))
+    with pytest.raises(RuntimeError, match="sub-environment 1: step before reset"):
         core.step(np.zeros(2, dtype=np.int64))
     core.reset([0, 1])
     with pytest.raises(ValueError, match="3 given for 2"):
         core.step(np.zeros(3, dtype=np.int64))
+    with pytest.raises(ValueError, match="2 given for 3"):
+        env.step(np.array([0, 1]))
     ref = gym.make("lcsbot/Woods1-v0").unwrapped
     ref.reset(seed=0)
-    assert np.array_equal(env.step(np.array([2, 2, 2]))[0][0], ref.step(2)[0])
+    # A strided view of actions and numpy seeds are taken as they are.
+    assert np.array_equal(env.step(np.array([[2, 0], [2, 0], [2, 0]])[:, 0])[0][0], ref.step(2)[0])
+    assert np.array_equal(env.reset(seed=np.int64(4))[0][1], gym.make("lcsbot/Woods1-v0").unwrapped.reset(seed=5)[0])
     with pytest.raises(ValueError, match="num_envs = 0"):
         GridVectorEnv(0)
     with pytest.raises(ValueError, match="autoreset_mode"):

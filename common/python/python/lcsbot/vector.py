@@ -103,7 +103,7 @@ class _NativeVectorEnv(gym.vector.VectorEnv):
     def reset(
         self, *, seed: Seeds = None, options: Optional[Dict[str, Any]] = None
     ) -> Tuple[np.ndarray, Dict[str, Any]]:
-        super().reset(seed=seed if isinstance(seed, (int, np.integer)) else None)
+        super().reset(seed=int(seed) if isinstance(seed, (int, np.integer)) else None)
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
         if mask is not None:
@@ -113,7 +113,7 @@ class _NativeVectorEnv(gym.vector.VectorEnv):
         return obs, self._infos(report)
 
     def step(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Dict[str, Any]]:
-        report = self._core.step(np.asarray(actions, dtype=np.int64).reshape(self.num_envs))
+        report = self._core.step(np.ascontiguousarray(actions, dtype=np.int64).ravel())
         obs = self._obs.copy() if self.copy else self._obs
         return obs, self._rewards.copy(), self._terminated.copy(), self._truncated.copy(), self._infos(report)
 
