@@ -112,3 +112,62 @@ def test_the_key_component_marks_the_key():
                 break
     assert got_key > 5 and rewards > 0
     assert set(GRID_IDS.values()) >= set(lcsbot.mo.GRID_OBJECTIVES)
+
+
+def mo_trace(env, actions, seed):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for a in actions:
+        obs, r, term, trunc, _ = env.step(a)
+        out.append((obs, r.astype(np.float32), term, trunc))
+    return out
+
+
+@pytest.mark.parametrize("mo_id", MO_ALL)
+def test_mo_vector_env_equals_mo_sync_vector_env(mo_id):
+    # MO-Gymnasium's own vector env over the single MO env (next-step autoreset, float32
+    # rewards) against the native one; and the native one's same-step mode against the
+    # single MO envs run by hand.
+    from mo_gymnasium.wrappers.vector import MOSyncVectorEnv
+
+    pen = "Pen" in mo_id
+    kw = {"teleport_home": True} if pen else {"step_limit": 20}
+    n, steps = 3, (1200 if pen else 600)
+    actions = np.random.default_rng(4).integers(0, 3 if pen else 8, size=(steps, n))
+    native = gym.make_vec(mo_id, num_envs=n, vectorization_mode="vector_entry_point", **kw)
+    ref = MOSyncVectorEnv([lambda: gym.make(mo_id, disable_env_checker=True, **kw) for _ in range(n)])
+    a, b = mo_trace(native, actions, 12), mo_trace(ref, actions, 12)
+    assert native.unwrapped.reward_space == ref.reward_space
+    assert np.array_equal(a[0], b[0])
+    for t, (x, y) in enumerate(zip(a[1:], b[1:])):
+        assert all(np.array_equal(u, v) for u, v in zip(x, y)), (mo_id, t, x, y)
+    assert sum(int(np.count_nonzero(x[1])) for x in a[1:]) >= 3
+    native.close()
+    ref.close()
+
+
+@pytest.mark.parametrize("mo_id", ["lcsbot/CarryFlag-mo-v0", "lcsbot/Woods1em-type2-mo-v0", "lcsbot/Pen-two-mo-v0"])
+def test_mo_vector_env_same_step(mo_id):
+    from gymnasium.vector import AutoresetMode
+
+    pen = "Pen" in mo_id
+    kw = {"teleport_home": True} if pen else {"step_limit": 20}
+    n, steps = 2, (1200 if pen else 500)
+    actions = np.random.default_rng(5).integers(0, 3 if pen else 8, size=(steps, n))
+    vec = gym.make_vec(mo_id, num_envs=n, vectorization_mode="vector_entry_point",
+                       autoreset_mode=AutoresetMode.SAME_STEP, **kw)
+    vec.reset(seed=30)
+    singles = [gym.make(mo_id, disable_env_checker=True, **kw).unwrapped for _ in range(n)]
+    for i, env in enumerate(singles):
+        env.reset(seed=30 + i)
+    paid = 0
+    for t in range(steps):
+        obs, r, term, trunc, _ = vec.step(actions[t])
+        for i, env in enumerate(singles):
+            o, ri, te, tr, _ = env.step(int(actions[t, i]))
+            if te or tr:
+                o, _ = env.reset()
+            assert np.array_equal(obs[i], o) and np.array_equal(r[i], ri) and (term[i], trunc[i]) == (te, tr), (t, i)
+            paid += int(np.count_nonzero(ri))
+    assert paid >= 3
+    vec.close()

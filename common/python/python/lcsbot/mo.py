@@ -38,6 +38,7 @@ import numpy as np
 from gymnasium import spaces
 
 from lcsbot.envs import GRID_IDS, GridEnv, PenEnv
+from lcsbot.vector import AutoresetMode, GridVectorEnv, PenVectorEnv
 
 # The objectives of each multi-objective grid problem, by problem name.
 GRID_OBJECTIVES: Dict[str, Tuple[str, ...]] = {
@@ -132,14 +133,112 @@ class PenMOEnv(PenEnv):
         return obs, vec, terminated, truncated, info
 
 
+def _goal_rewards(rewards: np.ndarray, goals: Any, objectives: Tuple[str, ...]) -> np.ndarray:
+    """The (K, objectives) reward of a vector step: world i's reward in the column of the
+    goal it entered (`goals`: the info's object array of goal names, or None)."""
+    out = np.zeros((len(rewards), len(objectives)))
+    if goals is None:
+        return out
+    for j, name in enumerate(objectives):
+        hit = goals == name
+        out[hit, j] = rewards[hit]
+    return out
+
+
+class GridMOVectorEnv(GridVectorEnv):
+    """K worlds of a multi-objective grid problem with (K, objectives) rewards: world i is
+    :class:`GridMOEnv` as :class:`GridVectorEnv`'s world i is the single env (same seeds,
+    same autoreset rules)."""
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        problem: str = "woods1e-type1",
+        step_limit: Optional[int] = None,
+        autoreset_mode: Any = AutoresetMode.NEXT_STEP,
+        copy: bool = True,
+    ):
+        if problem not in GRID_OBJECTIVES:
+            raise ValueError(f"problem = {problem!r}: expected a multi-objective one, {', '.join(GRID_OBJECTIVES)}")
+        super().__init__(num_envs, problem, step_limit, autoreset_mode, copy)
+        self.objectives = GRID_OBJECTIVES[problem]
+        self.reward_space = _reward_space(self.objectives)
+        self.reward_dim = len(self.objectives)
+        self._key = self.objectives.index("key") if "key" in self.objectives else None
+        self._had_key = np.zeros(self.num_envs, dtype=bool)
+
+    def reset(self, *, seed: Any = None, options: Optional[Dict[str, Any]] = None) -> Tuple[np.ndarray, Dict[str, Any]]:
+        mask = (options or {}).get("reset_mask")
+        obs, info = super().reset(seed=seed, options=options)
+        fresh = np.ones(self.num_envs, dtype=bool) if mask is None else mask
+        self._had_key[fresh] = self._obs[fresh, -1] == 1
+        return obs, info
+
+    def step(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Dict[str, Any]]:
+        obs, rewards, terminated, truncated, info = super().step(actions)
+        vec = _goal_rewards(rewards, info.get("final_info", {}).get("goal"), self.objectives)
+        vec += _goal_rewards(rewards, info.get("goal"), self.objectives)
+        if self._key is not None:
+            # The key bit after the step: the final observation for a world reset in this
+            # call (same-step), else the observation; a world reset without a step has none.
+            stepped = info.get("_steps", np.zeros(self.num_envs, dtype=bool)).copy()
+            last = self._obs[:, -1] == 1
+            ended = info.get("_final_obs", np.zeros(self.num_envs, dtype=bool))
+            for i in np.flatnonzero(ended):
+                last[i], stepped[i] = info["final_obs"][i][-1] == 1, True
+            vec[stepped & last & ~self._had_key, self._key] = 1.0
+            self._had_key = self._obs[:, -1] == 1  # after this call: the running trials' key
+        return obs, vec, terminated, truncated, info
+
+
+class PenMOVectorEnv(PenVectorEnv):
+    """K two-objective pens with (K, 2) rewards ``[black, white]``: pen i is
+    :class:`PenMOEnv` as :class:`PenVectorEnv`'s pen i is the single env."""
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        preset: str = "xtcs-two",
+        teleport_home: bool = False,
+        autoreset_mode: Any = AutoresetMode.NEXT_STEP,
+        copy: bool = True,
+    ):
+        super().__init__(num_envs, preset, teleport_home, autoreset_mode, copy)
+        if self.single_observation_space.shape != (4,):
+            raise ValueError(f"preset = {preset!r}: the multi-objective pen needs a two-objective preset")
+        self.objectives = PEN_OBJECTIVES
+        self.reward_space = _reward_space(self.objectives)
+        self.reward_dim = len(self.objectives)
+
+    def step(self, actions: Any) -> Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, Dict[str, Any]]:
+        obs, rewards, terminated, truncated, info = super().step(actions)
+        # Same-step: an ended pen's goal is in the final info (its info is the reset's).
+        goals = info.get("goal")
+        if "final_info" in info:
+            goals = np.where(info["_final_info"], info["final_info"]["goal"], goals)
+        return obs, _goal_rewards(rewards, goals, self.objectives), terminated, truncated, info
+
+
 def register() -> None:
-    """Registers the multi-objective ids with Gymnasium (done on import; repeats are no-ops)."""
+    """Registers the multi-objective ids with Gymnasium (done on import; repeats are no-ops),
+    each with its native vector env (``gym.make_vec(id, num_envs=K,
+    vectorization_mode="vector_entry_point")``: (K, objectives) rewards)."""
     for env_id, problem in MO_GRID_IDS.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point="lcsbot.mo:GridMOEnv", kwargs={"problem": problem})
+            gym.register(
+                id=env_id,
+                entry_point="lcsbot.mo:GridMOEnv",
+                vector_entry_point="lcsbot.mo:GridMOVectorEnv",
+                kwargs={"problem": problem},
+            )
     for env_id, preset in MO_PEN_IDS.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point="lcsbot.mo:PenMOEnv", kwargs={"preset": preset})
+            gym.register(
+                id=env_id,
+                entry_point="lcsbot.mo:PenMOEnv",
+                vector_entry_point="lcsbot.mo:PenMOVectorEnv",
+                kwargs={"preset": preset},
+            )
 
 
 register()
@@ -147,6 +246,8 @@ register()
 __all__ = [
     "GridMOEnv",
     "PenMOEnv",
+    "GridMOVectorEnv",
+    "PenMOVectorEnv",
     "GRID_OBJECTIVES",
     "PEN_OBJECTIVES",
     "MO_GRID_IDS",
