@@ -121,29 +121,27 @@ class PenEnv(gym.Env):
         return np.asarray(obs, dtype=np.float64), float(reward), terminated, truncated, info
 
 
+def register_ids(ids: Dict[str, str], kwarg: str, entry_point: str, vector_entry_point: str) -> None:
+    """Registers each `id -> value` of `ids` with Gymnasium as `entry_point(kwarg=value)`,
+    its native vector env `vector_entry_point`; ids already registered are left alone."""
+    for env_id, value in ids.items():
+        if env_id not in gym.registry:
+            gym.register(
+                id=env_id,
+                entry_point=entry_point,
+                vector_entry_point=vector_entry_point,
+                kwargs={kwarg: value},
+            )
+
+
 def register() -> None:
     """Registers every environment with Gymnasium (done on import; repeated calls are no-ops).
 
     Each id has a native vector env too (:mod:`lcsbot.vector`): ``gym.make_vec(id,
     num_envs=K, vectorization_mode="vector_entry_point")``; the multi-objective ids
     (``lcsbot/<name>-mo-v0``) come from :mod:`lcsbot.mo`."""
-    for env_id, problem in GRID_IDS.items():
-        if env_id not in gym.registry:
-            gym.register(
-                id=env_id,
-                entry_point="lcsbot.envs:GridEnv",
-                vector_entry_point="lcsbot.vector:GridVectorEnv",
-                kwargs={"problem": problem},
-            )
-    for env_id, preset in PEN_IDS.items():
-        if env_id not in gym.registry:
-            gym.register(
-                id=env_id,
-                entry_point="lcsbot.envs:PenEnv",
-                vector_entry_point="lcsbot.vector:PenVectorEnv",
-                kwargs={"preset": preset},
-            )
-
+    register_ids(GRID_IDS, "problem", "lcsbot.envs:GridEnv", "lcsbot.vector:GridVectorEnv")
+    register_ids(PEN_IDS, "preset", "lcsbot.envs:PenEnv", "lcsbot.vector:PenVectorEnv")
 
 register()
 

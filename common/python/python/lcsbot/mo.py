@@ -33,11 +33,10 @@ from __future__ import annotations
 
 from typing import Any, Dict, Optional, Tuple
 
-import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from lcsbot.envs import GRID_IDS, GridEnv, PenEnv
+from lcsbot.envs import GRID_IDS, GridEnv, PenEnv, register_ids
 from lcsbot.vector import AutoresetMode, GridVectorEnv, PenVectorEnv
 
 # The objectives of each multi-objective grid problem, by problem name.
@@ -223,23 +222,8 @@ def register() -> None:
     """Registers the multi-objective ids with Gymnasium (done on import; repeats are no-ops),
     each with its native vector env (``gym.make_vec(id, num_envs=K,
     vectorization_mode="vector_entry_point")``: (K, objectives) rewards)."""
-    for env_id, problem in MO_GRID_IDS.items():
-        if env_id not in gym.registry:
-            gym.register(
-                id=env_id,
-                entry_point="lcsbot.mo:GridMOEnv",
-                vector_entry_point="lcsbot.mo:GridMOVectorEnv",
-                kwargs={"problem": problem},
-            )
-    for env_id, preset in MO_PEN_IDS.items():
-        if env_id not in gym.registry:
-            gym.register(
-                id=env_id,
-                entry_point="lcsbot.mo:PenMOEnv",
-                vector_entry_point="lcsbot.mo:PenMOVectorEnv",
-                kwargs={"preset": preset},
-            )
-
+    register_ids(MO_GRID_IDS, "problem", "lcsbot.mo:GridMOEnv", "lcsbot.mo:GridMOVectorEnv")
+    register_ids(MO_PEN_IDS, "preset", "lcsbot.mo:PenMOEnv", "lcsbot.mo:PenMOVectorEnv")
 
 register()
 
