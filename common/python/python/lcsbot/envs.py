@@ -121,9 +121,10 @@ class PenEnv(gym.Env):
         return np.asarray(obs, dtype=np.float64), float(reward), terminated, truncated, info
 
 
-def register_ids(ids: Dict[str, str], kwarg: str, entry_point: str, vector_entry_point: str) -> None:
+def register_ids(ids: Dict[str, str], kwarg: str, entry_point: str, vector_entry_point: str, **spec: Any) -> None:
     """Registers each `id -> value` of `ids` with Gymnasium as `entry_point(kwarg=value)`,
-    its native vector env `vector_entry_point`; ids already registered are left alone."""
+    its native vector env `vector_entry_point`, further `gym.register` arguments `spec`;
+    ids already registered are left alone."""
     for env_id, value in ids.items():
         if env_id not in gym.registry:
             gym.register(
@@ -131,6 +132,7 @@ def register_ids(ids: Dict[str, str], kwarg: str, entry_point: str, vector_entry
                 entry_point=entry_point,
                 vector_entry_point=vector_entry_point,
                 kwargs={kwarg: value},
+                **spec,
             )
 
 

@@ -222,8 +222,11 @@ def register() -> None:
     """Registers the multi-objective ids with Gymnasium (done on import; repeats are no-ops),
     each with its native vector env (``gym.make_vec(id, num_envs=K,
     vectorization_mode="vector_entry_point")``: (K, objectives) rewards)."""
-    register_ids(MO_GRID_IDS, "problem", "lcsbot.mo:GridMOEnv", "lcsbot.mo:GridMOVectorEnv")
-    register_ids(MO_PEN_IDS, "preset", "lcsbot.mo:PenMOEnv", "lcsbot.mo:PenMOVectorEnv")
+    # Gymnasium's passive checker wants a scalar reward: off for these, as mo_gymnasium.make
+    # turns it off.
+    off = {"disable_env_checker": True}
+    register_ids(MO_GRID_IDS, "problem", "lcsbot.mo:GridMOEnv", "lcsbot.mo:GridMOVectorEnv", **off)
+    register_ids(MO_PEN_IDS, "preset", "lcsbot.mo:PenMOEnv", "lcsbot.mo:PenMOVectorEnv", **off)
 
 register()
 
