@@ -132,3 +132,15 @@ def test_adapter_is_an_sb3_vec_env():
     monitored.reset()
     obs, rews, dones, infos = monitored.step(np.array([0, 1]))
     assert obs.shape == (2, lcsbot.GridWorld("maze5").perception_len)
+
+
+@pytest.mark.skipif(not HAVE_SB3, reason="stable-baselines3 is not installed")
+def test_ppo_takes_the_adapter_as_it_is():
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    venv = VecNormalize(LcsbotVecEnv("lcsbot/Pen-two-v0", num_envs=2, teleport_home=True), norm_obs=False)
+    model = PPO("MlpPolicy", venv, n_steps=64, batch_size=64, n_epochs=1, seed=0, device="cpu")
+    assert model.env.num_envs == 2  # no DummyVecEnv around it
+    model.learn(total_timesteps=256)
+    assert model.num_timesteps == 256
