@@ -69,6 +69,26 @@ pub enum Explore {
     Roulette,
     /// The best action, ties broken at random.
     Deterministic,
+    /// ε-greedy, drawn per step: with probability `p_explore` an action uniformly among those
+    /// present in \[M\], else the best one (ties at random). xcsf's explore steps
+    /// (`xcs_rl_decision`: `rand_uniform(0, 1) < P_EXPLORE` gives `pa_rand_action`, a random
+    /// action among those in \[M\], else `pa_best_action`). Not the study's: an option.
+    Epsilon,
+}
+
+/// The default of `p_explore`: xcsf's `P_EXPLORE` default, 0.9 (its Python README: "xcs.P_EXPLORE
+/// = 0.9 # probability of exploring vs. exploiting in a multistep trial"). Used only under
+/// `explore = epsilon`, which no default or named set selects.
+pub const P_EXPLORE_DEFAULT: f64 = 0.9;
+
+/// [`P_EXPLORE_DEFAULT`] (serde's default of a saved state without the key).
+pub(crate) fn p_explore_default() -> f64 {
+    P_EXPLORE_DEFAULT
+}
+
+/// Whether `p` is [`P_EXPLORE_DEFAULT`] (saved states leave it out then).
+pub(crate) fn is_p_explore_default(p: &f64) -> bool {
+    *p == P_EXPLORE_DEFAULT
 }
 
 /// ZCS: how a deterministic (greedy) decision picks the action from \[M\].
@@ -310,7 +330,7 @@ macro_rules! enum_param {
         }
     };
 }
-enum_param!(Explore, "random" => Explore::Random, "roulette" => Explore::Roulette, "deterministic" => Explore::Deterministic);
+enum_param!(Explore, "random" => Explore::Random, "roulette" => Explore::Roulette, "deterministic" => Explore::Deterministic, "epsilon" => Explore::Epsilon);
 enum_param!(Greedy, "sum" => Greedy::Sum, "strongest" => Greedy::Strongest);
 enum_param!(Selection, "roulette" => Selection::Roulette, "tournament" => Selection::Tournament);
 enum_param!(DropChoice, "strongest" => DropChoice::Strongest, "roulette" => DropChoice::Roulette);
@@ -373,10 +393,27 @@ macro_rules! config_struct {
         param_sets = $sets:expr $(, check = $check:path)? $(,)?
     ) => {
         $(#[doc = $sdoc])+
-        #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+        #[derive(Clone, Debug, PartialEq, Deserialize)]
         #[serde(default, deny_unknown_fields)]
         pub struct $name {
             $( #[doc = param_doc!($field)] pub $field: param_type!($field), )+
+        }
+
+        // As `derive(Serialize)` writes it (every field in order), but for the keys
+        // `recorded` leaves out, so records of runs without an option stay as they were.
+        impl Serialize for $name {
+            fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+                use serde::ser::SerializeStruct;
+                let mut st = s.serialize_struct(stringify!($name), Self::KEYS.len())?;
+                $(
+                    if self.recorded(stringify!($field)) {
+                        st.serialize_field(stringify!($field), &self.$field)?;
+                    } else {
+                        st.skip_field(stringify!($field))?;
+                    }
+                )+
+                st.end()
+            }
         }
 
         impl Default for $name {
@@ -425,6 +462,13 @@ macro_rules! config_struct {
                     self.set(k, v)?;
                 }
                 self.validate()
+            }
+
+            /// Whether `key` goes into the config's serialised form (records, saved states,
+            /// TOML): every key but `p_explore` while it is unused (`explore` is not
+            /// `epsilon`) and at its default, so it comes back the same on loading.
+            fn recorded(&self, key: &str) -> bool {
+                key != "p_explore" || self.explore == Explore::Epsilon || self.p_explore != P_EXPLORE_DEFAULT
             }
 
             /// The value of one parameter as text (case-insensitive key).
@@ -517,8 +561,10 @@ params! {
     c_max: f64, Range::OpenUnit;
     /// m: the step of interval mutation.
     mutation_step: f64, Range::Unit;
-    /// Explore policy of explore trials (X-TCS never explores at random).
+    /// Explore policy of explore trials (X-TCS never explores at random; `epsilon`: ε-greedy per step with `p_explore`, xcsf's).
     explore: Explore, Range::Any;
+    /// Under `explore = epsilon`: the probability per explore step of a random action among those in \[M\] (xcsf's P_EXPLORE, default 0.9).
+    p_explore: f64, Range::Unit;
     /// ZCS: the deterministic phase's action: `sum` (largest summed strength, lcs.md) or `strongest` (the strongest classifier's; thesis.txt lines 375 and 423).
     greedy: Greedy, Range::Any;
     /// sigma: reward discount rate per unit of trial time, exp(-sigma t').
@@ -590,6 +636,7 @@ config_struct! {
     ZcsConfig {
         n = 400, p_hash = 0.33, s0 = 20.0, beta = 0.2, gamma = 0.71, tau = 0.1, chi = 0.5, mu = 0.002, rho = 0.25,
         phi = 0.5, c_max = 0.2, mutation_step = 0.005, explore = Explore::Roulette, greedy = Greedy::Sum,
+        p_explore = P_EXPLORE_DEFAULT,
     }
     param_sets = &[],
 }
@@ -598,7 +645,7 @@ config_struct! {
     /// TCS parameters (defaults: the thesis's single-objective robot).
     TcsConfig {
         n = 600, p_hash = 0.33, s0 = 10.0, beta = 0.2, tau = 0.1, chi = 0.5, mu = 0.05, rho = 0.25, phi = 0.5,
-        sigma = 0.1, eta = 0.7, c_max = 0.2, mutation_step = 0.005, explore = Explore::Roulette,
+        sigma = 0.1, eta = 0.7, c_max = 0.2, mutation_step = 0.005, explore = Explore::Roulette, p_explore = P_EXPLORE_DEFAULT,
         drop_choice = DropChoice::Strongest, action_timeout_s = 0.0,
     }
     param_sets = &[],
@@ -615,6 +662,7 @@ config_struct! {
         distinct_parents = false, exploit_learns = true, mutation = Mutation::Free, params = String::new(),
         c_max = 0.2, mutation_step = 0.005, gradient = false, selection = Selection::Roulette,
         tournament_size = 0.4, explore = Explore::Random, cutoff = CutOff::Drop, ga_set = GaSet::Action,
+        p_explore = P_EXPLORE_DEFAULT,
     }
     param_sets = &[("thesis-table", THESIS_TABLE), ("xcs-c-1.1", XCS_C_1_1)],
 }
@@ -628,6 +676,7 @@ config_struct! {
         offspring_error_factor = 0.25, exploit_learns = true, mutation = Mutation::Free, action_timeout_s = 0.0,
         drop_decision = DropDecision::Sets, params = String::new(), sigma = 0.05, eta = 0.1, c_max = 0.2, mutation_step = 0.005, gradient = false,
         selection = Selection::Roulette, tournament_size = 0.4, explore = Explore::Roulette,
+        p_explore = P_EXPLORE_DEFAULT,
     }
     param_sets = &[("thesis-table", THESIS_TABLE)],
     check = XtcsConfig::check_explore,
@@ -762,7 +811,7 @@ impl XtcsConfig {
             return Err(ConfigError::OutOfRange {
                 field: "explore",
                 value: "random".into(),
-                allowed: "roulette or deterministic (X-TCS never explores at random)",
+                allowed: "roulette, deterministic or epsilon (X-TCS never explores at random)",
             });
         }
         Ok(())
@@ -800,6 +849,20 @@ mod tests {
         let docs = include_str!(concat!(env!("CARGO_MANIFEST_DIR"), "/../../../docs/lcs.md"));
         let table = key_table();
         assert!(docs.contains(&table), "docs/lcs.md's key list differs from config::PARAMS; it should read:\n{table}");
+    }
+
+    #[test]
+    fn p_explore_is_recorded_only_when_used_or_set() {
+        // Records and saved states of runs without the option read as they did before it.
+        let d = serde_json::to_value(XcsConfig::default()).unwrap();
+        assert!(d.get("p_explore").is_none() && d.get("explore").is_some());
+        assert!(!XtcsConfig::default().to_toml_string().contains("p_explore"));
+        let eps = XcsConfig { explore: Explore::Epsilon, ..Default::default() };
+        assert_eq!(serde_json::to_value(&eps).unwrap()["p_explore"], 0.9);
+        let set = ZcsConfig { p_explore: 0.25, ..Default::default() };
+        let back = ZcsConfig::from_toml_str(&set.to_toml_string()).unwrap();
+        assert_eq!(back, set, "a p_explore set away from its default comes back");
+        assert_eq!(XcsConfig::default().get("p_explore").as_deref(), Some("0.9"));
     }
 
     #[test]

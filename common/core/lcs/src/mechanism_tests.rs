@@ -282,6 +282,63 @@ fn prediction_array_is_fitness_weighted() {
     assert_eq!(c.choose_action(Mode::Exploit), 0);
 }
 
+/// The counts of the actions `choose_action(Explore)` picks over 4000 decisions on a core
+/// whose \[M\] advocates actions 0 (best, 125), 1 (50) and 3 (10); action 2 is absent.
+fn epsilon_counts(p_explore: f64) -> [usize; 4] {
+    let cfg = XcsConfig { explore: Explore::Epsilon, p_explore, theta_mna: 1, ..Default::default() };
+    let mut c = core(&cfg, 4);
+    push(&mut c, xcl("####", 0, 125.0, 0.0, 1.0, 0, 1, 1.0));
+    push(&mut c, xcl("####", 1, 50.0, 0.0, 1.0, 0, 1, 1.0));
+    push(&mut c, xcl("####", 3, 10.0, 0.0, 1.0, 0, 1, 1.0));
+    c.match_set(&BitInput::parse("1000").unwrap());
+    c.prediction_array();
+    let mut counts = [0; 4];
+    for _ in 0..4000 {
+        counts[c.choose_action(Mode::Explore)] += 1;
+    }
+    counts
+}
+
+#[test]
+fn epsilon_greedy_is_random_among_present_with_p_explore_else_best() {
+    assert_eq!(epsilon_counts(0.0), [4000, 0, 0, 0], "p_explore 0: always the best");
+    let all = epsilon_counts(1.0);
+    assert_eq!(all[2], 0, "never an action absent from [M]");
+    for k in [0, 1, 3] {
+        assert!((1150..1520).contains(&all[k]), "p_explore 1: uniform over the three present: {all:?}");
+    }
+    // p_explore 0.5: the best 0.5 + 0.5/3 of the time, each other present action 0.5/3.
+    let half = epsilon_counts(0.5);
+    assert!((2500..2840).contains(&half[0]), "{half:?}");
+    assert!((560..780).contains(&half[1]) && (560..780).contains(&half[3]) && half[2] == 0, "{half:?}");
+    // Exploit decisions stay greedy whatever p_explore.
+    let cfg = XcsConfig { explore: Explore::Epsilon, p_explore: 1.0, ..Default::default() };
+    let mut c = core(&cfg, 2);
+    push(&mut c, xcl("####", 1, 100.0, 0.0, 1.0, 0, 1, 1.0));
+    push(&mut c, xcl("####", 0, 10.0, 0.0, 1.0, 0, 1, 1.0));
+    c.match_set(&BitInput::parse("1000").unwrap());
+    c.prediction_array();
+    assert!((0..100).all(|_| c.choose_action(Mode::Exploit) == 1));
+}
+
+#[test]
+fn epsilon_greedy_in_zcs_and_tcs_configs() {
+    // ZCS's explore decisions under p_explore 0: the largest summed strength, every time.
+    // (A fresh system per seed: rewards would move the strengths.)
+    let cfg = ZcsConfig { n: 10, rho: 0.0, phi: 0.0, explore: Explore::Epsilon, p_explore: 0.0, ..Default::default() };
+    let t = |s: &str| Ternary::parse(s).unwrap();
+    let x = BitInput::parse("11").unwrap();
+    for seed in 0..20 {
+        let mut z: Zcs<Ternary> = Zcs::new(cfg.clone(), 2, 2, seed).unwrap();
+        z.set_population(vec![zcl(t("1#"), 0, 10.0), zcl(t("11"), 0, 20.0), zcl(t("#1"), 1, 5.0)]);
+        z.start_trial();
+        assert_eq!(z.decide(&x, Mode::Explore).unwrap(), 0, "seed {seed}");
+    }
+    assert!(TcsConfig::from_toml_str("explore = \"epsilon\"\np_explore = 0.3").is_ok());
+    assert!(XtcsConfig::from_toml_str("explore = \"epsilon\"").is_ok(), "X-TCS takes ε-greedy as an option");
+    assert!(XcsConfig::from_toml_str("p_explore = 1.5").is_err());
+}
+
 // ---- ZCS ----
 
 fn zcl<C: Condition>(cond: C, action: u32, s: f64) -> ZClassifier<C> {

@@ -8,12 +8,20 @@ use crate::condition::Rng;
 use crate::config::Explore;
 
 /// The policy of a decision in `mode`: the config's `explore` policy in explore mode, the best
-/// action otherwise.
-pub(crate) fn policy(mode: Mode, explore: Explore) -> Explore {
-    if mode == Mode::Explore {
-        explore
-    } else {
-        Explore::Deterministic
+/// action otherwise. ε-greedy is drawn here, once per decision: [`Explore::Random`] with
+/// probability `p_explore`, else [`Explore::Deterministic`] (no draw for the other policies,
+/// so their random streams are as they were before the option).
+pub(crate) fn policy(rng: &mut Rng, mode: Mode, explore: Explore, p_explore: f64) -> Explore {
+    match (mode, explore) {
+        (Mode::Explore, Explore::Epsilon) => {
+            if rng.random::<f64>() < p_explore {
+                Explore::Random
+            } else {
+                Explore::Deterministic
+            }
+        }
+        (Mode::Explore, e) => e,
+        _ => Explore::Deterministic,
     }
 }
 
@@ -22,7 +30,8 @@ pub(crate) fn policy(mode: Mode, explore: Explore) -> Explore {
 pub(crate) fn choose(rng: &mut Rng, policy: Explore, values: &[f64], present: &[bool]) -> usize {
     match policy {
         Explore::Random => uniform_ok(rng, present),
-        Explore::Deterministic => argmax_ties(rng, values, present),
+        // ε-greedy reaches here only as drawn by `policy`; undrawn, it takes the best action.
+        Explore::Deterministic | Explore::Epsilon => argmax_ties(rng, values, present),
         Explore::Roulette => {
             let total: f64 = values.iter().zip(present).filter(|(_, &ok)| ok).map(|(&v, _)| v.max(0.0)).sum();
             if total <= 0.0 {

@@ -71,6 +71,9 @@ pub struct XcsParams {
     pub selection: Selection,
     pub tournament_size: f64,
     pub explore: Explore,
+    /// `p_explore` (ε-greedy); left out of saved states at its default, as before the option.
+    #[serde(default = "crate::config::p_explore_default", skip_serializing_if = "crate::config::is_p_explore_default")]
+    pub p_explore: f64,
     pub ops: OperatorParams,
     pub crossover: CrossoverKind,
 }
@@ -105,6 +108,7 @@ impl XcsParams {
             selection: c.selection,
             tournament_size: c.tournament_size,
             explore: c.explore,
+            p_explore: c.p_explore,
             ops: OperatorParams { p_hash: c.p_hash, c_max: c.c_max, mu: c.mu, mutation_step: c.mutation_step },
             crossover: CrossoverKind::TwoPoint,
         }
@@ -138,6 +142,7 @@ impl XcsParams {
             selection: c.selection,
             tournament_size: c.tournament_size,
             explore: c.explore,
+            p_explore: c.p_explore,
             ops: OperatorParams { p_hash: c.p_hash, c_max: c.c_max, mu: c.mu, mutation_step: c.mutation_step },
             // lcs.md: real-valued crossover is one point over all alleles.
             crossover: CrossoverKind::OnePoint,
@@ -537,7 +542,8 @@ impl<C: Condition> XcsCore<C> {
     /// Chooses an action among those present in \[M\] by the policy of `mode` and forms
     /// \[A\].
     pub fn choose_action(&mut self, mode: Mode) -> usize {
-        let a = choose(&mut self.rng, policy(mode, self.p.explore), &self.pa, &self.present);
+        let pol = policy(&mut self.rng, mode, self.p.explore, self.p.p_explore);
+        let a = choose(&mut self.rng, pol, &self.pa, &self.present);
         let pop = &self.pop;
         self.sets.form_action_set(|i| pop[i as usize].action as usize == a);
         a

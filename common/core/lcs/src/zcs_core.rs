@@ -39,6 +39,9 @@ pub struct ZcsParams {
     pub rho: f64,
     pub phi: f64,
     pub explore: Explore,
+    /// `p_explore` (ε-greedy); left out of saved states at its default, as before the option.
+    #[serde(default = "crate::config::p_explore_default", skip_serializing_if = "crate::config::is_p_explore_default")]
+    pub p_explore: f64,
     /// How a deterministic decision picks its action ([`Greedy`]; TCS: always the sum).
     /// States saved before the option existed load with the sum.
     #[serde(default)]
@@ -62,6 +65,7 @@ impl ZcsParams {
             rho: c.rho,
             phi: c.phi,
             explore: c.explore,
+            p_explore: c.p_explore,
             greedy: c.greedy,
             sigma: 0.0,
             eta: 0.0,
@@ -81,6 +85,7 @@ impl ZcsParams {
             rho: c.rho,
             phi: c.phi,
             explore: c.explore,
+            p_explore: c.p_explore,
             greedy: Greedy::Sum,
             sigma: c.sigma,
             eta: c.eta,
@@ -196,7 +201,7 @@ impl<C: Condition> ZcsCore<C> {
     /// deterministic decision takes the largest summed strength, or with
     /// [`Greedy::Strongest`] the action of the strongest member of \[M\].
     pub fn choose_action(&mut self, mode: Mode) -> usize {
-        let pol = policy(mode, self.p.explore);
+        let pol = policy(&mut self.rng, mode, self.p.explore, self.p.p_explore);
         let a = if pol == Explore::Deterministic && self.p.greedy == Greedy::Strongest && !self.sets.m.is_empty() {
             let s: Vec<f64> = self.sets.m.iter().map(|&i| self.pop[i as usize].s).collect();
             let k = argmax_ties(&mut self.rng, &s, &vec![true; s.len()]);
