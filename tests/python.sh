@@ -5,7 +5,8 @@
 #
 # Run from anywhere: bash tests/python.sh. Needs python3 (3.9 or later) with venv and pip,
 # and the registry for numpy, gymnasium, pytest, mcap, mcap-protobuf-support, jsonschema and
-# websockets (the decoders of the view channels and a Foxglove WebSocket client).
+# websockets (the decoders of the view channels and a Foxglove WebSocket client), and
+# scikit-learn (lcsbot.sklearn's XCSClassifier and its estimator checks).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
@@ -16,7 +17,7 @@ echo "== python: fresh venv at $venv"
 rm -rf "$venv"
 "$python" -m venv "$venv"
 "$venv/bin/pip" install --quiet --upgrade pip
-"$venv/bin/pip" install --quiet pytest mcap mcap-protobuf-support jsonschema websockets
+"$venv/bin/pip" install --quiet pytest mcap mcap-protobuf-support jsonschema websockets scikit-learn
 
 echo "== python: pip install ./common/python"
 CARGO_TARGET_DIR="$root/target" "$venv/bin/pip" install --quiet "$root/common/python"

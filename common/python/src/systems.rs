@@ -337,26 +337,129 @@ fn save_state<S: Persist>(s: &S, path: &std::path::Path) -> PyResult<()> {
     })
 }
 
-fn load_state<S: Persist>(path: &std::path::Path) -> Result<S, String> {
-    let mut f = std::fs::File::open(path).map_err(|e| e.to_string())?;
-    S::load(&mut f).map_err(|e| e.to_string())
-}
-
 /// Loads `path` as the ternary or the interval form of a system.
 fn load_either<T: Persist, I: Persist>(path: &std::path::Path) -> PyResult<Inner<T, I>> {
     if !path.exists() {
         return Err(PyOSError::new_err(format!("cannot load {}: no such file", path.display())));
     }
-    match load_state::<T>(path) {
+    let data = std::fs::read(path).map_err(|e| PyOSError::new_err(format!("cannot load {}: {e}", path.display())))?;
+    load_either_bytes(&data, &path.display().to_string())
+}
+
+/// Reads a saved state (`what` names where it came from in errors) as the ternary or the
+/// interval form of a system.
+fn load_either_bytes<T: Persist, I: Persist>(data: &[u8], what: &str) -> PyResult<Inner<T, I>> {
+    match T::load(&mut &data[..]) {
         Ok(t) => Ok(Inner::Ternary(t)),
-        Err(et) => match load_state::<I>(path) {
+        Err(et) => match I::load(&mut &data[..]) {
             Ok(i) => Ok(Inner::Interval(i)),
             Err(ei) => Err(PyValueError::new_err(format!(
-                "cannot load {}: as ternary conditions: {et}; as interval conditions: {ei}",
-                path.display()
+                "cannot load {what}: as ternary conditions: {et}; as interval conditions: {ei}"
             ))),
         },
     }
+}
+
+/// What a classifier adds to its action's value in the classifiers matching a state: the
+/// accuracy-based systems' fitness-weighted mean prediction (the prediction array), the
+/// strength-based systems' summed strength (what their roulette weighs).
+pub trait ActionVote {
+    /// The condition.
+    type Cond: Condition;
+    /// The condition and the action.
+    fn cond_action(&self) -> (&Self::Cond, usize);
+    /// (weight, weighted value) this classifier adds to its action's sums.
+    fn vote(&self) -> (f64, f64);
+    /// The action's value from its sums.
+    fn value(weight: f64, weighted: f64) -> f64;
+}
+
+impl<C: Condition> ActionVote for lcs::XClassifier<C> {
+    type Cond = C;
+    fn cond_action(&self) -> (&C, usize) {
+        (&self.cond, self.action as usize)
+    }
+    fn vote(&self) -> (f64, f64) {
+        (self.f, self.p * self.f)
+    }
+    fn value(weight: f64, weighted: f64) -> f64 {
+        if weight > 0.0 {
+            weighted / weight
+        } else {
+            0.0
+        }
+    }
+}
+
+impl<C: Condition> ActionVote for lcs::ZClassifier<C> {
+    type Cond = C;
+    fn cond_action(&self) -> (&C, usize) {
+        (&self.cond, self.action as usize)
+    }
+    fn vote(&self) -> (f64, f64) {
+        (1.0, self.s)
+    }
+    fn value(_: f64, weighted: f64) -> f64 {
+        weighted
+    }
+}
+
+/// The value of each action advocated by the classifiers of `pop` matching `x`, without
+/// covering or touching the system: action → value.
+fn action_values_of<'py, K: ActionVote>(
+    py: Python<'py>,
+    pop: &[K],
+    x: &<K::Cond as Condition>::Input,
+) -> PyResult<Bound<'py, PyDict>> {
+    let mut sums: std::collections::BTreeMap<usize, (f64, f64)> = Default::default();
+    for cl in pop {
+        let (cond, a) = cl.cond_action();
+        if cond.matches(x) {
+            let (w, wv) = cl.vote();
+            let e = sums.entry(a).or_insert((0.0, 0.0));
+            e.0 += w;
+            e.1 += wv;
+        }
+    }
+    let d = PyDict::new(py);
+    for (a, (w, wv)) in sums {
+        d.set_item(a, K::value(w, wv))?;
+    }
+    Ok(d)
+}
+
+/// The states of a sequence, each as `convert` reads one, naming the row of a bad one.
+fn rows<T>(states: &Bound<'_, PyAny>, convert: fn(&Bound<'_, PyAny>) -> PyResult<T>) -> PyResult<Vec<T>> {
+    let mut out = Vec::new();
+    for (i, row) in states.try_iter()?.enumerate() {
+        out.push(convert(&row?).map_err(|e| PyValueError::new_err(format!("states[{i}]: {e}")))?);
+    }
+    Ok(out)
+}
+
+/// Single-step trials (classification): for each index `i` of `order`, one trial of one
+/// decision on `xs[i]` in mode `m`, rewarded `r` when the action is `labels[i]`, else 0.
+/// Returns how many decisions were correct.
+fn single_step_run<L, X>(s: &mut L, xs: &[X], labels: &[usize], order: &[usize], r: f64, m: Mode) -> PyResult<usize>
+where
+    L: StepLearner,
+    X: std::borrow::Borrow<<L::Cond as Condition>::Input>,
+{
+    if labels.len() != xs.len() {
+        return Err(PyValueError::new_err(format!("labels: {} of them for {} states", labels.len(), xs.len())));
+    }
+    if let Some(&bad) = order.iter().find(|&&i| i >= xs.len()) {
+        return Err(PyValueError::new_err(format!("order: index {bad} out of range for {} states", xs.len())));
+    }
+    let mut correct = 0;
+    for &i in order {
+        s.start_trial();
+        let a = s.decide(xs[i].borrow(), m).map_err(lcs_err)?;
+        let hit = a == labels[i];
+        correct += usize::from(hit);
+        s.reward(if hit { r } else { 0.0 }, true).map_err(lcs_err)?;
+    }
+    Ok(correct)
 }
 
 /// One system over either condition kind.
@@ -509,6 +612,46 @@ macro_rules! system_class {
                 Ok(Self { inner: load_either(&path)? })
             }
 
+            /// The whole state as bytes (what `save` writes to a file).
+            fn to_bytes<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyBytes>> {
+                let mut v = Vec::new();
+                with_sys!(&self.inner, s => s.save(&mut v))
+                    .map_err(|e| PyRuntimeError::new_err(format!("cannot save the state: {e}")))?;
+                Ok(PyBytes::new(py, &v))
+            }
+
+            /// A system from bytes written by `to_bytes`.
+            #[staticmethod]
+            fn from_bytes(data: &[u8]) -> PyResult<Self> {
+                Ok(Self { inner: load_either_bytes(data, "the bytes")? })
+            }
+
+            /// The value of each action the classifiers matching `state` advocate (XCS,
+            /// X-TCS: the prediction array's fitness-weighted mean prediction; ZCS, TCS:
+            /// the summed strength), as {action: value}; actions no classifier advocates
+            /// are absent. Reads the population only: no covering, no random draw.
+            fn action_values<'py>(&self, py: Python<'py>, state: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyDict>> {
+                with_input!(&self.inner, state, s, x => action_values_of(py, s.population(), x))
+            }
+
+            /// `action_values` of each state of a sequence, as a list of dicts.
+            fn action_values_many<'py>(&self, py: Python<'py>, states: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyList>> {
+                let out = PyList::empty(py);
+                match &self.inner {
+                    Inner::Ternary(s) => {
+                        for x in rows(states, bit_input)? {
+                            out.append(action_values_of(py, s.population(), &x)?)?;
+                        }
+                    }
+                    Inner::Interval(s) => {
+                        for x in rows(states, real_input)? {
+                            out.append(action_values_of(py, s.population(), &x[..])?)?;
+                        }
+                    }
+                }
+                Ok(out)
+            }
+
             fn __repr__(&self) -> String {
                 let (kind, st) = with_sys!(&self.inner, s => (self.condition(), s.stats()));
                 format!("{}(condition={kind:?}, classifiers={}, numerosity={})", $pyname, st.macro_size, st.micro_size)
@@ -557,6 +700,31 @@ macro_rules! step_methods {
             let terminal = args::opt(terminal, "terminal", args::flag)?.unwrap_or(false);
             let out = with_sys!(&mut self.inner, s => s.reward(r, terminal).map_err(lcs_err)?);
             out.trial.map(|t| trial_dict(py, &t)).transpose()
+        }
+
+        /// Single-step trials over labelled states (classification, Wilson's multiplexer
+        /// protocol): for each index `i` of `order`, a trial of one decision on
+        /// `states[i]` (mode as in `decide`), rewarded `reward` (default 1000) when the
+        /// action is `labels[i]`, else 0. Returns how many decisions were correct.
+        #[pyo3(signature = (states, labels, order, reward = None, explore = None, mode = None))]
+        #[allow(clippy::too_many_arguments)]
+        fn single_step(
+            &mut self,
+            states: &Bound<'_, PyAny>,
+            labels: &Bound<'_, PyAny>,
+            order: &Bound<'_, PyAny>,
+            reward: Option<&Bound<'_, PyAny>>,
+            explore: Option<&Bound<'_, PyAny>>,
+            mode: Option<&Bound<'_, PyAny>>,
+        ) -> PyResult<usize> {
+            let m = mode_arg(explore, mode)?;
+            let r = args::opt(reward, "reward", args::real)?.unwrap_or(1000.0);
+            let labels: Vec<usize> = labels.extract().map_err(|_| PyValueError::new_err("labels: expected whole numbers >= 0"))?;
+            let order: Vec<usize> = order.extract().map_err(|_| PyValueError::new_err("order: expected whole numbers >= 0"))?;
+            match &mut self.inner {
+                Inner::Ternary(s) => single_step_run(s, &rows(states, bit_input)?, &labels, &order, r, m),
+                Inner::Interval(s) => single_step_run(s, &rows(states, real_input)?, &labels, &order, r, m),
+            }
         }
 
         /// Closes a trial the environment cut off (step limit, no goal) with the last

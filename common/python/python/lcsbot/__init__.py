@@ -11,6 +11,9 @@ experiments, backed by the Rust implementation:
   (``lcsbot/Woods1-v0`` ... ``lcsbot/Maze5em-v0``) and the pen (``lcsbot/Pen-one-v0``,
   ``lcsbot/Pen-two-v0``).
 - :mod:`lcsbot.lab` runs the study's experiments by name.
+- :mod:`lcsbot.agents`: the four systems as agents for any Gymnasium task with discrete
+  actions (``Xcs(n=800).learn(env, 50_000)``, ``act``, ``evaluate``, ``save``/``load``).
+- :mod:`lcsbot.sklearn` (needs scikit-learn; not imported here): ``XCSClassifier``.
 
 Configs are keyword arguments with the names and validation of ``lcsbot lab run --set``;
 a bad key or value raises ``ValueError`` naming it::
@@ -32,7 +35,7 @@ from lcsbot._lcsbot import (
     grid_problems,
     pen_presets,
 )
-from lcsbot import envs, lab
+from lcsbot import agents, envs, lab
 
 __all__ = [
     "Zcs",
@@ -43,6 +46,7 @@ __all__ = [
     "Pen",
     "grid_problems",
     "pen_presets",
+    "agents",
     "envs",
     "lab",
     "__version__",
