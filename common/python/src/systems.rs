@@ -707,7 +707,6 @@ macro_rules! step_methods {
         /// `states[i]` (mode as in `decide`), rewarded `reward` (default 1000) when the
         /// action is `labels[i]`, else 0. Returns how many decisions were correct.
         #[pyo3(signature = (states, labels, order, reward = None, explore = None, mode = None))]
-        #[allow(clippy::too_many_arguments)]
         fn single_step(
             &mut self,
             states: &Bound<'_, PyAny>,

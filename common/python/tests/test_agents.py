@@ -196,6 +196,8 @@ def test_save_and_load_keep_the_system_the_coder_and_the_counters(tmp_path):
     for _ in range(50):
         obs = rng.uniform(0.2, 0.8, size=3)
         assert back.action_values(obs) == agent.action_values(obs)
+    # act's own stream (for an observation nothing matches) goes on as the saved one's.
+    assert back._rng.bit_generator.state == agent._rng.bit_generator.state
     back.learn(env, 200)
     with pytest.raises(ValueError, match="not Xcs"):
         agents.Xcs.load(path)

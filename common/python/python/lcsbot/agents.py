@@ -307,6 +307,7 @@ class _Agent:
             "steps": self.steps,
             "env_seeded": self._env_seeded,
             "box_range": list(self.box_range),
+            "rng": self._rng.bit_generator.state,
         }
         tmp = os.fspath(path) + ".tmp"
         with open(tmp, "wb") as f:
@@ -332,6 +333,7 @@ class _Agent:
         agent.actions = head["actions"]
         agent.episodes, agent.steps = head["episodes"], head["steps"]
         agent._env_seeded = head["env_seeded"]
+        agent._rng.bit_generator.state = head["rng"]
         return agent
 
     def __repr__(self) -> str:

@@ -111,8 +111,9 @@ class XCSClassifier(ClassifierMixin, BaseEstimator):
     def _inputs(self, X: np.ndarray) -> Any:
         """The rows of ``X`` as the system's inputs."""
         if self.ternary_:
-            bits = np.asarray(X) != 0
-            return [row.tobytes() for row in bits.astype(np.uint8)]
+            if not np.isin(X, (0, 1)).all():
+                raise ValueError("X: every feature must be 0 or 1 (fitted with ternary conditions)")
+            return [row.tobytes() for row in np.asarray(X, dtype=np.uint8)]
         span = self.feature_max_ - self.feature_min_
         with np.errstate(invalid="ignore", divide="ignore"):
             unit = np.where(span > 0, (X - self.feature_min_) / span, 0.5)
