@@ -218,3 +218,16 @@ def test_epsilon_greedy_is_a_config_of_every_system():
     greedy = agents.Xcs(seed=5, n=400, explore="epsilon", p_explore=0.0).learn(env, 3000, explore=True)
     assert all(t["mode"] == "explore" for t in greedy.history)
     assert not math.isnan(greedy.evaluate(env, 5)["mean_steps"])
+
+
+def test_a_box_with_infinite_bounds_learns_with_box_bounds_and_reloads(tmp_path):
+    env = gym.make("CartPole-v1")
+    with pytest.raises(ValueError, match="box_bounds"):
+        agents.Xcs().learn(env, 10)
+    bounds = ([-2.4, -3, -0.21, -3], [2.4, 3, 0.21, 3])
+    agent = agents.Xcs(seed=0, n=200, box_bounds=bounds).learn(env, 500)
+    assert agent.system.condition == "interval"
+    agent.save(tmp_path / "cartpole.agent")
+    back = agents.Xcs.load(tmp_path / "cartpole.agent")
+    back.learn(env, 100)  # the loaded agent rebuilds its coder from the bounds it was saved with
+    assert back.steps == 600

@@ -330,6 +330,8 @@ class _Agent:
         agent.system = cls._system.from_bytes(data[head_end + 1 :])
         agent.config = dict(agent.system.config)
         agent.coder = ObservationCoder.from_spec(head["coder"])
+        if head["coder"]["type"] == "box":  # the bounds it was built with, given or the space's
+            agent.box_bounds = (head["coder"]["low"], head["coder"]["high"])
         agent.actions = head["actions"]
         agent.episodes, agent.steps = head["episodes"], head["steps"]
         agent._env_seeded = head["env_seeded"]
