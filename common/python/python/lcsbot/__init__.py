@@ -17,6 +17,9 @@ experiments, backed by the Rust implementation:
 - :mod:`lcsbot.mo` registers the multi-objective problems as MO-Gymnasium environments
   (``lcsbot/<name>-mo-v0``: a ``reward_space`` and one reward component per objective).
 - :mod:`lcsbot.lab` runs the study's experiments by name.
+- :mod:`lcsbot.agents`: the four systems as agents for any Gymnasium task with discrete
+  actions (``Xcs(n=800).learn(env, 50_000)``, ``act``, ``evaluate``, ``save``/``load``).
+- :mod:`lcsbot.sklearn` (needs scikit-learn; not imported here): ``XCSClassifier``.
 
 Configs are keyword arguments with the names and validation of ``lcsbot lab run --set``;
 a bad key or value raises ``ValueError`` naming it::
@@ -40,7 +43,7 @@ from lcsbot._lcsbot import (
     grid_problems,
     pen_presets,
 )
-from lcsbot import envs, lab, mo, vector
+from lcsbot import agents, envs, lab, mo, vector
 
 __all__ = [
     "Zcs",
@@ -53,6 +56,7 @@ __all__ = [
     "PenVec",
     "grid_problems",
     "pen_presets",
+    "agents",
     "envs",
     "lab",
     "vector",
