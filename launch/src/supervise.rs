@@ -12,6 +12,14 @@
 //! then stopped); a failure beyond the restart
 //! policy stops everything and makes the launcher exit non-zero.
 //!
+//! With `[run] group_recovery` (a lockstep graph) a failed participant of the lockstep
+//! group (arena, sensors, tile monitor, learner, motor driver; within its own restart
+//! policy) is not restarted alone: every participant is stopped, the newest complete group
+//! checkpoint is chosen (`service::checkpoint::prepare_restore`), and all of them start
+//! again from it with `--resume` (afresh when none is complete). Each recovery is listed in
+//! the run folder's `recovery.json` (the checkpoint restored, the finished trials run again,
+//! the parts checked, the time it took).
+//!
 //! Which binary: a process's `bin` (default `lcsbot-<kind>`), looked up in `--bin-dir`
 //! (default: the launcher's own folder). Every binary of this machine must exist before
 //! anything starts. Any executable that takes the arguments above can stand in for a
@@ -85,7 +93,15 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
             .with_context(|| format!("{}: [bus] of process '{}'", opts.graph.display(), p.name.get_ref()))?;
     }
     let mut procs = processes(&opts, &g, &machine)?;
+    let mut group = Group::of(&opts, &g, &machine)?;
     let (run_dir, graph_copy, finished) = prepare_run_dir(&opts, &g, &machine)?;
+    if group.is_some() {
+        // Never a previous run's checkpoints: this run starts afresh.
+        let old = run_dir.join(service::checkpoint::DIR);
+        if old.is_dir() {
+            std::fs::remove_dir_all(&old).with_context(|| format!("removing {}", old.display()))?;
+        }
+    }
     let stop = Arc::new(AtomicBool::new(false));
     {
         let stop = stop.clone();
@@ -96,7 +112,7 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
         spawn(p, &graph_copy, &run_dir, &opts.pass, false)?;
     }
 
-    let code = supervise(&mut procs, &opts, &graph_copy, &run_dir, &stop)?;
+    let code = supervise(&mut procs, &mut group, &opts, (&graph_copy, &run_dir), &stop)?;
     // The children's last lines (every child has exited; a pipe still open after 2 s belongs
     // to a process of theirs, whose output is then left behind).
     let deadline = Instant::now() + Duration::from_secs(2);
@@ -121,6 +137,15 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
     if code == 0 && finished.is_file() {
         lab::arena_exp::write_finished_run(&run_dir)
             .with_context(|| format!("writing the run folder {}", run_dir.display()))?;
+    }
+    if let Some(group) = &group {
+        let path = group.write_report(&run_dir)?;
+        let replayed: u64 = group.recoveries.iter().map(|r| r.trials_replayed).sum();
+        eprintln!(
+            "lcsbot: {} group recoveries, {replayed} finished trials run again ({})",
+            group.recoveries.len(),
+            path.display()
+        );
     }
     let summary = run_dir.join("summary.md");
     if code == 0 {
@@ -201,14 +226,19 @@ fn prepare_run_dir(opts: &LaunchOptions, g: &Graph, machine: &str) -> Result<(Pa
 
 /// Supervises the started processes until the learner finishes, a process fails beyond its
 /// restart policy, everything of this machine is done, or a stop; returns the exit code.
+/// With group recovery, a participant's failure restarts the whole group ([`Group`]).
 fn supervise(
     procs: &mut [Proc<'_>],
+    group: &mut Option<Group>,
     opts: &LaunchOptions,
-    graph_copy: &Path,
-    run_dir: &Path,
+    (graph_copy, run_dir): (&Path, &Path),
     stop: &AtomicBool,
 ) -> Result<i32> {
     let code = loop {
+        if let Some(gr) = group.as_mut() {
+            gr.prune(run_dir);
+        }
+        let mut group_failure = None;
         if stop.load(Ordering::SeqCst) {
             eprintln!("lcsbot: stop requested; stopping every process");
             stop_all(procs, opts.grace);
@@ -245,6 +275,10 @@ fn supervise(
                     p.restarts,
                     p.spec.max_restarts
                 );
+                if group.is_some() && service::checkpoint::is_participant(p.spec.kind) {
+                    group_failure = Some(format!("{name} ({})", describe(&st)));
+                    break;
+                }
                 spawn(p, graph_copy, run_dir, &opts.pass, true)?;
             } else {
                 eprintln!("lcsbot: {name} failed ({}) beyond its restart policy; stopping the graph", describe(&st));
@@ -255,6 +289,9 @@ fn supervise(
         if let Some(c) = outcome {
             stop_all(procs, opts.grace);
             break c;
+        }
+        if let (Some(gr), Some(failed)) = (group.as_mut(), group_failure) {
+            gr.recover(procs, opts, (graph_copy, run_dir), failed)?;
         }
         // Nothing ticks without the arena: once it has finished, this machine's sensors, tile
         // monitor and motor driver have nothing left to do (a learner here finishes by
@@ -279,6 +316,117 @@ fn supervise(
         std::thread::sleep(Duration::from_millis(20));
     };
     Ok(code)
+}
+
+/// Group recovery (`[run] group_recovery`): every participant of the lockstep group
+/// (`service::checkpoint`) on this machine, and the recoveries so far.
+struct Group {
+    names: Vec<String>,
+    recoveries: Vec<Recovery>,
+    last_prune: Instant,
+}
+
+/// One recovery of the group, as `recovery.json` lists it.
+#[derive(serde::Serialize)]
+struct Recovery {
+    /// The process whose failure started it, and how it ended.
+    failed: String,
+    /// The checkpoint restored (the trial run next), `None`: the group started afresh.
+    from_trial: Option<u64>,
+    /// The newest checkpoint any participant had written a part of (how far the run had come).
+    reached_trial: Option<u64>,
+    /// Finished trials run again (`reached_trial - from_trial`).
+    trials_replayed: u64,
+    /// Parts of the restored checkpoint opened and found clean (magic, length, checksum).
+    parts_checked: usize,
+    /// Incomplete or faulty checkpoints passed over, with the reason.
+    passed_over: Vec<(u64, String)>,
+    /// Wall time from the failure seen to the group started again, seconds.
+    restart_s: f64,
+}
+
+impl Group {
+    /// The group of a graph that asks for group recovery; every participant must run on
+    /// `machine` (one launcher stops and starts them all).
+    fn of(opts: &LaunchOptions, g: &Graph, machine: &str) -> Result<Option<Group>> {
+        if !service::checkpoint::enabled(g) {
+            return Ok(None);
+        }
+        let elsewhere: Vec<&str> = g
+            .processes
+            .iter()
+            .filter(|p| service::checkpoint::is_participant(p.kind) && g.machine_of(p) != machine)
+            .map(|p| p.name.get_ref().as_str())
+            .collect();
+        if !elsewhere.is_empty() {
+            bail!(
+                "{}: [run] group_recovery needs every lockstep participant on one machine; {} not on '{machine}'",
+                opts.graph.display(),
+                elsewhere.join(", ")
+            );
+        }
+        let names = service::checkpoint::participants(g);
+        Ok(Some(Group { names, recoveries: Vec::new(), last_prune: Instant::now() }))
+    }
+
+    /// Removes checkpoints older than the newest whole one, at most once a second.
+    fn prune(&mut self, run_dir: &Path) {
+        if self.last_prune.elapsed() >= Duration::from_secs(1) {
+            service::checkpoint::prune(run_dir, &self.names);
+            self.last_prune = Instant::now();
+        }
+    }
+
+    /// A participant has failed (its policy allows a restart): stops every other participant,
+    /// chooses the newest complete checkpoint and starts the whole group from it.
+    fn recover(
+        &mut self,
+        procs: &mut [Proc<'_>],
+        opts: &LaunchOptions,
+        (graph_copy, run_dir): (&Path, &Path),
+        failed: String,
+    ) -> Result<()> {
+        let t0 = Instant::now();
+        let member = |p: &Proc<'_>| service::checkpoint::is_participant(p.spec.kind);
+        stop_where(procs, opts.grace, |p| member(p) && p.child.is_some());
+        let plan = service::checkpoint::prepare_restore(run_dir, &self.names)?;
+        let from = plan.from.map(|b| b.trial);
+        for p in procs.iter_mut().filter(|p| member(p)) {
+            p.done = false;
+            spawn(p, graph_copy, run_dir, &opts.pass, from.is_some())?;
+        }
+        let trials_replayed = plan.reached.unwrap_or(0).saturating_sub(from.unwrap_or(0));
+        eprintln!(
+            "lcsbot: group recovery {} after {failed}: restarted every participant from {} ({} parts checked clean, {trials_replayed} finished trials to run again)",
+            self.recoveries.len() + 1,
+            from.map_or("the start".to_string(), |t| format!("the checkpoint before trial {t}")),
+            plan.parts_checked,
+        );
+        self.recoveries.push(Recovery {
+            failed,
+            from_trial: from,
+            reached_trial: plan.reached,
+            trials_replayed,
+            parts_checked: plan.parts_checked,
+            passed_over: plan.passed_over,
+            restart_s: t0.elapsed().as_secs_f64(),
+        });
+        Ok(())
+    }
+
+    /// Writes `recovery.json` in the run folder: the recoveries and their totals.
+    fn write_report(&self, run_dir: &Path) -> Result<PathBuf> {
+        let replayed: u64 = self.recoveries.iter().map(|r| r.trials_replayed).sum();
+        let doc = serde_json::json!({
+            "recoveries": self.recoveries.len(),
+            "trials_replayed": replayed,
+            "each": self.recoveries,
+        });
+        let path = run_dir.join("recovery.json");
+        let text = serde_json::to_string_pretty(&doc).context("encoding recovery.json")?;
+        std::fs::write(&path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
+        Ok(path)
+    }
 }
 
 /// zenoh's thread pools for the graph's processes (zenoh reads `ZENOH_RUNTIME` once, at its

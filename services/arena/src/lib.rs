@@ -5,7 +5,10 @@
 //! `WorldState` the simulated sensors read and the `ClockTick` that paces the graph. It
 //! teleports the robot home after a trial when the experiment asks for it, from the same
 //! seeded stream as the in-process rig. It exits when the learner announces the end of the
-//! run (once it has acknowledged it, [`service::run_end`]), or on SIGINT/SIGTERM.
+//! run (once it has acknowledged it, [`service::run_end`]), or on SIGINT/SIGTERM. With
+//! `[run] group_recovery` it writes its part of each group checkpoint (the pen, streams and
+//! queued wheel targets included) at the barrier's cut, before it steps the group, and a
+//! restart with `--resume` begins by stepping that group ([`service::checkpoint`]).
 
 use anyhow::{Context as _, Result};
 use arena::rig::{calibration_pose, random_home_pose};
@@ -13,7 +16,7 @@ use arena::World;
 use bus::{Local, Publisher, Subscriber};
 use msgs::{topics, ClockTick, Header, LockstepAck, MotorState, RobotPose, TrialEvent, TrialEventKind, WorldState};
 use service::lockstep::{is_ready, participant_id, RunSpec, READY_TO_CALIBRATE};
-use service::{Context, Shutdown};
+use service::{checkpoint, Context, Shutdown};
 use std::collections::VecDeque;
 use std::time::{Duration, Instant};
 use tracing::{debug, info, warn};
@@ -42,35 +45,62 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     // One thread: the single-thread iceoryx2 port flavour (no lock per call).
     let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
-    let mut pen = Pen::new(&spec)?;
+    let mut barriers = checkpoint::Barriers::of(ctx, &spec);
+    // A group restart begins where the checkpoint's barrier cut: its group answered, not stepped.
+    let (mut pen, mut resume_at) = match checkpoint::restore::<(Pen, u64)>(ctx)? {
+        Some((_, (pen, g))) => (pen, Some(g)),
+        None => (Pen::new(&spec)?, None),
+    };
     let Some((mut ports, learner_id)) = wait_for_graph(ctx, &local, &spec, stop)? else { return Ok(()) };
-    info!("graph ready; simulation starts");
+    info!(resume_at, "graph ready; simulation starts");
     let mut answer = Answer::default();
     let wall0 = Instant::now();
-    ports.clock.send(&ClockTick { header: Header::new(0, 0), tick: 0, skips: pen.skips })?;
-    let mut g: u64 = 0;
+    if resume_at.is_none() {
+        ports.clock.send(&ClockTick { header: Header::new(0, 0), tick: 0, skips: pen.skips })?;
+    } else {
+        // A restored group's first poses go out at once (a fresh start waits for the motor
+        // driver's answer to tick 0 first): let every subscriber connect to this arena's
+        // publishers before, or the tile monitor loses them (measured: one group's poses).
+        for (topic, connected) in [
+            (ports.pose.topic().to_string(), ports.pose.wait_for_subscribers(Duration::from_secs(5))),
+            (ports.world.topic().to_string(), ports.world.wait_for_subscribers(Duration::from_secs(5))),
+            (ports.clock.topic().to_string(), ports.clock.wait_for_subscribers(Duration::from_secs(5))),
+        ] {
+            if !connected {
+                warn!(%topic, "no subscriber connected within 5 s of a group restart");
+            }
+        }
+    }
+    let mut g: u64 = resume_at.unwrap_or(0);
     while !stop.requested() {
-        if spec.lockstep {
-            match answer.gather(&mut ports, &mut pen, &spec, learner_id, g, stop)? {
-                Some(skipped) => pen.skips += u64::from(skipped),
-                None => return Ok(()),
+        // Restored: the answers of group `g` are in the pen's state already.
+        if resume_at.take().is_none() {
+            if spec.lockstep {
+                match answer.gather(&mut ports, &mut pen, &spec, learner_id, g, stop)? {
+                    Some(skipped) => pen.skips += u64::from(skipped),
+                    None => return Ok(()),
+                }
+            } else {
+                // Realtime / speed: pace by the wall clock, take what has arrived.
+                let due = Duration::from_secs_f64(spec.group_start_ns(g) as f64 * 1e-9 / spec.speed);
+                let el = wall0.elapsed();
+                if due > el {
+                    std::thread::sleep(due - el);
+                }
+                drain_motor(&mut ports.motor, &mut pen.targets)?;
             }
-        } else {
-            // Realtime / speed: pace by the wall clock, take what has arrived.
-            let due = Duration::from_secs_f64(spec.group_start_ns(g) as f64 * 1e-9 / spec.speed);
-            let el = wall0.elapsed();
-            if due > el {
-                std::thread::sleep(due - el);
+            for sub in ports.others.iter_mut() {
+                while sub.try_recv()?.is_some() {}
             }
-            drain_motor(&mut ports.motor, &mut pen.targets)?;
-        }
-        for sub in ports.others.iter_mut() {
-            while sub.try_recv()?.is_some() {}
-        }
-        if answer.take_events(&mut ports.trial, &mut pen)? {
-            let (acks, me) = &mut ports.end_ack;
-            service::run_end::acknowledge_end(acks, *me, &mut ports.trial, stop)?;
-            break;
+            if answer.take_events(&mut ports.trial, &mut pen, barriers.as_mut())? {
+                let (acks, me) = &mut ports.end_ack;
+                service::run_end::acknowledge_end(acks, *me, &mut ports.trial, stop)?;
+                break;
+            }
+            // The cut of a barrier at this group: answered, not yet stepped.
+            if let Some(b) = barriers.as_mut().and_then(|b| b.take_before(spec.group_start_ns(g) + 1)) {
+                checkpoint::write_part(&ctx.run_dir, ctx.name(), b, &(&pen, g))?;
+            }
         }
         pen.step_group(&mut ports, &spec, g)?;
         g += 1;
@@ -128,7 +158,9 @@ fn wait_for_graph(
     Ok(Some((Ports { pose, world, clock, motor, acks, trial, others, end_ack }, learner_id)))
 }
 
-/// The simulated pen and what the arena keeps between groups.
+/// The simulated pen and what the arena keeps between groups (its part of a group
+/// checkpoint, [`service::checkpoint`]).
+#[derive(serde::Serialize, serde::Deserialize)]
 struct Pen {
     world: World,
     teleport_rng: arena::rng::StreamRng,
@@ -341,11 +373,20 @@ impl Answer {
     }
 
     /// Handles the learner's trial events that have arrived: a teleport home when the
-    /// experiment asks for one; `true` at the end of the run.
-    fn take_events(&mut self, trial: &mut Subscriber<TrialEvent, Local>, pen: &mut Pen) -> Result<bool> {
+    /// experiment asks for one, the group checkpoints' barriers (noted in `barriers`); `true`
+    /// at the end of the run.
+    fn take_events(
+        &mut self,
+        trial: &mut Subscriber<TrialEvent, Local>,
+        pen: &mut Pen,
+        mut barriers: Option<&mut checkpoint::Barriers>,
+    ) -> Result<bool> {
         drain_trial(trial, &mut self.trial_events, &mut self.events_seen)?;
         let mut finished = false;
         for e in self.trial_events.drain(..) {
+            if let Some(b) = barriers.as_deref_mut() {
+                b.note(&e);
+            }
             match e.kind() {
                 // A restarted learner abandons the trial in flight and starts by going home:
                 // with teleport-home on, the arena moves the robot then too.

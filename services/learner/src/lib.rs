@@ -31,7 +31,7 @@ use robot::trial::{ArenaTrial, TrialLog};
 use robot::FinishedRun;
 use serde::{Deserialize, Serialize};
 use service::lockstep::{announce, is_ready, participant_id, process_of_kind, RunSpec, READY, READY_TO_CALIBRATE};
-use service::{Context, Shutdown};
+use service::{checkpoint, Context, Shutdown};
 use std::path::Path;
 use std::time::{Duration, Instant};
 use tracing::{error, info, info_span, warn};
@@ -113,15 +113,16 @@ fn legacy_body(rest: &[u8]) -> Result<&[u8]> {
 /// Runs the learner until its trials are done (then leaves the run in `run.json`) or a stop.
 pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let spec = RunSpec::load_any_clock(ctx)?;
-    let (mut learner, earlier) = start(ctx, &spec)?;
+    let group = checkpoint::Barriers::of(ctx, &spec).is_some();
+    let (mut learner, mut book, mut round) = start(ctx, &spec)?;
     let _alive = declare_liveliness(ctx)?;
     // One thread: the single-thread iceoryx2 port flavour (no lock per call).
     let mut ports = Ports::open(ctx, &ctx.bus.local(), !spec.monotonic)?;
-    let mut book = Book { earlier, log: TrialLog::new() };
-    let mut first_sample = ports.announce(ctx, &learner, stop)?;
-    let mut round = Round::default();
+    // A learner restarted alone abandons the trial in flight; a group restarts at a barrier.
+    let mut first_sample = ports.announce(ctx.resume && !group, &learner, stop)?;
     let wall0 = Instant::now();
-    let mut checkpoints = spec.section.checkpoint_every > 0;
+    // The learner's own checkpoint, unless the whole group checkpoints.
+    let mut checkpoints = spec.section.checkpoint_every > 0 && !group;
     let mut span = info_span!("trial", n = learner.trial_index()).entered();
     // The learning system's state when the trial in flight began, to go back to if the
     // trial is abandoned, and what the checkpoints hold (the agent does not change between a
@@ -140,6 +141,7 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
         };
         let t = s.header.stamp_ns;
         let mut out_events = Vec::with_capacity(4);
+        let mut cut = None;
         round.abandon_on_gap(&mut learner, t, period_ns, at_start.as_deref().ok(), &mut out_events)?;
         round.last_t = t;
         round.first_t.get_or_insert(t);
@@ -163,6 +165,10 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
                     checkpoints = save_checkpoint(ctx, &learner, &at_start, &book, learner.trial_index(), t)?;
                 }
                 TrialEventKind::Home => {
+                    if group {
+                        let every = spec.section.checkpoint_every;
+                        cut = checkpoint::barrier_of(e, every, spec.cfg.trials, period_ns);
+                    }
                     at_start = learner.save_agent();
                     ports.stats.send(&learner.stats_msg(t))?;
                     let next = learner.trial_index();
@@ -176,6 +182,9 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
             }
         }
         ports.ack.send(&LockstepAck::new(ports.me, tick, t, ports.events.next_seq()))?;
+        if let Some(b) = cut {
+            GroupPart::write(ctx, b, &learner, &book, &round)?;
+        }
         if learner.finished() {
             break;
         }
@@ -191,17 +200,49 @@ pub fn run(ctx: &Context, stop: &Shutdown) -> Result<()> {
     Ok(())
 }
 
-/// The learner of the run: resumed from the checkpoint (with the trials done before it) on
-/// `--resume` when there is one, else fresh.
-fn start(ctx: &Context, spec: &RunSpec) -> Result<(robot::TrialProtocol, Vec<ArenaTrial>)> {
+/// The learner's part of a group checkpoint ([`service::checkpoint`]): the protocol's whole
+/// state, the trials so far and the lockstep bookkeeping.
+#[derive(Serialize)]
+struct GroupPart<'a> {
+    protocol: robot::ProtocolState,
+    book: &'a Book,
+    round: &'a Round,
+}
+
+impl GroupPart<'_> {
+    /// Writes the learner's part of the checkpoint at `b`.
+    fn write(ctx: &Context, b: checkpoint::Barrier, learner: &robot::TrialProtocol, book: &Book, round: &Round) -> Result<()> {
+        let part = GroupPart { protocol: learner.save_state()?, book, round };
+        checkpoint::write_part(&ctx.run_dir, ctx.name(), b, &part)
+    }
+}
+
+/// [`GroupPart`] as read back.
+#[derive(Deserialize)]
+struct GroupPartOwned {
+    protocol: robot::ProtocolState,
+    book: Book,
+    round: Round,
+}
+
+/// The learner of the run, with its trials so far and its lockstep bookkeeping: in a
+/// group restart, exactly as at the checkpoint's barrier; on `--resume` of a learner
+/// restarted alone, from its own checkpoint (the trials done before it), else fresh.
+fn start(ctx: &Context, spec: &RunSpec) -> Result<(robot::TrialProtocol, Book, Round)> {
     let mut learner = robot::experiment::build_learner(&spec.cfg, spec.seed)?;
-    if !(ctx.resume && ctx.run_dir.join(CHECKPOINT).is_file()) {
-        return Ok((learner, Vec::new()));
+    let fresh = |earlier| Book { earlier, log: TrialLog::new() };
+    if let Some((b, part)) = checkpoint::restore::<GroupPartOwned>(ctx)? {
+        info!(next_trial = b.trial, group = b.group, "restarting the group from its checkpoint");
+        learner.restore_state(part.protocol)?;
+        return Ok((learner, part.book, part.round));
+    }
+    if checkpoint::enabled(&ctx.graph) || !(ctx.resume && ctx.run_dir.join(CHECKPOINT).is_file()) {
+        return Ok((learner, fresh(Vec::new()), Round::default()));
     }
     let c = read_checkpoint(&ctx.run_dir)?;
     info!(next_trial = c.next_trial, done = c.records.len(), "resuming from the checkpoint");
     learner.restore(c.next_trial, c.calibration, c.agent.as_bytes())?;
-    Ok((learner, c.records))
+    Ok((learner, fresh(c.records), Round::default()))
 }
 
 /// On another machine than the motor driver, this process's zenoh liveliness token tells the
@@ -298,17 +339,17 @@ impl Ports {
         service::run_end::announce_end(&mut self.events, end, &mut receivers, service::run_end::ANSWER_WITHIN, stop)
     }
 
-    /// Start-up: a resumed learner abandons the trial in flight when it died; then it
+    /// Start-up: a learner resumed alone (`abandon`) abandons the trial in flight when it died; then it
     /// announces itself until the arena's first tick, or the first sample if it comes first
     /// (a graph that does not bridge the clock to this machine): that sample is returned, it
     /// is the first to answer.
     fn announce(
         &mut self,
-        ctx: &Context,
+        abandon: bool,
         learner: &robot::TrialProtocol,
         stop: &Shutdown,
     ) -> Result<Option<SensorSample>> {
-        if ctx.resume {
+        if abandon {
             self.events.send(&TrialEvent {
                 header: Header::new(0, 0),
                 trial: learner.trial_index() as u32,
@@ -329,14 +370,17 @@ impl Ports {
     }
 }
 
-/// The lockstep bookkeeping of the learner's rounds.
-#[derive(Default)]
+/// The lockstep bookkeeping of the learner's rounds (in a group checkpoint without the
+/// sequence numbers: a restarted tile monitor numbers its reports from 0 again).
+#[derive(Default, Serialize, Deserialize)]
 struct Round {
     /// The tile monitor's latest acknowledged tick, and the reports it covers (sequence
     /// numbers, so counts from 0).
     monitor_acked: u64,
+    #[serde(skip)]
     monitor_covers: u64,
     /// One past the highest tile report sequence number seen.
+    #[serde(skip)]
     tiles_seen: u64,
     /// The newest sample's stamp, and the first's.
     last_t: u64,
@@ -444,6 +488,7 @@ impl Round {
 
 /// The trials of the run: those completed before a restart (from the checkpoint) and those
 /// since.
+#[derive(Serialize, Deserialize)]
 struct Book {
     earlier: Vec<ArenaTrial>,
     log: TrialLog,

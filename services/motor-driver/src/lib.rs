@@ -8,7 +8,9 @@
 //! restart, not as a stale duplicate. When this machine's bridge reports that the learner
 //! (on another machine) has lost its liveliness, the wheels stop at once, before the
 //! watchdog would, until the learner commands again. On SIGINT/SIGTERM the driver publishes
-//! a final stopped state before it exits.
+//! a final stopped state before it exits. With `[run] group_recovery` it writes its part of
+//! each group checkpoint before the first clock tick after the barrier
+//! ([`service::checkpoint`]), and starts from it on `--resume`.
 //!
 //! Back-end `serial` ([`serial`]): the same logic on the monotonic clock, the wheel targets
 //! sent to the motor board over a serial port with acknowledgements and retries; the
@@ -20,7 +22,7 @@ use anyhow::Result;
 use msgs::{topics, Header, MotorCommand, MotorState, StopReason};
 use robot::MotorDriver;
 use service::lockstep::{announce, participant_id, process_of_kind, RunSpec, READY};
-use service::{Context, Shutdown};
+use service::{checkpoint, Context, Shutdown};
 use std::time::{Duration, Instant};
 use tracing::{info, warn};
 
@@ -36,7 +38,15 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
     let cfg = spec.cfg.sim.motor.clone();
-    let mut driver = MotorDriver::new(cfg.clone());
+    let mut d = match checkpoint::restore::<Driving>(ctx)? {
+        Some((_, state)) => state,
+        None => Driving { driver: MotorDriver::new(cfg.clone()), last_cmd: None, reported_stop: false, stamp: 0, waited_out: false },
+    };
+    // A group restart's learner numbers its commands from 0 again: they continue the numbers
+    // of the commands before the checkpoint, as the uninterrupted run's would.
+    let seq_base = d.last_cmd.map_or(0, |c| c.header.seq + 1);
+    let mut cut = checkpoint::Cut::of(ctx, &spec);
+    let mut trial = if cut.is_some() { Some(local.subscriber(topics::TRIAL)?) } else { None };
     let mut cmds = local.subscriber(topics::MOTOR_CMD)?;
     let mut clock = local.subscriber(topics::CLOCK)?;
     let mut states = local.publisher(topics::MOTOR_STATE)?;
@@ -47,10 +57,6 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let me = participant_id(ctx, ctx.name());
     let mut pending = announce(&mut acks, &mut clock, (me, READY), stop, || Ok(false))?;
     let (p, dt) = (spec.period_ticks, spec.dt_ns);
-    let mut last_cmd: Option<MotorCommand> = None;
-    let mut reported_stop = false;
-    let mut stamp = 0u64;
-    let mut waited_out = false;
     while !stop.requested() {
         let tick = match pending.take() {
             Some(t) => t,
@@ -60,41 +66,57 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
             },
         };
         let t = tick.header.stamp_ns;
-        stamp = t;
-        note_peers(&mut peers, learner_id, &mut driver, Some(t))?;
+        if let (Some(cut), Some(trial)) = (cut.as_mut(), trial.as_mut()) {
+            cut.before(trial, t, || &d)?;
+        }
+        d.stamp = t;
+        note_peers(&mut peers, learner_id, &mut d.driver, Some(t))?;
         // From the second group on, the learner answers the sample stamped t with a command.
         if tick.tick > 0 {
-            let got = await_command(&mut cmds, &mut driver, &cfg, &mut last_cmd, t, spec.timeout, stop)?;
-            if !got && !waited_out {
+            let got = await_command(&mut cmds, &mut d, (&cfg, seq_base), t, spec.timeout, stop)?;
+            if !got && !d.waited_out {
                 warn!(stamp_s = t as f64 * 1e-9, "no motor command for this sample; the watchdog decides");
             }
-            waited_out = !got;
+            d.waited_out = !got;
         }
-        publish_group(&mut states, &mut driver, last_cmd.as_ref(), &mut reported_stop, t, p, dt)?;
+        publish_group(&mut states, &mut d.driver, d.last_cmd.as_ref(), &mut d.reported_stop, t, p, dt)?;
     }
     // Fail safe on the way out.
     states.send(&MotorState {
-        header: Header::new(0, stamp),
+        header: Header::new(0, d.stamp),
         stop_reason: StopReason::Shutdown as u8,
         ..MotorState::default()
     })?;
-    info!(stale_updates = driver.stale_count(), rx = ?cmds.stats(), "motor driver stopped, wheels stopped");
+    info!(stale_updates = d.driver.stale_count(), rx = ?cmds.stats(), "motor driver stopped, wheels stopped");
     Ok(())
 }
 
-/// Takes every command that arrives, until one answers the sample stamped `t` (`true`) or
-/// `timeout` passes (`false`: the watchdog decides).
+/// The simulated driver's state between groups (its part of a group checkpoint).
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Driving {
+    driver: MotorDriver,
+    /// The newest command taken (its number continued past a group restart).
+    last_cmd: Option<MotorCommand>,
+    /// Whether the watchdog's stop was reported, and whether the last wait ran out.
+    reported_stop: bool,
+    waited_out: bool,
+    /// The newest group's stamp.
+    stamp: u64,
+}
+
+/// Takes every command that arrives (its number raised by `seq_base`), until one answers
+/// the sample stamped `t` (`true`) or `timeout` passes (`false`: the watchdog decides).
 fn await_command(
     cmds: &mut bus::Subscriber<MotorCommand, bus::Local>,
-    driver: &mut MotorDriver,
-    cfg: &robot::MotorConfig,
-    last_cmd: &mut Option<MotorCommand>,
+    d: &mut Driving,
+    (cfg, seq_base): (&robot::MotorConfig, u64),
     t: u64,
     timeout: Duration,
     stop: &Shutdown,
 ) -> Result<bool> {
-    let waited = service::recv_until(cmds, Instant::now() + timeout, stop, |c| {
-        take(driver, cfg, last_cmd, &c);
+    let waited = service::recv_until(cmds, Instant::now() + timeout, stop, |mut c| {
+        c.header.seq += seq_base;
+        take(&mut d.driver, cfg, &mut d.last_cmd, &c);
         Ok(c.header.stamp_ns >= t)
     })?;
     Ok(waited.done())

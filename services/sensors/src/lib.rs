@@ -3,6 +3,9 @@
 //!
 //! Back-end `sim`: the arena publishes the noiseless `WorldState` at each sample time and
 //! [`arena::SensorSim`] adds the seeded sensor noise, exactly as in the in-process rig.
+//! With `[run] group_recovery` it writes its part of each group checkpoint (the sampler and
+//! its noise stream) before the first world state after the barrier
+//! ([`service::checkpoint`]), and starts from it on `--resume`.
 //!
 //! Back-end `serial` ([`serial`]): the sensor board's framed lines over a serial port
 //! (docs/hardware.md), in real time; samples carry the same fields, stamped with the
@@ -21,6 +24,8 @@ use arena::SensorSim;
 use msgs::topics;
 #[cfg(feature = "sim")]
 use service::lockstep::{announce, participant_id, RunSpec, READY};
+#[cfg(feature = "sim")]
+use service::checkpoint;
 use service::{Context, Shutdown};
 #[cfg(feature = "sim")]
 use std::time::Duration;
@@ -47,17 +52,25 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     // One thread: the single-thread iceoryx2 port flavour (no lock per call).
     let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
-    let mut sim = SensorSim::new(spec.cfg.sim.sensors.clone(), spec.seed);
+    let (mut sim, mut n) = match checkpoint::restore::<(SensorSim, u64)>(ctx)? {
+        Some((_, state)) => state,
+        None => (SensorSim::new(spec.cfg.sim.sensors.clone(), spec.seed), 0),
+    };
     let mut world = local.subscriber(topics::WORLD_STATE)?;
     let mut clock = local.subscriber(topics::CLOCK)?;
     let mut samples = local.publisher(topics::SENSORS)?;
     let mut acks = local.publisher(topics::ack(ctx.name()))?;
+    // Group checkpoints: the cut is before the first world state after a barrier.
+    let mut cut = checkpoint::Cut::of(ctx, &spec);
+    let mut trial = if cut.is_some() { Some(local.subscriber(topics::TRIAL)?) } else { None };
     let me = participant_id(ctx, ctx.name());
     announce(&mut acks, &mut clock, (me, READY), stop, || Ok(false))?;
-    let mut n = 0u64;
     while !stop.requested() {
         while clock.try_recv()?.is_some() {}
         if let Some(w) = service::recv(&mut world, Duration::from_millis(100))? {
+            if let (Some(cut), Some(trial)) = (cut.as_mut(), trial.as_mut()) {
+                cut.before(trial, w.header.stamp_ns, || (&sim, n))?;
+            }
             samples.send(&sim.sample_state(&w))?;
             n += 1;
         }

@@ -4,7 +4,10 @@
 //! turn from the arena's poses, with the polling latency of arena.md, and publishes a
 //! `TileReport` whenever its belief is due. In the lockstep protocol it acknowledges each
 //! `ClockTick` once it has handled every pose up to the tick's stamp, so the learner knows
-//! every report stamped at or before a sample has been published.
+//! every report stamped at or before a sample has been published. With `[run]
+//! group_recovery` it writes its part of each group checkpoint (the polling state and its
+//! stream) before the first pose after the barrier ([`service::checkpoint`]), and starts
+//! from it on `--resume`.
 //!
 //! Back-end `serial` ([`serial`]): the real supplies over their serial ports with SCPI,
 //! in real time; reports carry the same fields, plus which supplies are stale.
@@ -22,6 +25,8 @@ use arena::TileMonitorSim;
 use msgs::{topics, LockstepAck};
 #[cfg(feature = "sim")]
 use service::lockstep::{announce, participant_id, RunSpec, READY};
+#[cfg(feature = "sim")]
+use service::checkpoint;
 use service::{Context, Shutdown};
 #[cfg(feature = "sim")]
 use std::time::Duration;
@@ -48,7 +53,12 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     // One thread: the single-thread iceoryx2 port flavour (no lock per call).
     let local = ctx.bus.local();
     let spec = RunSpec::load(ctx)?;
-    let mut monitor = TileMonitorSim::new(spec.cfg.sim.monitor.clone(), spec.seed);
+    let mut m = match checkpoint::restore::<Polling>(ctx)? {
+        Some((_, state)) => state,
+        None => Polling { sim: TileMonitorSim::new(spec.cfg.sim.monitor.clone(), spec.seed), last_pose_ns: 0, sent: 0 },
+    };
+    // Group checkpoints: the cut is before the first pose after a barrier.
+    let mut cut = checkpoint::Cut::of(ctx, &spec);
     let mut poses = local.subscriber(topics::POSE)?;
     let mut clock = local.subscriber(topics::CLOCK)?;
     let mut reports = local.publisher(topics::TILE)?;
@@ -59,42 +69,34 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let ack = |tick: u64, stamp: u64, covers: u64| LockstepAck::new(me, tick, stamp, covers);
     // Ready until the arena speaks.
     let first = announce(&mut acks, &mut clock, (me, READY), stop, || Ok(false))?;
-    let mut last_pose_ns: u64 = 0;
-    let mut sent = 0u64;
     let mut pending_tick = first;
+    // The run's end, heard on `trial` now or taken there earlier by a cut.
+    let finished = |trial: &mut bus::Subscriber<msgs::TrialEvent, bus::Local>, cut: &Option<checkpoint::Cut>| {
+        Ok::<_, anyhow::Error>(rec::replay::run_finished(trial)? || cut.as_ref().is_some_and(|c| c.finished()))
+    };
     while !stop.requested() {
         let tick = match pending_tick.take() {
             Some(t) => t,
             None => match service::recv(&mut clock, Duration::from_millis(100))? {
                 Some(t) => t,
                 None => {
-                    if rec::replay::run_finished(&mut trial)? {
+                    if finished(&mut trial, &cut)? {
                         service::run_end::acknowledge_end(&mut acks, me, &mut trial, stop)?;
                         stop.request();
                         break;
                     }
                     // Poses may flow without ticks (realtime arena before a tick): keep up.
                     while let Some(p) = poses.try_recv()? {
-                        last_pose_ns = last_pose_ns.max(p.header.stamp_ns);
-                        if let Some(r) = monitor.poll(&p) {
-                            reports.send(&r)?;
-                            sent += 1;
-                        }
+                        m.on_pose(&p, &mut reports, &mut trial, cut.as_mut())?;
                     }
                     continue;
                 }
             },
         };
         // Handle every pose up to the tick's stamp (they were published before the tick).
-        while last_pose_ns < tick.header.stamp_ns && !stop.requested() {
+        while m.last_pose_ns < tick.header.stamp_ns && !stop.requested() {
             match service::recv(&mut poses, spec.timeout)? {
-                Some(p) => {
-                    last_pose_ns = p.header.stamp_ns;
-                    if let Some(r) = monitor.poll(&p) {
-                        reports.send(&r)?;
-                        sent += 1;
-                    }
-                }
+                Some(p) => m.on_pose(&p, &mut reports, &mut trial, cut.as_mut())?,
                 None => {
                     debug!(tick = tick.tick, "no pose up to the tick's stamp within the timeout");
                     break;
@@ -102,12 +104,44 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
             }
         }
         acks.send(&ack(tick.tick, tick.header.stamp_ns, reports.next_seq()))?;
-        if rec::replay::run_finished(&mut trial)? {
+        if finished(&mut trial, &cut)? {
             service::run_end::acknowledge_end(&mut acks, me, &mut trial, stop)?;
             stop.request();
             break;
         }
     }
-    info!(reports = sent, rx = ?poses.stats(), "tile monitor stopped");
+    info!(reports = m.sent, rx = ?poses.stats(), "tile monitor stopped");
     Ok(())
+}
+
+/// The simulated monitor's polling and what it has done (its part of a group checkpoint).
+#[cfg(feature = "sim")]
+#[derive(serde::Serialize, serde::Deserialize)]
+struct Polling {
+    sim: TileMonitorSim,
+    /// The newest pose handled, and the reports sent.
+    last_pose_ns: u64,
+    sent: u64,
+}
+
+#[cfg(feature = "sim")]
+impl Polling {
+    /// Handles the next pose, after the cut of a barrier due before it.
+    fn on_pose(
+        &mut self,
+        p: &msgs::RobotPose,
+        reports: &mut bus::Publisher<msgs::TileReport, bus::Local>,
+        trial: &mut bus::Subscriber<msgs::TrialEvent, bus::Local>,
+        cut: Option<&mut checkpoint::Cut>,
+    ) -> Result<()> {
+        if let Some(cut) = cut {
+            cut.before(trial, p.header.stamp_ns, || &*self)?;
+        }
+        self.last_pose_ns = self.last_pose_ns.max(p.header.stamp_ns);
+        if let Some(r) = self.sim.poll(p) {
+            reports.send(&r)?;
+            self.sent += 1;
+        }
+        Ok(())
+    }
 }

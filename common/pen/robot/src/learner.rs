@@ -330,7 +330,7 @@ pub enum LearnerError {
     Config(String),
 }
 
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 enum Phase {
     CalBright,
     TurnAway { until_ns: u64 },
@@ -342,7 +342,7 @@ enum Phase {
     Done,
 }
 
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 struct InFlight {
     actions: u32,
     goal: Option<Tile>,
@@ -351,6 +351,32 @@ struct InFlight {
     time_to_goal_s: f64,
     timed_out: bool,
     ends: ActionEnds,
+}
+
+/// A [`TrialProtocol`]'s whole state ([`TrialProtocol::save_state`]); the configuration,
+/// the trial plan and the learning system's parameters are not in it (they are rebuilt from
+/// the run's configuration).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ProtocolState {
+    agent: Vec<u8>,
+    phase: Phase,
+    bright: Vec<[f32; 3]>,
+    dark: Vec<[f32; 3]>,
+    calib: Option<Calibration>,
+    pending: Vec<TileReport>,
+    trial: usize,
+    action: Action,
+    flight: InFlight,
+    ends: Vec<ActionEnds>,
+    last_bumped: bool,
+    last_physical: bool,
+    spin_until_ns: u64,
+    spin_dir: Action,
+    wander_rng: StreamRng,
+    x: Vec<f64>,
+    /// The sequence numbers of the next command, trial event and statistics message.
+    seqs: [u64; 3],
+    last_sample_ns: u64,
 }
 
 /// The learner's trial protocol around a learning system.
@@ -486,6 +512,49 @@ impl TrialProtocol {
         self.pending.clear();
         self.phase =
             if self.calib.is_some() { Phase::ReturnHome { since_ns: 0, after_trial: false } } else { Phase::CalBright };
+        Ok(())
+    }
+
+    /// The protocol's whole state between two samples, for a group checkpoint: the learning
+    /// system's (its own format, RNG included) and every field of the protocol (phase,
+    /// calibration readings, queued tile reports, the wander's stream, sequence numbers).
+    /// [`Self::restore_state`] on a protocol built from the same configuration continues
+    /// exactly as this one would.
+    pub fn save_state(&self) -> Result<ProtocolState, LearnerError> {
+        Ok(ProtocolState {
+            agent: self.save_agent()?,
+            phase: self.phase,
+            bright: self.bright.clone(),
+            dark: self.dark.clone(),
+            calib: self.calib,
+            pending: self.pending.iter().copied().collect(),
+            trial: self.trial,
+            action: self.action,
+            flight: self.flight,
+            ends: self.ends.clone(),
+            last_bumped: self.last_bumped,
+            last_physical: self.last_physical,
+            spin_until_ns: self.spin_until_ns,
+            spin_dir: self.spin_dir,
+            wander_rng: self.wander_rng.clone(),
+            x: self.x.clone(),
+            seqs: [self.cmd_seq, self.ev_seq, self.stats_seq],
+            last_sample_ns: self.last_sample_ns,
+        })
+    }
+
+    /// Puts back a state [`Self::save_state`] took (of a protocol of the same configuration).
+    pub fn restore_state(&mut self, s: ProtocolState) -> Result<(), LearnerError> {
+        if s.trial > self.plan.len() {
+            return Err(LearnerError::Config(format!("a state at trial {} of a run of {}", s.trial, self.plan.len())));
+        }
+        self.agent.restore_state(&s.agent)?;
+        (self.phase, self.bright, self.dark, self.calib) = (s.phase, s.bright, s.dark, s.calib);
+        (self.pending, self.trial, self.action, self.flight) = (s.pending.into(), s.trial, s.action, s.flight);
+        (self.ends, self.last_bumped, self.last_physical) = (s.ends, s.last_bumped, s.last_physical);
+        (self.spin_until_ns, self.spin_dir, self.wander_rng, self.x) = (s.spin_until_ns, s.spin_dir, s.wander_rng, s.x);
+        [self.cmd_seq, self.ev_seq, self.stats_seq] = s.seqs;
+        self.last_sample_ns = s.last_sample_ns;
         Ok(())
     }
 

@@ -67,7 +67,9 @@ pub use config::{
 };
 pub use experiment::{preset, ArenaSystem, ExperimentError, FinishedRun, RigExperiment, RunResult, PRESETS};
 pub use lcs_agent::LcsAgent;
-pub use learner::{ActionEnds, BumperReading, BumperSource, LearnerError, ProtocolConfig, TrialProtocol, WanderConfig};
+pub use learner::{
+    ActionEnds, BumperReading, BumperSource, LearnerError, ProtocolConfig, ProtocolState, TrialProtocol, WanderConfig,
+};
 pub use motor::{MotorConfig, MotorDriver, WheelTargets};
 pub use optimal::{optimal_band, optimal_band_for};
 pub use schedule::{plan, Alternation, Task, TrialPlan};

@@ -35,7 +35,7 @@ pub struct WheelTargets {
 }
 
 /// The fail-safe motor driver.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MotorDriver {
     cfg: MotorConfig,
     last: Option<MotorCommand>,

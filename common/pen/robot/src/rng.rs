@@ -34,7 +34,7 @@ pub fn stream(run_seed: u64, name: &str) -> StreamRng {
 }
 
 /// Standard normal deviates by the Box–Muller transform, caching the second deviate.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Gauss {
     rng: StreamRng,
     spare: Option<f64>,

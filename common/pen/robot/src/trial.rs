@@ -67,7 +67,7 @@ impl ArenaTrial {
 
 /// Builds [`ArenaTrial`]s from a stream of [`TrialEvent`]s (the same in one process or
 /// from the `trial` topic of a process graph).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct TrialLog {
     records: Vec<ArenaTrial>,
     open: Option<ArenaTrial>,

@@ -23,7 +23,7 @@ use rand::Rng;
 
 pub use robot::config::{latency_bounds, MonitorConfig, SUPPLIES};
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 struct Query {
     supply: usize,
     mid_ns: u64,
@@ -32,7 +32,7 @@ struct Query {
 }
 
 /// The round-robin power-supply monitor.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct TileMonitorSim {
     cfg: MonitorConfig,
     gauss: Gauss,

@@ -240,3 +240,60 @@ impl Rig {
         Ok(self.log.records()[first..].to_vec())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use serde::{de::DeserializeOwned, Serialize};
+
+    fn bytes<T: Serialize>(v: &T) -> Vec<u8> {
+        postcard::to_stdvec(v).expect("encode")
+    }
+    fn back<T: DeserializeOwned>(b: &[u8]) -> T {
+        postcard::from_bytes(b).expect("decode")
+    }
+
+    /// A group checkpoint's promise, in one process: every component's state taken at a
+    /// trial boundary, through bytes (postcard, as `service::checkpoint` writes them), into a
+    /// rig built afresh from the same configuration, continues exactly as the original.
+    #[test]
+    fn every_component_restored_from_its_bytes_continues_exactly() {
+        for teleport in [false, true] {
+            restored_continues_exactly(teleport);
+        }
+    }
+
+    fn restored_continues_exactly(teleport: bool) {
+        let mut cfg = robot::preset("xtcs-two").expect("preset");
+        robot::keys::set_trials(&mut cfg, 8).expect("trials");
+        cfg.teleport_home = teleport;
+        let mut a = crate::experiment::build_rig(&cfg, 11).expect("rig");
+        a.run_trials(4).expect("first half");
+        // On to the barrier of the graph's checkpoints: the robot home after trial 3.
+        while a.learner.trial_index() < 4 {
+            a.tick().expect("tick");
+        }
+        let saved = (
+            bytes(&a.world),
+            bytes(&a.sensors),
+            bytes(&a.monitor),
+            bytes(&a.driver),
+            bytes(&a.learner.save_state().expect("learner state")),
+            bytes(&(&a.teleport_rng, a.teleport_pending, &a.log)),
+        );
+        let mut b = crate::experiment::build_rig(&cfg, 11).expect("rig");
+        b.world = back(&saved.0);
+        b.sensors = back(&saved.1);
+        b.monitor = back(&saved.2);
+        b.driver = back(&saved.3);
+        b.learner.restore_state(back(&saved.4)).expect("restore");
+        (b.teleport_rng, b.teleport_pending, b.log) = back(&saved.5);
+        let rest_a = a.run_trials(4).expect("second half");
+        let rest_b = b.run_trials(4).expect("second half, restored");
+        // A rig that ignored the restored state would run trials 0..3 again.
+        assert_eq!(rest_a.iter().map(|r| r.trial).collect::<Vec<_>>(), vec![4, 5, 6, 7]);
+        assert_eq!(rest_a, rest_b);
+        assert_eq!(a.records(), b.records());
+        assert_eq!((a.world.pose(), a.world.time_ns()), (b.world.pose(), b.world.time_ns()));
+        assert_eq!(a.learner.save_state().expect("a"), b.learner.save_state().expect("b"));
+    }
+}

@@ -9,7 +9,7 @@ pub use robot::config::SensorConfig;
 ///
 /// A sample is due at every world time that is a multiple of `period_ns` (after the world
 /// has stepped to it); its stamp is that time and its sequence number counts samples.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct SensorSim {
     cfg: SensorConfig,
     seq: u64,

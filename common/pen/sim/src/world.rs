@@ -80,8 +80,9 @@ pub struct Pose {
     pub heading: f64,
 }
 
-/// The simulated pen with one robot in it.
-#[derive(Debug, Clone)]
+/// The simulated pen with one robot in it (serialisable: its whole state, streams included,
+/// for a group checkpoint).
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct World {
     cfg: PhysicsConfig,
     dt_s: f64,

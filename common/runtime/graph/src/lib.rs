@@ -344,6 +344,11 @@ pub struct RunSection {
     pub lockstep_timeout_ms: u64,
     /// Checkpoint the learner's population every this many trials (0 = never).
     pub checkpoint_every: usize,
+    /// Lockstep graphs: every participant checkpoints its whole state at the same trial
+    /// boundaries (`checkpoint_every`), and when any of them dies the launcher restarts them
+    /// all from the last complete checkpoint (`service::checkpoint`). Off by default: a
+    /// failed process is restarted alone by its own policy.
+    pub group_recovery: bool,
 }
 
 impl Default for RunSection {
@@ -355,6 +360,7 @@ impl Default for RunSection {
             set: Vec::new(),
             lockstep_timeout_ms: 1000,
             checkpoint_every: 1,
+            group_recovery: false,
         }
     }
 }

@@ -17,12 +17,15 @@
 //! - [`Context`]: the graph, this process's spec, and the [`bus::Bus`] built from the graph.
 //! - [`Shutdown`]: SIGINT/SIGTERM as a flag.
 //! - [`lockstep`]: the cross-process lockstep protocol and the `[run]` settings.
+//! - [`checkpoint`]: group checkpoints of a lockstep graph (every participant's state at a
+//!   trial boundary) and the group's restart from the last complete one.
 //! - [`golden`]: a service in a thread over the in-process bus (golden tests).
 //! - [`run_end`]: the run's end (`RunFinished`) sent until every process that stops on it
 //!   has acknowledged it.
 //! - [`wait`]: bounded waits ([`recv_until`]) and their timeout error.
 #![deny(missing_docs)]
 
+pub mod checkpoint;
 pub mod golden;
 pub mod lockstep;
 pub mod run_end;
