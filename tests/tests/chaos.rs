@@ -6,7 +6,7 @@
 //! trials run again counted in `recovery.json`, and no process or shared memory left.
 //!
 //! Length: the issue asks for 300 trials and 60 kills; that is what runs here (the two runs
-//! take about two minutes on a 2-core machine, docs/reliability.md). The remote graph (the
+//! took 2.4 minutes on a 2-core machine, docs/reliability.md). The remote graph (the
 //! bridge as a participant) is not covered: group recovery needs every participant on one
 //! machine, and the launcher refuses a graph that spreads them.
 use std::path::{Path, PathBuf};
@@ -36,7 +36,8 @@ fn chaos_graph(dir: &Path) -> PathBuf {
         assert!(text.contains(a), "sim.toml has no {a:?}");
         text = text.replacen(a, &b, 1);
     }
-    let text = text.replace("restart = \"on-failure\"\n", &format!("restart = \"on-failure\"\nmax_restarts = {}\n", KILLS + 5));
+    let text = text
+        .replace("restart = \"on-failure\"\n", &format!("restart = \"on-failure\"\nmax_restarts = {}\n", KILLS + 5));
     let p = dir.join("chaos.toml");
     std::fs::write(&p, own_prefixes(&text)).expect("write graph");
     p
@@ -57,11 +58,8 @@ fn trials_done(line: &str) -> Option<usize> {
 /// Every part of the group checkpoints left in a run folder, opened as the participants
 /// open them (magic, version, length, checksum).
 fn parts_clean(run: &Path) -> usize {
-    let envelope = lcs::persist::Envelope {
-        magic: "LCSBOT-GROUP-CHECKPOINT-PART",
-        version: 1,
-        kind: "group-checkpoint-part",
-    };
+    let envelope =
+        lcs::persist::Envelope { magic: "LCSBOT-GROUP-CHECKPOINT-PART", version: 1, kind: "group-checkpoint-part" };
     let mut n = 0;
     for dir in std::fs::read_dir(run.join("group-checkpoints")).expect("checkpoints").flatten() {
         let Ok(parts) = std::fs::read_dir(dir.path()) else { continue };

@@ -211,7 +211,13 @@ struct GroupPart<'a> {
 
 impl GroupPart<'_> {
     /// Writes the learner's part of the checkpoint at `b`.
-    fn write(ctx: &Context, b: checkpoint::Barrier, learner: &robot::TrialProtocol, book: &Book, round: &Round) -> Result<()> {
+    fn write(
+        ctx: &Context,
+        b: checkpoint::Barrier,
+        learner: &robot::TrialProtocol,
+        book: &Book,
+        round: &Round,
+    ) -> Result<()> {
         let part = GroupPart { protocol: learner.save_state()?, book, round };
         checkpoint::write_part(&ctx.run_dir, ctx.name(), b, &part)
     }

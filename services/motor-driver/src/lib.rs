@@ -40,7 +40,13 @@ fn run_sim(ctx: &Context, stop: &Shutdown) -> Result<()> {
     let cfg = spec.cfg.sim.motor.clone();
     let mut d = match checkpoint::restore::<Driving>(ctx)? {
         Some((_, state)) => state,
-        None => Driving { driver: MotorDriver::new(cfg.clone()), last_cmd: None, reported_stop: false, stamp: 0, waited_out: false },
+        None => Driving {
+            driver: MotorDriver::new(cfg.clone()),
+            last_cmd: None,
+            reported_stop: false,
+            stamp: 0,
+            waited_out: false,
+        },
     };
     // A group restart's learner numbers its commands from 0 again: they continue the numbers
     // of the commands before the checkpoint, as the uninterrupted run's would.

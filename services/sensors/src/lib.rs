@@ -23,9 +23,9 @@ use arena::SensorSim;
 #[cfg(feature = "sim")]
 use msgs::topics;
 #[cfg(feature = "sim")]
-use service::lockstep::{announce, participant_id, RunSpec, READY};
-#[cfg(feature = "sim")]
 use service::checkpoint;
+#[cfg(feature = "sim")]
+use service::lockstep::{announce, participant_id, RunSpec, READY};
 use service::{Context, Shutdown};
 #[cfg(feature = "sim")]
 use std::time::Duration;

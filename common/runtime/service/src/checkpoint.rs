@@ -288,7 +288,10 @@ pub fn prune(run_dir: &Path, names: &[String]) -> usize {
     let all = on_disk(run_dir);
     let whole = |t: u64| names.iter().all(|n| part_path(run_dir, t, n).is_file());
     let Some(newest) = all.iter().rev().copied().find(|t| whole(*t)) else { return 0 };
-    all.into_iter().filter(|t| *t < newest).filter(|t| std::fs::remove_dir_all(barrier_dir(run_dir, *t)).is_ok()).count()
+    all.into_iter()
+        .filter(|t| *t < newest)
+        .filter(|t| std::fs::remove_dir_all(barrier_dir(run_dir, *t)).is_ok())
+        .count()
 }
 
 #[cfg(test)]
