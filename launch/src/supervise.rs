@@ -188,6 +188,24 @@ fn prepare_run_dir(opts: &LaunchOptions, g: &Graph, machine: &str) -> Result<(Pa
     }
     let graph_copy = run_dir.join("graph.toml");
     std::fs::write(&graph_copy, &text).with_context(|| format!("writing {}", graph_copy.display()))?;
+    // Credentials and certificates named by a relative path are read from beside the graph:
+    // they go with the copy the processes read.
+    let from = opts.graph.parent().unwrap_or(Path::new("."));
+    for f in g.relative_files() {
+        if f.components().any(|c| c == std::path::Component::ParentDir) {
+            bail!(
+                "{}: names {} by a path with '..': name it absolutely, or beside or below the graph",
+                opts.graph.display(),
+                f.display()
+            );
+        }
+        let to = run_dir.join(&f);
+        if let Some(dir) = to.parent() {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        std::fs::copy(from.join(&f), &to)
+            .with_context(|| format!("copying {} (named by the graph) to {}", from.join(&f).display(), to.display()))?;
+    }
     // The tile monitor's calibration lives beside its graph: it goes with the copy (and so
     // the run folder records the calibration the run used).
     let calibration = graph::SerialSettings::calibration_path(&opts.graph);
@@ -234,6 +252,14 @@ fn supervise(
             // wait for a clock that never ticks again.
             if arena_done {
                 eprintln!("lcsbot: {name} failed ({}) after the arena finished; not restarted", describe(&st));
+                outcome = Some(1);
+                break;
+            }
+            if st.code() == Some(i32::from(service::EXIT_STORAGE_FULL)) {
+                eprintln!(
+                    "lcsbot: {name} could not write its files: the disk is full; stopping the graph (not restarted). \
+                     What was written is intact: free space, then run again with --resume"
+                );
                 outcome = Some(1);
                 break;
             }

@@ -335,7 +335,7 @@ fn a_bad_run_section_or_backend_is_refused_at_its_line_before_anything_starts() 
         "name = \"arena\"\nkind = \"arena\"\nargs = [\"run\"]",
         "name = \"learner\"\nkind = \"learner\"\nargs = [\"run\"]",
     ];
-    let cases: [(&str, &str, &str, &str); 6] = [
+    let cases: [(&str, &str, &str, &str); 7] = [
         ("run-key", "[run]\nexperiment = \"xtcs-two\"\ntrails = 20\n", "trails = 20", "unknown field `trails`"),
         (
             "run-experiment",
@@ -347,6 +347,12 @@ fn a_bad_run_section_or_backend_is_refused_at_its_line_before_anything_starts() 
         ("run-set-value", "[run]\nset = [\"beta=fast\"]\n", "set = [\"beta=fast\"]", "fast"),
         ("backend", "", "backend = \"gpio\"", "unknown variant `gpio`"),
         ("bus-key", "[machine.local.bus.zenoh]\nlease_msec = 500\n", "lease_msec = 500", "unknown field `lease_msec`"),
+        (
+            "access-no-publisher",
+            "[access.role.viewer]\nuser = \"viewer\"\nsubscribe = [\"sensors\"]\n",
+            "subscribe = [\"sensors\"]",
+            "\"sensors\": no role publishes it",
+        ),
     ];
     for (name, run, at, says) in cases {
         let rig = Rig::new(name, &procs);

@@ -121,6 +121,14 @@ pub fn graph_copy(shipped: &str, dir: &Path, file: &str, edits: &[(&str, &str)])
     }
     let p = dir.join(file);
     std::fs::write(&p, own_prefixes(&text)).expect("write graph copy");
+    // The files it names by a relative path (credentials) are read beside it.
+    for line in text.lines() {
+        let named = line.trim().strip_prefix("dictionary_file").and_then(|r| r.trim_start().strip_prefix('='));
+        if let Some(name) = named.map(|v| v.trim().trim_matches('"')).filter(|n| Path::new(n).is_relative()) {
+            std::fs::copy(root().join("launch/graphs").join(name), dir.join(name))
+                .expect("copy a file the graph names");
+        }
+    }
     p
 }
 

@@ -129,6 +129,31 @@ impl BusConfig {
                 return bad("zenoh.auth.user must not be empty".into());
             }
         }
+        self.validate_access()
+    }
+
+    /// Grants name a role and well-formed topics; a grant by user needs the dictionary the
+    /// users are checked against.
+    fn validate_access(&self) -> Result<(), BusError> {
+        let Some(access) = &self.zenoh.access else { return Ok(()) };
+        let bad = |what: String| Err(BusError::Config(format!("zenoh.access: {what}")));
+        let dictionary = self.zenoh.auth.as_ref().and_then(|a| a.dictionary_file.as_ref());
+        for g in &access.grants {
+            if g.role.is_empty() {
+                return bad("a grant without a role name".into());
+            }
+            for t in g.publish.iter().chain(&g.subscribe) {
+                if t.is_empty() || t.starts_with('/') || t.ends_with('/') || t.contains(char::is_whitespace) {
+                    return bad(format!("role {}: {t:?} is not a topic", g.role));
+                }
+            }
+            if !g.users.is_empty() && dictionary.is_none() {
+                return bad(format!(
+                    "role {} is known by its user, but zenoh.auth.dictionary_file (the users to check) is not set",
+                    g.role
+                ));
+            }
+        }
         Ok(())
     }
 }
@@ -200,6 +225,10 @@ pub struct ZenohConfig {
     pub tls: Option<TlsConfig>,
     /// User/password authentication.
     pub auth: Option<AuthConfig>,
+    /// Access control: what each kind of peer may publish into this process and subscribe
+    /// to from it (zenoh's `access_control`; everything not granted is refused). Graphs
+    /// generate it from their `[access]` section (`service::bus_config_on`).
+    pub access: Option<AccessConfig>,
 }
 
 impl Default for ZenohConfig {
@@ -216,6 +245,7 @@ impl Default for ZenohConfig {
             low_latency: false,
             tls: None,
             auth: None,
+            access: None,
         }
     }
 }
@@ -261,6 +291,44 @@ pub struct AuthConfig {
     pub password: String,
     /// File of `user:password` lines this process accepts from others.
     pub dictionary_file: Option<String>,
+}
+
+/// Access control over a process's zenoh links: a list of grants, each for one kind of
+/// peer (a *role*). A message a grant does not allow is dropped by zenoh at the link, in
+/// either direction: a peer's publication on a topic its role does not own never reaches
+/// this process's subscribers, and this process's samples go only to peers whose role may
+/// subscribe to them. Liveliness (who is there) is open to every granted peer.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct AccessConfig {
+    /// The roles, in order (zenoh takes the union of what matching grants allow).
+    pub grants: Vec<Grant>,
+}
+
+/// What the peers of one role may do over a link.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Grant {
+    /// The role's name (names zenoh's rules and subjects, for its logs).
+    pub role: String,
+    /// The role's peers by the user name they authenticate with (`auth`; only a listener
+    /// learns the user of a peer that connects to it).
+    pub users: Vec<String>,
+    /// The role's peers by the common name of their TLS certificate (mutual TLS).
+    pub cert_common_names: Vec<String>,
+    /// Topics (relative to `key_prefix`; zenoh's `*` and `**` allowed) its peers may publish.
+    pub publish: Vec<String>,
+    /// Topics its peers may subscribe to.
+    pub subscribe: Vec<String>,
+}
+
+impl Grant {
+    /// Whether the grant names its peers; one that names none applies to every peer (how a
+    /// process that only connects, and so cannot learn its peers' users, states what it
+    /// accepts from the machines it connects to).
+    pub fn any_peer(&self) -> bool {
+        self.users.is_empty() && self.cert_common_names.is_empty()
+    }
 }
 
 #[cfg(test)]

@@ -58,7 +58,9 @@ mod iox;
 pub mod stats;
 mod zen;
 
-pub use config::{AuthConfig, BusConfig, Iceoryx2Config, TlsConfig, Transport, WhenFull, ZenohConfig, ZenohMode};
+pub use config::{
+    AccessConfig, AuthConfig, BusConfig, Grant, Iceoryx2Config, TlsConfig, Transport, WhenFull, ZenohConfig, ZenohMode,
+};
 pub use error::{BusError, Payload};
 pub use iox::{cleanup, CleanupReport};
 pub use stats::{ReceiverStats, SeqTracker};

@@ -5,7 +5,7 @@
 //! threads through a callback that moves the payload (no copy) into the subscriber's
 //! [`Mailbox`]; the subscriber decodes on its own thread.
 
-use crate::config::{BusConfig, WhenFull, ZenohMode};
+use crate::config::{AccessConfig, BusConfig, WhenFull, ZenohMode};
 use crate::error::BusError;
 use crate::inproc::Mailbox;
 use serde_json::json;
@@ -74,7 +74,50 @@ pub(crate) fn zenoh_config(cfg: &BusConfig) -> Result<zenoh::Config, BusError> {
             set("transport/auth/usrpwd/dictionary_file", json!(f))?;
         }
     }
+    if let Some(access) = &cfg.zenoh.access {
+        set("access_control", access_control(access, &z.key_prefix))?;
+    }
     Ok(c)
+}
+
+/// zenoh's `access_control` section for our grants: deny by default; per role, what its
+/// peers may publish comes in (`put`, `delete`) and our interest in it goes out
+/// (`declare_subscriber`), what they may subscribe to goes out (`put`, `delete`) once their
+/// interest has come in; liveliness under `<key_prefix>/_alive` both ways for every role.
+fn access_control(access: &AccessConfig, key_prefix: &str) -> serde_json::Value {
+    let keys = |topics: &[String]| topics.iter().map(|t| format!("{key_prefix}/{t}")).collect::<Vec<_>>();
+    let alive = vec![format!("{key_prefix}/_alive/**")];
+    let liveliness = ["liveliness_token", "declare_liveliness_subscriber", "liveliness_query", "query", "reply"];
+    let (mut rules, mut subjects, mut policies) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, g) in access.grants.iter().enumerate() {
+        let id = |what: &str| format!("{}#{i} {what}", g.role);
+        let (publish, subscribe) = (keys(&g.publish), keys(&g.subscribe));
+        let wanted = [
+            ("publishes", "ingress", &["put", "delete"][..], publish.clone()),
+            ("is heard", "egress", &["declare_subscriber"][..], publish),
+            ("subscribes", "ingress", &["declare_subscriber"][..], subscribe.clone()),
+            ("is sent", "egress", &["put", "delete"][..], subscribe),
+            ("liveliness in", "ingress", &liveliness[..], alive.clone()),
+            ("liveliness out", "egress", &liveliness[..], alive.clone()),
+        ];
+        let mut mine = Vec::new();
+        // zenoh refuses a rule without key expressions: a role that publishes nothing has no
+        // "publishes" rule (and so may publish nothing).
+        for (what, flow, messages, key_exprs) in wanted.into_iter().filter(|w| !w.3.is_empty()) {
+            mine.push(id(what));
+            rules.push(json!({ "id": id(what), "permission": "allow", "flows": [flow], "messages": messages, "key_exprs": key_exprs }));
+        }
+        let mut subject = json!({ "id": id("peers") });
+        if !g.users.is_empty() {
+            subject["usernames"] = json!(g.users);
+        }
+        if !g.cert_common_names.is_empty() {
+            subject["cert_common_names"] = json!(g.cert_common_names);
+        }
+        subjects.push(subject);
+        policies.push(json!({ "id": id("policy"), "rules": mine, "subjects": [id("peers")] }));
+    }
+    json!({ "enabled": true, "default_permission": "deny", "rules": rules, "subjects": subjects, "policies": policies })
 }
 
 /// A bus's zenoh session.

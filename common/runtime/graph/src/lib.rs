@@ -32,13 +32,15 @@
 //!   each kind's defaults): the ports, baud rates and timeouts of the `serial` back-ends.
 #![deny(missing_docs)]
 
+pub mod access;
 mod serial;
+pub use access::{AccessSection, RoleSpec};
 pub use serial::{SerialSection, SerialSettings};
 
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::ops::Range;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// A graph file that failed to load, with the place at fault.
 #[derive(Debug, thiserror::Error)]
@@ -312,6 +314,10 @@ pub struct Graph {
     /// is shared memory on the robot and zenoh on the learner's machine).
     #[serde(default)]
     pub machine: BTreeMap<String, MachineSection>,
+    /// `[access]`: which role publishes and which subscribes each topic on the zenoh links
+    /// (none: zenoh's links carry every topic both ways, as before).
+    #[serde(default)]
+    pub access: Option<AccessSection>,
     /// The file's name and text, for placing later checks' errors ([`Graph::place`]).
     #[serde(skip)]
     source: Source,
@@ -469,6 +475,46 @@ impl Graph {
         Ok(Graph { source: Source { file: file.to_string(), text: text.to_string() }, ..g })
     }
 
+    /// The directory of the graph file (files a graph names by a relative path, such as its
+    /// credentials, are read from there); `None` for graph text parsed without a file.
+    pub fn dir(&self) -> Option<&Path> {
+        let file = Path::new(&self.source.file);
+        file.parent().filter(|_| file.is_file())
+    }
+
+    /// The files the bus sections name by a relative path (zenoh's credentials dictionary and
+    /// TLS files, of `[bus]` and every machine's overlay), relative to the graph file: they
+    /// are read from beside it, so a copy of the graph takes them along.
+    pub fn relative_files(&self) -> Vec<PathBuf> {
+        const KEYS: [(&str, &str); 6] = [
+            ("auth", "dictionary_file"),
+            ("tls", "root_ca_certificate"),
+            ("tls", "listen_private_key"),
+            ("tls", "listen_certificate"),
+            ("tls", "connect_private_key"),
+            ("tls", "connect_certificate"),
+        ];
+        let buses = std::iter::once(&self.bus).chain(self.machine.values().map(|m| &m.bus));
+        let mut files: Vec<PathBuf> = buses
+            .filter_map(|b| b.get("zenoh").and_then(|z| z.as_table()))
+            .flat_map(|z| {
+                KEYS.iter().filter_map(move |(t, k)| z.get(*t).and_then(|t| t.get(*k)).and_then(|v| v.as_str()))
+            })
+            .map(PathBuf::from)
+            .filter(|p| !p.as_os_str().is_empty() && p.is_relative())
+            .collect();
+        files.sort();
+        files.dedup();
+        files
+    }
+
+    /// The zenoh endpoints `machine` listens on (`[bus.zenoh] listen` and its overlay).
+    pub fn zenoh_listen(&self, machine: &str) -> Vec<String> {
+        let bus = self.bus_on(machine);
+        let listen = bus.get("zenoh").and_then(|z| z.get("listen")).and_then(|l| l.as_array());
+        listen.map(|a| a.iter().filter_map(|e| e.as_str().map(str::to_string)).collect()).unwrap_or_default()
+    }
+
     /// `file:line` of a span of the parsed text (a value's [`toml::Spanned::span`]); a span
     /// of nothing written (a default) places the `[run]` header, or the file's first line.
     pub fn place(&self, span: Range<usize>) -> String {
@@ -504,7 +550,113 @@ impl Graph {
         self.check_graph_table(&at)?;
         self.check_machines(&at)?;
         self.check_topics(&at)?;
-        self.check_processes(&at)
+        self.check_processes(&at)?;
+        self.check_access(&at)
+    }
+
+    /// `[access]` (see [`access`]): known topics, a publisher for every topic subscribed to
+    /// by name, a role for every machine with zenoh endpoints that authenticates as it does,
+    /// bridges that forward only what the roles publish.
+    fn check_access(&self, at: &Place<'_>) -> Result<(), GraphError> {
+        let Some(access) = &self.access else { return Ok(()) };
+        for m in &self.graph.machines {
+            let zenoh = self.bus_on(m).get("zenoh").and_then(|z| z.as_table()).cloned().unwrap_or_default();
+            let has = |k: &str| zenoh.get(k).and_then(|v| v.as_array()).is_some_and(|a| !a.is_empty());
+            if (has("listen") || has("connect")) && !access.role.contains_key(m) {
+                return Err(at.invalid(
+                    at.first_line("[access"),
+                    "access.role".into(),
+                    format!("machine {m} has zenoh endpoints but no [access.role.{m}]: its links would carry nothing"),
+                ));
+            }
+        }
+        for (name, role) in &access.role {
+            self.check_role(at, access, name, role)?;
+        }
+        for p in self.processes.iter().filter(|p| p.kind == ProcessKind::Bridge) {
+            self.check_bridge_access(at, access, p)?;
+        }
+        Ok(())
+    }
+
+    fn check_role(
+        &self,
+        at: &Place<'_>,
+        access: &AccessSection,
+        name: &str,
+        role: &RoleSpec,
+    ) -> Result<(), GraphError> {
+        let key = |what: &str| format!("access.role.{name}.{what}");
+        let header = at.first_line(&format!("[access.role.{name}]"));
+        let named = |v: &Option<String>| v.as_deref().is_some_and(|s| !s.is_empty());
+        if !named(&role.user) && !named(&role.cert_common_name) {
+            return Err(at.invalid(
+                header,
+                format!("access.role.{name}"),
+                "names neither a user nor a cert_common_name: its peers could not be told apart".into(),
+            ));
+        }
+        for (list, patterns, what) in [(&role.publish, false, "publish"), (&role.subscribe, true, "subscribe")] {
+            for t in list {
+                if let Some(fault) = access::topic_fault(t.get_ref(), patterns) {
+                    return Err(at.invalid(t.span(), key(what), format!("{:?}: {fault}", t.get_ref())));
+                }
+            }
+        }
+        for t in role.subscribe.iter().filter(|t| !access::is_pattern(t.get_ref())) {
+            if !access.role.values().any(|r| r.publishes(t.get_ref())) {
+                return Err(at.invalid(t.span(), key("subscribe"), format!("{:?}: no role publishes it", t.get_ref())));
+            }
+        }
+        let (Some(user), true) = (&role.user, self.graph.machines.contains(&name.to_string())) else { return Ok(()) };
+        let bus = self.bus_on(name);
+        let auth_user =
+            bus.get("zenoh").and_then(|z| z.get("auth")).and_then(|a| a.get("user")).and_then(|u| u.as_str());
+        if auth_user != Some(user.as_str()) {
+            return Err(at.invalid(
+                key_span(at.text, &format!("access.role.{name}"), "user"),
+                key("user"),
+                format!(
+                    "{user:?}, but machine {name} authenticates as {} ([machine.{name}.bus.zenoh.auth] user)",
+                    auth_user.map(|u| format!("{u:?}")).unwrap_or_else(|| "nobody".into())
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// A bridge forwards out to zenoh only topics its machine's role publishes, and in only
+    /// topics another role publishes (else zenoh's rules would drop them on the link).
+    fn check_bridge_access(&self, at: &Place<'_>, access: &AccessSection, p: &ProcessSpec) -> Result<(), GraphError> {
+        let m = self.machine_of(p);
+        let name = p.name.get_ref();
+        let list = |k: &str| -> Vec<String> {
+            p.params
+                .get(k)
+                .and_then(|v| v.as_array())
+                .map(|a| a.iter().filter_map(|t| t.as_str().map(str::to_string)).collect())
+                .unwrap_or_default()
+        };
+        let own = access.role.get(m);
+        for t in list("out") {
+            if !own.is_some_and(|r| r.publishes(&t)) {
+                return Err(at.invalid(
+                    p.name.span(),
+                    format!("process '{name}'.params.out"),
+                    format!("forwards {t:?} out to zenoh, which the role of its machine {m} does not publish ([access.role.{m}])"),
+                ));
+            }
+        }
+        for t in list("in") {
+            if !access.role.iter().any(|(r, spec)| r != m && spec.publishes(&t)) {
+                return Err(at.invalid(
+                    p.name.span(),
+                    format!("process '{name}'.params.in"),
+                    format!("forwards {t:?} in from zenoh, which no other role publishes"),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// `[graph]`: at least one machine, a positive speed, a robot name fit for a prefix.

@@ -65,12 +65,14 @@ fn write_impl(path: &Path, bytes: &[u8], durable: bool) -> Result<(), WriteError
     tmp.push(".tmp");
     let tmp = PathBuf::from(tmp);
     let mut f = std::fs::File::create(&tmp).map_err(werr)?;
-    f.write_all(bytes).map_err(werr)?;
-    if durable {
-        f.sync_all().map_err(werr)?;
-    }
+    let written = f.write_all(bytes).and_then(|()| if durable { f.sync_all() } else { Ok(()) });
     drop(f);
-    std::fs::rename(&tmp, path).map_err(werr)?;
+    if let Err(e) = written.and_then(|()| std::fs::rename(&tmp, path)) {
+        // A full disk leaves the old file whole; the partial copy goes, so as not to hold
+        // the space it took.
+        let _ = std::fs::remove_file(&tmp);
+        return Err(werr(e));
+    }
     if durable {
         // The rename itself is durable once the folder holding it is synced.
         let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));

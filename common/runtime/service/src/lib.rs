@@ -259,7 +259,61 @@ pub fn bus_config_on(g: &Graph, machine: &str, node_name: &str) -> Result<BusCon
     if table.get("zenoh").and_then(|z| z.get("key_prefix")).is_none() {
         cfg.zenoh.key_prefix = format!("{}/{}", msgs::topics::ROOT, g.graph.robot);
     }
+    relative_to_graph(g, &mut cfg.zenoh);
+    if cfg.zenoh.access.is_none() {
+        cfg.zenoh.access = access_on(g, machine, &cfg.zenoh);
+    }
     Ok(cfg)
+}
+
+/// Credential and certificate files named by a relative path are the graph file's
+/// neighbours (zenoh would read them relative to the working directory).
+fn relative_to_graph(g: &Graph, z: &mut bus::ZenohConfig) {
+    let Some(dir) = g.dir() else { return };
+    let fix = |f: &mut String| {
+        if !f.is_empty() && std::path::Path::new(f.as_str()).is_relative() {
+            *f = dir.join(&*f).to_string_lossy().into_owned();
+        }
+    };
+    if let Some(auth) = &mut z.auth {
+        auth.dictionary_file.iter_mut().for_each(fix);
+    }
+    if let Some(tls) = &mut z.tls {
+        fix(&mut tls.root_ca_certificate);
+        let files = [
+            &mut tls.listen_private_key,
+            &mut tls.listen_certificate,
+            &mut tls.connect_private_key,
+            &mut tls.connect_certificate,
+        ];
+        files.into_iter().flatten().for_each(fix);
+    }
+}
+
+/// The access rules of `machine`'s zenoh sessions, from the graph's `[access]` (none
+/// without one). A listener knows who connects to it: a grant per role, by user and
+/// certificate name. A machine that connects cannot learn the user of the peer it reaches
+/// (zenoh's user/password is checked by the listener only), and the peer may be reached
+/// through a relay: it grants any peer what the graph's other machines' roles may do, and
+/// nothing to outside roles such as a viewer.
+fn access_on(g: &Graph, machine: &str, z: &bus::ZenohConfig) -> Option<bus::AccessConfig> {
+    let access = g.access.as_ref()?;
+    let grant = |role: &str, spec: &graph::RoleSpec, named: bool| bus::Grant {
+        role: role.to_string(),
+        users: if named { spec.user.iter().cloned().collect() } else { Vec::new() },
+        cert_common_names: if named { spec.cert_common_name.iter().cloned().collect() } else { Vec::new() },
+        publish: spec.publish_names(),
+        subscribe: spec.subscribe_names(),
+    };
+    let mut grants = Vec::new();
+    if !z.listen.is_empty() {
+        grants.extend(access.role.iter().map(|(role, spec)| grant(role, spec, true)));
+    }
+    if !z.connect.is_empty() {
+        let others = access.role.iter().filter(|(r, _)| r.as_str() != machine && g.graph.machines.contains(r));
+        grants.extend(others.map(|(role, spec)| grant(role, spec, false)));
+    }
+    Some(bus::AccessConfig { grants })
 }
 
 /// The default `[run]` section, as TOML (for `--print-default-config`).
@@ -275,12 +329,31 @@ pub fn default_run_section() -> String {
 pub fn exit(r: Result<()>) -> std::process::ExitCode {
     match r {
         Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) if storage_full(&e) => {
+            tracing::error!("{e:#}");
+            eprintln!("error: {e:#}: the disk is full; stopping (a restart would fail the same way)");
+            std::process::ExitCode::from(EXIT_STORAGE_FULL)
+        }
         Err(e) => {
             tracing::error!("{e:#}");
             eprintln!("error: {e:#}");
             std::process::ExitCode::FAILURE
         }
     }
+}
+
+/// The exit code of a service that could not write because its disk (or quota) is full:
+/// the launcher does not restart it (it would fail the same way) but stops the graph, the
+/// files already written intact (every one is written whole or not at all).
+pub const EXIT_STORAGE_FULL: u8 = 74;
+
+/// Whether an error comes from a full disk or quota (`ENOSPC`, `EDQUOT`) anywhere in its chain.
+pub fn storage_full(e: &anyhow::Error) -> bool {
+    use std::io::ErrorKind;
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| matches!(io.kind(), ErrorKind::StorageFull | ErrorKind::QuotaExceeded))
+    })
 }
 
 /// How long [`recv`] polls back to back (yielding the core between polls) before it sleeps
