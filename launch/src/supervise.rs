@@ -288,7 +288,7 @@ fn supervise(
             if st.code() == Some(i32::from(service::EXIT_STORAGE_FULL)) {
                 eprintln!(
                     "lcsbot: {name} could not write its files: the disk is full; stopping the graph (not restarted). \
-                     What was written is intact: free space, then run again with --resume"
+                     Every file written is whole (the last checkpoint too); free space before the next run"
                 );
                 outcome = Some(1);
                 break;
