@@ -14,6 +14,7 @@ use graph::Graph;
 use msgs::{Action, Header, MotorCommand, SensorSample, TileReport};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+use systest::Scratch;
 
 /// Bound on a wait that should succeed.
 const PATIENCE: Duration = Duration::from_secs(10);
@@ -124,26 +125,9 @@ fn drain<M: bus::Payload>(rx: &mut Subscriber<M>, mut each: impl FnMut(M)) {
     }
 }
 
-struct Scratch(PathBuf);
-
-impl Scratch {
-    fn new(tag: &str) -> Self {
-        let p = std::env::temp_dir().join(format!("lcsbot-access-{}-{tag}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).expect("scratch dir");
-        Self(p)
-    }
-}
-
-impl Drop for Scratch {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
-    }
-}
-
 #[test]
 fn a_peer_publishes_only_the_topics_its_role_owns() {
-    let s = Scratch::new("roles");
+    let s = Scratch::new("access-roles");
     let g = graph(&s.0, systest::free_port());
     let robot = Bus::new(on(&g, "robot", "bridge")).expect("robot bus");
     let learner = Bus::new(on(&g, "learner-pc", "learner")).expect("learner bus");
@@ -158,7 +142,7 @@ fn a_peer_publishes_only_the_topics_its_role_owns() {
 
 #[test]
 fn without_the_rules_the_same_forbidden_samples_arrive() {
-    let s = Scratch::new("control");
+    let s = Scratch::new("access-control");
     let g = graph(&s.0, systest::free_port());
     let mut open = on(&g, "robot", "bridge");
     open.zenoh.access = None;
@@ -174,7 +158,7 @@ fn without_the_rules_the_same_forbidden_samples_arrive() {
 
 #[test]
 fn the_generated_rules_follow_the_roles() {
-    let s = Scratch::new("rules");
+    let s = Scratch::new("access-rules");
     let g = graph(&s.0, 7448);
     let robot = on(&g, "robot", "bridge").zenoh.access.expect("the robot's rules");
     let roles: Vec<(&str, &[String])> = robot.grants.iter().map(|gr| (gr.role.as_str(), &gr.users[..])).collect();
