@@ -1,0 +1,102 @@
+//! The run folder's disk fills mid-run.
+//!
+//! `sim.toml` with its run folder on a small tmpfs that this test mounts (as root; where it
+//! cannot, the test says why and passes without running: a container without the right to
+//! mount). Once the learner's first checkpoint is there, a file takes all the space that is
+//! left; the learner's next checkpoint cannot be written. What must happen: the learner
+//! names the file and the cause and exits with `service::EXIT_STORAGE_FULL`; the launcher
+//! does not restart it into the same full disk but stops the graph and exits 1; the
+//! checkpoint on disk is the last complete one, whole (it opens, checksum and all), with no
+//! partial temporary file beside it; no shared memory and no process is left.
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+use systest::*;
+
+/// A tmpfs of `size` mounted at a fresh folder, unmounted (and removed) on drop.
+struct SmallDisk(PathBuf);
+
+impl SmallDisk {
+    fn mount(size: &str) -> Result<SmallDisk, String> {
+        let dir = std::env::temp_dir().join(format!("lcsbot-diskfull-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
+        let out = Command::new("mount")
+            .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
+            .arg(&dir)
+            .output()
+            .map_err(|e| format!("running mount: {e}"))?;
+        if !out.status.success() {
+            let _ = std::fs::remove_dir(&dir);
+            return Err(format!("mount -t tmpfs failed: {}", String::from_utf8_lossy(&out.stderr).trim()));
+        }
+        Ok(SmallDisk(dir))
+    }
+
+    /// Writes zeros to `name` until the disk is full; returns the bytes written.
+    fn fill(&self, name: &str) -> u64 {
+        use std::io::Write;
+        let mut f = std::fs::File::create(self.0.join(name)).expect("create the filler");
+        let block = vec![0u8; 4096];
+        let mut written = 0;
+        while f.write_all(&block).is_ok() {
+            written += block.len() as u64;
+        }
+        let _ = f.sync_all();
+        written
+    }
+}
+
+impl Drop for SmallDisk {
+    fn drop(&mut self) {
+        let _ = Command::new("umount").arg(&self.0).status();
+        let _ = std::fs::remove_dir(&self.0);
+    }
+}
+
+fn wait_for(path: &Path, limit: Duration) {
+    let t0 = Instant::now();
+    while !path.is_file() {
+        assert!(t0.elapsed() < limit, "no {} within {limit:?}", path.display());
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn a_full_disk_stops_the_run_naming_the_file_and_keeps_the_last_checkpoint_whole() {
+    let disk = match SmallDisk::mount("4m") {
+        Ok(d) => d,
+        Err(why) => {
+            eprintln!("skipped: cannot make a small filesystem here ({why})");
+            return;
+        }
+    };
+    let prefix = "lcsbot_dfull_";
+    let s = Scratch::new("disk-full");
+    let g = sim_graph(&s.0, prefix, "trials = 200");
+    let run = disk.0.join("run");
+    let launcher = Watched::new(spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", run.to_str().unwrap()]));
+    let checkpoint = run.join("checkpoint.lcsbot");
+    wait_for(&checkpoint, Duration::from_secs(60));
+    let before = svc_learner::read_checkpoint(&run).expect("the first checkpoint opens");
+    let filled = disk.fill("filler");
+    assert!(filled > 0, "the filler wrote nothing");
+    let out = launcher.finish(Duration::from_secs(60), "the launcher on a full disk");
+    let log = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{log}");
+    assert!(
+        log.contains(&format!("cannot write {}", checkpoint.display())) && log.contains("No space left on device"),
+        "the learner names the file and the cause\n{log}"
+    );
+    assert!(log.contains("the disk is full; stopping the graph (not restarted)"), "{log}");
+    assert!(!log.contains("restart 1 of"), "restarted into the full disk\n{log}");
+    let after = svc_learner::read_checkpoint(&run).expect("the checkpoint on the full disk still opens");
+    assert!(after.next_trial >= before.next_trial, "an older checkpoint than the first");
+    assert_eq!(after.records.len(), after.next_trial, "the checkpoint's records and its next trial agree");
+    let tmp: Vec<_> = std::fs::read_dir(&run)
+        .unwrap()
+        .flatten()
+        .filter(|e| e.path().extension().is_some_and(|x| x == "tmp"))
+        .collect();
+    assert!(tmp.is_empty(), "partial files left: {tmp:?}");
+    assert!(shm_files(prefix).is_empty(), "stale shared memory: {:?}", shm_files(prefix));
+}
