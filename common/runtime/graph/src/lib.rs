@@ -514,13 +514,6 @@ impl Graph {
         files
     }
 
-    /// The zenoh endpoints `machine` listens on (`[bus.zenoh] listen` and its overlay).
-    pub fn zenoh_listen(&self, machine: &str) -> Vec<String> {
-        let bus = self.bus_on(machine);
-        let listen = bus.get("zenoh").and_then(|z| z.get("listen")).and_then(|l| l.as_array());
-        listen.map(|a| a.iter().filter_map(|e| e.as_str().map(str::to_string)).collect()).unwrap_or_default()
-    }
-
     /// `file:line` of a span of the parsed text (a value's [`toml::Spanned::span`]); a span
     /// of nothing written (a default) places the `[run]` header, or the file's first line.
     pub fn place(&self, span: Range<usize>) -> String {
