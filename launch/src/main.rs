@@ -42,6 +42,12 @@ enum Cmd {
         /// Seconds between SIGTERM and SIGKILL when stopping.
         #[arg(long, default_value_t = 5.0)]
         grace_s: f64,
+        /// Go on with the run in `--out` that stopped before its end (a full disk, a crash of
+        /// the launcher, a power cut) from its newest complete group checkpoint: the graph
+        /// must ask for `[run] group_recovery`, and be the one the run started with. The trial
+        /// log comes out as the uninterrupted run's.
+        #[arg(long, requires = "out")]
+        resume: bool,
         /// Arguments handed to every process, after `--` (e.g. `-- --trials 20`).
         #[arg(last = true)]
         pass: Vec<String>,
@@ -287,13 +293,14 @@ fn real_main() -> Result<()> {
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Lab { cmd } => lab_cmd(cmd),
-        Cmd::Run { graph, machine, out, bin_dir, grace_s, pass } => {
+        Cmd::Run { graph, machine, out, bin_dir, grace_s, resume, pass } => {
             let code = supervise::run(supervise::LaunchOptions {
                 graph,
                 machine,
                 out,
                 bin_dir,
                 pass,
+                resume,
                 grace: std::time::Duration::from_secs_f64(grace_s.max(0.0)),
             })?;
             if code != 0 {

@@ -18,7 +18,9 @@
 //! checkpoint is chosen (`service::checkpoint::prepare_restore`), and all of them start
 //! again from it with `--resume` (afresh when none is complete). Each recovery is listed in
 //! the run folder's `recovery.json` (the checkpoint restored, the finished trials run again,
-//! the parts checked, the time it took).
+//! the parts checked, the time it took) and counted in its `summary.json`. `--resume` (with
+//! `--out`) goes on with a run of such a graph that stopped before its end, as a recovery
+//! from the newest complete checkpoint there (`check_resumable` says when it may).
 //!
 //! Which binary: a process's `bin` (default `lcsbot-<kind>`), looked up in `--bin-dir`
 //! (default: the launcher's own folder). Every binary of this machine must exist before
@@ -53,6 +55,9 @@ pub struct LaunchOptions {
     pub pass: Vec<String>,
     /// Grace period between SIGTERM and SIGKILL when stopping.
     pub grace: Duration,
+    /// Go on with the unfinished run in `out` from its newest complete group checkpoint
+    /// (see [`check_resumable`]).
+    pub resume: bool,
 }
 
 struct Proc<'g> {
@@ -94,8 +99,11 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
     }
     let mut procs = processes(&opts, &g, &machine)?;
     let mut group = Group::of(&opts, &g, &machine)?;
+    if opts.resume {
+        check_resumable(&opts, group.as_mut())?;
+    }
     let (run_dir, graph_copy, finished) = prepare_run_dir(&opts, &g, &machine)?;
-    if group.is_some() {
+    if group.is_some() && !opts.resume {
         // Never a previous run's checkpoints: this run starts afresh.
         let old = run_dir.join(service::checkpoint::DIR);
         if old.is_dir() {
@@ -108,8 +116,13 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
         ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst)).context("installing the Ctrl-C handler")?;
     }
     eprintln!("lcsbot: graph '{}' on machine '{machine}', run folder {}", g.graph.name, run_dir.display());
-    for p in procs.iter_mut() {
+    for p in procs.iter_mut().filter(|p| !(opts.resume && service::checkpoint::is_participant(p.spec.kind))) {
         spawn(p, &graph_copy, &run_dir, &opts.pass, false)?;
+    }
+    if let (true, Some(gr)) = (opts.resume, group.as_mut()) {
+        // As a recovery whose failure was the previous launcher's end: every participant
+        // from the newest complete checkpoint (afresh when there is none).
+        gr.recover(&mut procs, &opts, (&graph_copy, &run_dir), RESUMED.to_string())?;
     }
 
     let code = supervise(&mut procs, &mut group, &opts, (&graph_copy, &run_dir), &stop)?;
@@ -134,18 +147,21 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
     }
     // The learner (which does not depend on the lab) leaves its finished run; the run folder
     // with its plots and summary is written here.
-    if code == 0 && finished.is_file() {
-        lab::arena_exp::write_finished_run(&run_dir)
-            .with_context(|| format!("writing the run folder {}", run_dir.display()))?;
-    }
     if let Some(group) = &group {
-        let path = group.write_report(&run_dir)?;
-        let replayed: u64 = group.recoveries.iter().map(|r| r.trials_replayed).sum();
+        // On a full disk this fails too: said, and the run's own exit code kept.
+        let listed = match group.write_report(&run_dir) {
+            Ok(path) => path.display().to_string(),
+            Err(e) => format!("not listed: {e:#}"),
+        };
+        let t = group.totals();
         eprintln!(
-            "lcsbot: {} group recoveries, {replayed} finished trials run again ({})",
-            group.recoveries.len(),
-            path.display()
+            "lcsbot: {} group recoveries, {} finished trials run again ({listed})",
+            t.recoveries, t.trials_replayed
         );
+    }
+    if code == 0 && finished.is_file() {
+        lab::arena_exp::write_finished_run(&run_dir, group.as_ref().map(Group::totals))
+            .with_context(|| format!("writing the run folder {}", run_dir.display()))?;
     }
     let summary = run_dir.join("summary.md");
     if code == 0 {
@@ -155,6 +171,43 @@ pub fn run(opts: LaunchOptions) -> Result<i32> {
     }
     eprintln!("lcsbot: run folder {}", run_dir.display());
     Ok(code)
+}
+
+/// What `recovery.json` names as the failure of a recovery that `lcsbot run --resume` made.
+const RESUMED: &str = "the run's previous launcher (lcsbot run --resume)";
+
+/// `--resume` goes on only with a run of the same graph, with group recovery, not finished;
+/// the recoveries of its earlier launchers are read into `group` (so `recovery.json` and
+/// `summary.json` count every one).
+fn check_resumable(opts: &LaunchOptions, group: Option<&mut Group>) -> Result<()> {
+    let out = opts.out.as_ref().context("--resume needs --out: the run folder to go on with")?;
+    let Some(group) = group else {
+        bail!(
+            "{}: --resume needs [run] group_recovery = true (a run goes on from its group checkpoints)",
+            opts.graph.display()
+        );
+    };
+    let copy = out.join("graph.toml");
+    let was = std::fs::read_to_string(&copy)
+        .with_context(|| format!("--resume: {} is not a run folder (reading {})", out.display(), copy.display()))?;
+    let now = std::fs::read_to_string(&opts.graph).with_context(|| format!("reading {}", opts.graph.display()))?;
+    if was != now {
+        bail!(
+            "--resume: the run in {} was started from another graph than {} (its copy {} differs)",
+            out.display(),
+            opts.graph.display(),
+            copy.display()
+        );
+    }
+    let finished = out.join(lab::arena_exp::FinishedRun::FILE);
+    if finished.is_file() {
+        bail!(
+            "--resume: the run in {} has finished (its {} is there): nothing to go on with",
+            out.display(),
+            finished.display()
+        );
+    }
+    group.read_report(out)
 }
 
 /// The processes of `machine`, each with its binary (which must exist).
@@ -352,8 +405,11 @@ struct Group {
     last_prune: Instant,
 }
 
+/// The run folder's list of recoveries.
+const RECOVERY_FILE: &str = "recovery.json";
+
 /// One recovery of the group, as `recovery.json` lists it.
-#[derive(serde::Serialize)]
+#[derive(serde::Serialize, serde::Deserialize)]
 struct Recovery {
     /// The process whose failure started it, and how it ended.
     failed: String,
@@ -440,6 +496,32 @@ impl Group {
         Ok(())
     }
 
+    /// The recoveries an earlier launcher of this run folder listed in `recovery.json`
+    /// (none when there is no such file).
+    fn read_report(&mut self, run_dir: &Path) -> Result<()> {
+        let path = run_dir.join(RECOVERY_FILE);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+            Err(e) => return Err(e).with_context(|| format!("reading {}", path.display())),
+        };
+        #[derive(serde::Deserialize)]
+        struct Doc {
+            each: Vec<Recovery>,
+        }
+        let doc: Doc = serde_json::from_str(&text).with_context(|| format!("{}: decoding", path.display()))?;
+        self.recoveries = doc.each;
+        Ok(())
+    }
+
+    /// What `summary.json` says of the recoveries.
+    fn totals(&self) -> lab::arena_exp::GroupRecoveries {
+        lab::arena_exp::GroupRecoveries {
+            recoveries: self.recoveries.len() as u64,
+            trials_replayed: self.recoveries.iter().map(|r| r.trials_replayed).sum(),
+        }
+    }
+
     /// Writes `recovery.json` in the run folder: the recoveries and their totals.
     fn write_report(&self, run_dir: &Path) -> Result<PathBuf> {
         let replayed: u64 = self.recoveries.iter().map(|r| r.trials_replayed).sum();
@@ -448,9 +530,9 @@ impl Group {
             "trials_replayed": replayed,
             "each": self.recoveries,
         });
-        let path = run_dir.join("recovery.json");
+        let path = run_dir.join(RECOVERY_FILE);
         let text = serde_json::to_string_pretty(&doc).context("encoding recovery.json")?;
-        std::fs::write(&path, text + "\n").with_context(|| format!("writing {}", path.display()))?;
+        runfolder::write_durable(&path, (text + "\n").as_bytes())?;
         Ok(path)
     }
 }

@@ -376,3 +376,43 @@ fn a_bad_run_section_or_backend_is_refused_at_its_line_before_anything_starts() 
         assert!(!rig.run_dir().exists(), "{name}: a run folder was made");
     }
 }
+
+/// `--resume` goes on only with an unfinished run of the same graph that has group
+/// recovery: anything else is refused before a process starts, saying why, and the run
+/// folder is left as it was.
+#[test]
+fn resume_is_refused_without_group_recovery_for_another_graph_or_a_finished_run() {
+    let procs = [
+        "name = \"arena\"\nkind = \"arena\"\nargs = [\"run\"]",
+        "name = \"learner\"\nkind = \"learner\"\nargs = [\"run\"]",
+    ];
+    let group = "\n[run]\nexperiment = \"xtcs-two\"\ngroup_recovery = true\n";
+    // (case, [run] added to the graph, what the run folder holds, what the refusal says)
+    type Files<'a> = &'a [(&'a str, &'a str)];
+    let cases: [(&str, &str, Files, &str); 4] = [
+        ("no-group", "", &[], "--resume needs [run] group_recovery = true"),
+        ("no-run-folder", group, &[], "is not a run folder"),
+        ("other-graph", group, &[("graph.toml", "[graph]\nname = \"other\"\n")], "was started from another graph"),
+        ("finished", group, &[("graph.toml", "SAME"), ("run.json", "{}")], "has finished"),
+    ];
+    for (name, run, files, says) in cases {
+        let rig = Rig::new(&format!("resume-{name}"), &procs);
+        let g = rig.scratch.0.join("graph.toml");
+        let mut text_g = std::fs::read_to_string(&g).unwrap();
+        text_g.push_str(run);
+        std::fs::write(&g, &text_g).unwrap();
+        if !files.is_empty() {
+            std::fs::create_dir_all(rig.run_dir()).unwrap();
+        }
+        for (file, body) in files {
+            std::fs::write(rig.run_dir().join(file), if *body == "SAME" { text_g.as_str() } else { body }).unwrap();
+        }
+        let out = rig.run(&["--resume"]);
+        let e = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{name}: {}", text(&out));
+        assert!(e.contains(says), "{name}: want {says:?}\n{e}");
+        assert!(rig.started().is_empty(), "{name}: something started: {:?}", rig.started());
+        let held = std::fs::read_dir(rig.run_dir()).map(|d| d.flatten().count()).unwrap_or(0);
+        assert_eq!(held, files.len(), "{name}: the run folder changed");
+    }
+}

@@ -8,6 +8,11 @@
 //! does not restart it into the same full disk but stops the graph and exits 1; the
 //! checkpoint on disk is the last complete one, whole (it opens, checksum and all), with no
 //! partial temporary file beside it; no shared memory and no process is left.
+//!
+//! And with group recovery (`[run] group_recovery = true`): once space is freed,
+//! `lcsbot run --resume` goes on from the newest complete group checkpoint and the run's
+//! trial log comes out byte for byte the uninterrupted run's, the resumption counted in
+//! `summary.json` and `recovery.json`.
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::{Duration, Instant};
@@ -17,8 +22,8 @@ use systest::*;
 struct SmallDisk(PathBuf);
 
 impl SmallDisk {
-    fn mount(size: &str) -> Result<SmallDisk, String> {
-        let dir = std::env::temp_dir().join(format!("lcsbot-diskfull-{}", std::process::id()));
+    fn mount(tag: &str, size: &str) -> Result<SmallDisk, String> {
+        let dir = std::env::temp_dir().join(format!("lcsbot-diskfull-{tag}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).map_err(|e| format!("creating {}: {e}", dir.display()))?;
         let out = Command::new("mount")
             .args(["-t", "tmpfs", "-o", &format!("size={size}"), "tmpfs"])
@@ -63,7 +68,7 @@ fn wait_for(path: &Path, limit: Duration) {
 
 #[test]
 fn a_full_disk_stops_the_run_naming_the_file_and_keeps_the_last_checkpoint_whole() {
-    let disk = match SmallDisk::mount("4m") {
+    let disk = match SmallDisk::mount("stop", "4m") {
         Ok(d) => d,
         Err(why) => {
             eprintln!("skipped: cannot make a small filesystem here ({why})");
@@ -98,5 +103,73 @@ fn a_full_disk_stops_the_run_naming_the_file_and_keeps_the_last_checkpoint_whole
         .filter(|e| e.path().extension().is_some_and(|x| x == "tmp"))
         .collect();
     assert!(tmp.is_empty(), "partial files left: {tmp:?}");
+    assert!(shm_files(prefix).is_empty(), "stale shared memory: {:?}", shm_files(prefix));
+}
+
+/// Waits until a group checkpoint of the run has every participant's part (the newest
+/// complete one is what `--resume` goes on from).
+fn wait_for_complete_checkpoint(run: &Path, limit: Duration) {
+    let t0 = Instant::now();
+    let complete = || {
+        let Ok(dirs) = std::fs::read_dir(run.join("group-checkpoints")) else { return false };
+        dirs.flatten().any(|d| {
+            std::fs::read_dir(d.path())
+                .map(|p| p.flatten().filter(|f| f.path().extension().is_some_and(|x| x == "part")).count() == 5)
+                .unwrap_or(false)
+        })
+    };
+    while !complete() {
+        assert!(t0.elapsed() < limit, "no complete group checkpoint in {} within {limit:?}", run.display());
+        std::thread::sleep(Duration::from_millis(5));
+    }
+}
+
+#[test]
+fn after_space_is_freed_resume_completes_the_run_with_the_uninterrupted_trial_log() {
+    let disk = match SmallDisk::mount("resume", "16m") {
+        Ok(d) => d,
+        Err(why) => {
+            eprintln!("skipped: cannot make a small filesystem here ({why})");
+            return;
+        }
+    };
+    let prefix = "lcsbot_dres_";
+    let s = Scratch::new("disk-full-resume");
+    let g = sim_graph(&s.0, prefix, "trials = 60\ngroup_recovery = true");
+    let gs = g.to_str().unwrap();
+    let clean = s.0.join("clean");
+    let out = run_lcsbot(&["run", gs, "--out", clean.to_str().unwrap()], Duration::from_secs(120));
+    assert!(out.status.success(), "the uninterrupted run\n{}", text(&out));
+    let run = disk.0.join("run");
+    let launcher = Watched::new(spawn_lcsbot(&["run", gs, "--out", run.to_str().unwrap()]));
+    wait_for_complete_checkpoint(&run, Duration::from_secs(60));
+    assert!(disk.fill("filler") > 0, "the filler wrote nothing");
+    let out = launcher.finish(Duration::from_secs(60), "the launcher on a full disk");
+    let log = text(&out);
+    assert_eq!(out.status.code(), Some(1), "{log}");
+    assert!(log.contains("the disk is full; stopping the graph (not restarted)"), "{log}");
+    assert!(!run.join("trials.csv").exists(), "the stopped run wrote its trial log\n{log}");
+    std::fs::remove_file(disk.0.join("filler")).expect("free the space");
+    let out = run_lcsbot(&["run", gs, "--out", run.to_str().unwrap(), "--resume"], Duration::from_secs(120));
+    let log = text(&out);
+    assert!(out.status.success(), "the resumed run\n{log}");
+    assert!(log.contains("group recovery 1 after the run's previous launcher"), "{log}");
+    for line in log.lines().filter(|l| l.contains("group recover")) {
+        eprintln!("{line}");
+    }
+    assert!(
+        !log.contains("restarted every participant from the start"),
+        "no complete checkpoint was found to go on from\n{log}"
+    );
+    let want = std::fs::read(clean.join("trials.csv")).expect("the clean trial log");
+    let got = std::fs::read(run.join("trials.csv")).expect("the resumed run's trial log");
+    assert!(want == got, "the resumed run's trial log differs from the uninterrupted run's");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["group_recovery"]["recoveries"], 1, "{summary}");
+    let recovery: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("recovery.json")).unwrap()).unwrap();
+    assert_eq!(recovery["each"][0]["failed"], "the run's previous launcher (lcsbot run --resume)");
+    assert_eq!(recovery["trials_replayed"], summary["group_recovery"]["trials_replayed"]);
     assert!(shm_files(prefix).is_empty(), "stale shared memory: {:?}", shm_files(prefix));
 }

@@ -44,6 +44,7 @@ pub use compare::{comparisons, CompareExperiment};
 pub use folder::{summary_markdown, write_finished_run, write_run_folder};
 pub use report::{render, report_section, report_section_from_summaries, report_sections};
 pub use sensitivity::SensitivityExperiment;
+pub use summary::GroupRecoveries;
 
 use crate::experiment::{Experiment, LabError, Override, RunOptions, RunReport};
 use arena::{ArenaSystem, RigExperiment, RunResult, Task};

@@ -3,7 +3,8 @@
 //! [`write_run_folder`] depends only on its arguments, so the in-process lab and a process
 //! graph's run write the same folder: the learner service, which does not depend on the lab,
 //! ends its run with an [`arena::FinishedRun`] in `run.json`, and `lcsbot run` writes the
-//! folder from it ([`write_finished_run`]), adding `lockstep_skips` and `abandoned_trials` to `summary.json`:
+//! folder from it ([`write_finished_run`]), adding `lockstep_skips`, `abandoned_trials` and
+//! (with group recovery) `group_recovery` to `summary.json`:
 //!
 //! | file | content |
 //! |---|---|
@@ -30,7 +31,7 @@
 //! Plots of an empty series (TCS's exploit series) are not written. Definitions of the
 //! figures: [`super::metrics`].
 use super::metrics::{self, Curve, Kind, SeriesFigures, FINAL_WINDOW};
-use super::summary::{Pen, PenFinal, PenRun, PenSummary, SeriesMean, SeriesMeans, Windows};
+use super::summary::{GroupRecoveries, Pen, PenFinal, PenRun, PenSummary, SeriesMean, SeriesMeans, Windows};
 use super::timecourse;
 use super::{system_label, task_name};
 use crate::experiment::LabError;
@@ -145,16 +146,17 @@ pub fn write_run_folder(
 }
 
 /// Writes the run folder of a process graph's run into `dir` from the learner's
-/// [`FinishedRun`] there (`run.json`), `lockstep_skips` and `abandoned_trials` included, and returns the
+/// [`FinishedRun`] there (`run.json`), `lockstep_skips` and `abandoned_trials` included, and
+/// `recoveries` (a graph with `[run] group_recovery`: the launcher's count), and returns the
 /// `summary.json` document.
-pub fn write_finished_run(dir: &Path) -> Result<PenSummary, LabError> {
+pub fn write_finished_run(dir: &Path, recoveries: Option<GroupRecoveries>) -> Result<PenSummary, LabError> {
     let path = dir.join(FinishedRun::FILE);
     let text =
         std::fs::read_to_string(&path).map_err(|e| LabError::Other(format!("reading {}: {e}", path.display())))?;
     let run: FinishedRun =
         serde_json::from_str(&text).map_err(|e| LabError::Other(format!("{}: decoding: {e}", path.display())))?;
     let results = std::slice::from_ref(&run.result);
-    write_folder(dir, &run.experiment, &run.cfg, results, run.wall_s, Some(&run))
+    write_folder(dir, &run.experiment, &run.cfg, results, run.wall_s, Some((&run, recoveries)))
 }
 
 /// `graph`: a process graph's run, whose summary also says `lockstep_skips` (in lockstep:
@@ -169,7 +171,7 @@ fn write_folder(
     cfg: &RigExperiment,
     results: &[RunResult],
     wall_s: f64,
-    graph: Option<&FinishedRun>,
+    graph: Option<(&FinishedRun, Option<GroupRecoveries>)>,
 ) -> Result<PenSummary, LabError> {
     let mut folder = RunFolder::new(out_dir);
     let params = serde_json::to_value(cfg).map_err(|e| LabError::Other(format!("params to JSON: {e}")))?;
@@ -178,9 +180,10 @@ fn write_folder(
     put_curves(&mut folder, experiment_name, cfg, results)?;
     put_paths(&mut folder, experiment_name, results)?;
     let mut summary = summary_doc(experiment_name, cfg, results, params, wall_s);
-    if let Some(run) = graph {
+    if let Some((run, recoveries)) = graph {
         summary.lockstep_skips = run.lockstep_skips;
         summary.abandoned_trials = Some(run.abandoned_trials);
+        summary.group_recovery = recoveries;
     }
     folder.finish_with(&mut summary, |s, files| s.files = files, summary_markdown)?;
     Ok(summary)
@@ -320,6 +323,7 @@ fn summary_doc(
         files: vec![],
         lockstep_skips: None,
         abandoned_trials: None,
+        group_recovery: None,
     }
 }
 
@@ -426,5 +430,11 @@ pub fn summary_markdown(summary: &PenSummary) -> String {
         fmt_opt(f.failure_success_ratio_run_mean, 2),
         fmt_opt(f.failure_success_ratio_run_se, 2),
     ));
+    if let Some(r) = summary.group_recovery {
+        s.push_str(&format!(
+            "\nGroup recovery: the lockstep group restarted {} time(s) from its checkpoints, {} finished trial(s) run again (each in `recovery.json`).\n",
+            r.recoveries, r.trials_replayed
+        ));
+    }
     s
 }

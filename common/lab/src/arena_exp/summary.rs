@@ -63,6 +63,21 @@ pub struct PenSummary {
     /// leave it out.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub abandoned_trials: Option<u64>,
+    /// A process graph's run with `[run] group_recovery`: how often the launcher restarted
+    /// the lockstep group from a checkpoint, and the finished trials that ran again (each
+    /// recovery listed in the run folder's `recovery.json`); other runs leave it out.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub group_recovery: Option<GroupRecoveries>,
+}
+
+/// The recoveries of a run with group recovery, counted.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct GroupRecoveries {
+    /// Restarts of the whole group from a checkpoint (or afresh), `lcsbot run --resume`
+    /// included.
+    pub recoveries: u64,
+    /// Finished trials run again, over every recovery.
+    pub trials_replayed: u64,
 }
 
 /// One run of a preset.
