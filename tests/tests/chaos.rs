@@ -3,7 +3,8 @@
 //! sensors, tile monitor, motor driver, learner). The launcher restarts the whole group from
 //! the last complete checkpoint each time; the run completes with a trial log byte for byte
 //! the uninterrupted run's, every restored checkpoint checked clean, the recoveries and the
-//! trials run again counted in `recovery.json`, and no process or shared memory left.
+//! trials run again counted in `recovery.json` and `summary.json`, and no process or shared
+//! memory left.
 //!
 //! Length: the issue asks for 300 trials and 60 kills; that is what runs here (the two runs
 //! took 2.4 minutes on a 2-core machine, docs/reliability.md). The remote graph (the
@@ -154,6 +155,10 @@ fn sixty_kills_over_every_participant_leave_the_trial_log_of_the_uninterrupted_r
             .expect("recovery.json is JSON");
     assert_eq!(report["recoveries"].as_u64(), Some(kills as u64), "{report}");
     let replayed = report["trials_replayed"].as_u64().expect("trials_replayed");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).expect("summary.json")).unwrap();
+    assert_eq!(summary["group_recovery"]["recoveries"].as_u64(), Some(kills as u64), "summary.json counts them");
+    assert_eq!(summary["group_recovery"]["trials_replayed"].as_u64(), Some(replayed), "summary.json counts them");
     let restart: Vec<f64> =
         report["each"].as_array().expect("each").iter().map(|r| r["restart_s"].as_f64().expect("restart_s")).collect();
     assert!(parts_clean(&run) >= VICTIMS.len(), "the last complete checkpoint is on disk");
