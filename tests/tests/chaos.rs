@@ -7,21 +7,33 @@
 //! memory left.
 //!
 //! Length: the issue asks for 300 trials and 60 kills; that is what runs here (the two runs
-//! took 2.4 minutes on a 2-core machine, docs/reliability.md). The remote graph (the
+//! took 1.2-2.4 minutes on a 2-core machine, docs/reliability.md);
+//! `LCSBOT_CHAOS_TRIALS=1000 LCSBOT_CHAOS_KILLS=200` is the longer run. The remote graph (the
 //! bridge as a participant) is not covered: group recovery needs every participant on one
 //! machine, and the launcher refuses a graph that spreads them.
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use systest::*;
 
-const TRIALS: usize = 300;
-const KILLS: usize = 60;
+/// Trials of the run: 300 (the issue's CI length), or `LCSBOT_CHAOS_TRIALS`.
+fn trials() -> usize {
+    env_count("LCSBOT_CHAOS_TRIALS", 300)
+}
+
+/// Kills: 60, or `LCSBOT_CHAOS_KILLS` (the longer run: 1000 trials, 200 kills).
+fn kills_wanted() -> usize {
+    env_count("LCSBOT_CHAOS_KILLS", 60)
+}
+
+fn env_count(var: &str, default: usize) -> usize {
+    std::env::var(var).map(|v| v.parse().unwrap_or_else(|_| panic!("{var}={v}: not a count"))).unwrap_or(default)
+}
 const PREFIX: &str = "lcsbot_ch_";
 
 /// The participants as the kernel names their processes (15 characters at most).
 const VICTIMS: [&str; 5] = ["lcsbot-arena", "lcsbot-sensors", "lcsbot-tile-mon", "lcsbot-motor-dr", "lcsbot-learner"];
 
-/// The shipped `sim.toml` with group recovery, `TRIALS` trials, every participant restarted
+/// The shipped `sim.toml` with group recovery, [`trials`] trials, every participant restarted
 /// on failure (up to more times than there are kills), on this process's own prefix. The
 /// lockstep timeout is raised so that no round is skipped while the launcher stops a group
 /// (a skipped round would change the run).
@@ -29,7 +41,10 @@ fn chaos_graph(dir: &Path) -> PathBuf {
     let mut text = std::fs::read_to_string(root().join("launch/graphs/sim.toml")).expect("shipped graph");
     for (a, b) in [
         ("iceoryx2_prefix = \"lcsbot_sim_\"", format!("iceoryx2_prefix = \"{PREFIX}\"")),
-        ("experiment = \"xtcs-two\"", format!("experiment = \"xtcs-two\"\ntrials = {TRIALS}\ngroup_recovery = true")),
+        (
+            "experiment = \"xtcs-two\"",
+            format!("experiment = \"xtcs-two\"\ntrials = {}\ngroup_recovery = true", trials()),
+        ),
         ("lockstep_timeout_ms = 1000", "lockstep_timeout_ms = 5000".into()),
         ("max_restarts = 3\n", String::new()),
         ("kind = \"arena\"\n", "kind = \"arena\"\nrestart = \"on-failure\"\n".into()),
@@ -37,8 +52,10 @@ fn chaos_graph(dir: &Path) -> PathBuf {
         assert!(text.contains(a), "sim.toml has no {a:?}");
         text = text.replacen(a, &b, 1);
     }
-    let text = text
-        .replace("restart = \"on-failure\"\n", &format!("restart = \"on-failure\"\nmax_restarts = {}\n", KILLS + 5));
+    let text = text.replace(
+        "restart = \"on-failure\"\n",
+        &format!("restart = \"on-failure\"\nmax_restarts = {}\n", kills_wanted() + 5),
+    );
     let p = dir.join("chaos.toml");
     std::fs::write(&p, own_prefixes(&text)).expect("write graph");
     p
@@ -92,16 +109,19 @@ fn run_args<'a>(g: &'a Path, out: &'a Path) -> [&'a str; 4] {
 
 #[test]
 fn sixty_kills_over_every_participant_leave_the_trial_log_of_the_uninterrupted_run() {
+    let (trials, wanted) = (trials(), kills_wanted());
+    // Time limits scale with the length (the CI length's: 300 s clean, 600 s with kills).
+    let limit = |s: u64| Duration::from_secs(s * trials.max(300) as u64 / 300);
     let s = Scratch::new("chaos");
     let g = chaos_graph(&s.0);
     // The uninterrupted run.
     let clean_dir = s.0.join("clean");
     let t_clean = Instant::now();
-    let out = run_lcsbot(&run_args(&g, &clean_dir), Duration::from_secs(300));
+    let out = run_lcsbot(&run_args(&g, &clean_dir), limit(300));
     let clean_s = t_clean.elapsed().as_secs_f64();
     assert!(out.status.success(), "{}", text(&out));
     let clean = std::fs::read(clean_dir.join("trials.csv")).expect("clean trials.csv");
-    assert_eq!(csv_rows(&clean_dir.join("trials.csv")).len(), TRIALS + 1);
+    assert_eq!(csv_rows(&clean_dir.join("trials.csv")).len(), trials + 1);
     assert_eq!(lockstep_skips(&clean_dir), Some(0), "{}", text(&out));
 
     // The run with kills.
@@ -115,7 +135,7 @@ fn sixty_kills_over_every_participant_leave_the_trial_log_of_the_uninterrupted_r
             *done = (*done).max(n);
         }
     };
-    while kills < KILLS {
+    while kills < wanted {
         let delay = Duration::from_millis(next(&mut rng, 100, 700));
         let until = Instant::now() + delay;
         while Instant::now() < until {
@@ -123,8 +143,8 @@ fn sixty_kills_over_every_participant_leave_the_trial_log_of_the_uninterrupted_r
                 see(&l, &mut done);
             }
         }
-        assert!(t0.elapsed() < Duration::from_secs(600), "the run took too long ({kills} kills so far)");
-        if done >= TRIALS - 3 {
+        assert!(t0.elapsed() < limit(600), "the run took too long ({kills} kills so far)");
+        if done >= trials - 3 {
             break; // too near the end for another kill to land mid-run
         }
         let v = next(&mut rng, 0, VICTIMS.len() as u64) as usize;
@@ -141,11 +161,11 @@ fn sixty_kills_over_every_participant_leave_the_trial_log_of_the_uninterrupted_r
             "kill {kills}: the restored checkpoint was not checked whole: {l}"
         );
     }
-    let out = w.finish(Duration::from_secs(600), "graph with participants killed sixty times");
+    let out = w.finish(limit(600), "graph with participants killed at random");
     let chaos_s = t0.elapsed().as_secs_f64();
     let all = text(&out);
     assert!(out.status.success(), "{all}");
-    assert!(kills >= KILLS * 3 / 4, "only {kills} kills landed mid-run\n{all}");
+    assert!(kills >= wanted * 3 / 4, "only {kills} kills landed mid-run\n{all}");
     assert!(by_victim.iter().all(|&n| n > 0), "every participant killed at least once: {by_victim:?}");
     let chaos = std::fs::read(run.join("trials.csv")).expect("chaos trials.csv");
     assert!(chaos == clean, "the trial log differs from the uninterrupted run's\n{all}");
