@@ -37,6 +37,13 @@ impl SmallDisk {
         Ok(SmallDisk(dir))
     }
 
+    /// As [`SmallDisk::mount`], or `None` after saying why the test is skipped.
+    fn mount_or_skip(tag: &str, size: &str) -> Option<SmallDisk> {
+        SmallDisk::mount(tag, size)
+            .map_err(|why| eprintln!("skipped: cannot make a small filesystem here ({why})"))
+            .ok()
+    }
+
     /// Writes zeros to `name` until the disk is full; returns the bytes written.
     fn fill(&self, name: &str) -> u64 {
         use std::io::Write;
@@ -58,30 +65,25 @@ impl Drop for SmallDisk {
     }
 }
 
-fn wait_for(path: &Path, limit: Duration) {
+/// Waits until `ready` holds, failing with `what` after `limit`.
+fn wait_until(what: &str, limit: Duration, ready: impl Fn() -> bool) {
     let t0 = Instant::now();
-    while !path.is_file() {
-        assert!(t0.elapsed() < limit, "no {} within {limit:?}", path.display());
+    while !ready() {
+        assert!(t0.elapsed() < limit, "no {what} within {limit:?}");
         std::thread::sleep(Duration::from_millis(5));
     }
 }
 
 #[test]
 fn a_full_disk_stops_the_run_naming_the_file_and_keeps_the_last_checkpoint_whole() {
-    let disk = match SmallDisk::mount("stop", "4m") {
-        Ok(d) => d,
-        Err(why) => {
-            eprintln!("skipped: cannot make a small filesystem here ({why})");
-            return;
-        }
-    };
+    let Some(disk) = SmallDisk::mount_or_skip("stop", "4m") else { return };
     let prefix = "lcsbot_dfull_";
     let s = Scratch::new("disk-full");
     let g = sim_graph(&s.0, prefix, "trials = 200");
     let run = disk.0.join("run");
     let launcher = Watched::new(spawn_lcsbot(&["run", g.to_str().unwrap(), "--out", run.to_str().unwrap()]));
     let checkpoint = run.join("checkpoint.lcsbot");
-    wait_for(&checkpoint, Duration::from_secs(60));
+    wait_until(&checkpoint.display().to_string(), Duration::from_secs(60), || checkpoint.is_file());
     let before = svc_learner::read_checkpoint(&run).expect("the first checkpoint opens");
     let filled = disk.fill("filler");
     assert!(filled > 0, "the filler wrote nothing");
@@ -106,33 +108,20 @@ fn a_full_disk_stops_the_run_naming_the_file_and_keeps_the_last_checkpoint_whole
     assert!(shm_files(prefix).is_empty(), "stale shared memory: {:?}", shm_files(prefix));
 }
 
-/// Waits until a group checkpoint of the run has every participant's part (the newest
-/// complete one is what `--resume` goes on from).
-fn wait_for_complete_checkpoint(run: &Path, limit: Duration) {
-    let t0 = Instant::now();
-    let complete = || {
-        let Ok(dirs) = std::fs::read_dir(run.join("group-checkpoints")) else { return false };
-        dirs.flatten().any(|d| {
-            std::fs::read_dir(d.path())
-                .map(|p| p.flatten().filter(|f| f.path().extension().is_some_and(|x| x == "part")).count() == 5)
-                .unwrap_or(false)
-        })
-    };
-    while !complete() {
-        assert!(t0.elapsed() < limit, "no complete group checkpoint in {} within {limit:?}", run.display());
-        std::thread::sleep(Duration::from_millis(5));
-    }
+/// Whether a group checkpoint of the run has every participant's part (the newest complete
+/// one is what `--resume` goes on from).
+fn has_complete_checkpoint(run: &Path) -> bool {
+    let Ok(dirs) = std::fs::read_dir(run.join("group-checkpoints")) else { return false };
+    dirs.flatten().any(|d| {
+        std::fs::read_dir(d.path())
+            .map(|p| p.flatten().filter(|f| f.path().extension().is_some_and(|x| x == "part")).count() == 5)
+            .unwrap_or(false)
+    })
 }
 
 #[test]
 fn after_space_is_freed_resume_completes_the_run_with_the_uninterrupted_trial_log() {
-    let disk = match SmallDisk::mount("resume", "16m") {
-        Ok(d) => d,
-        Err(why) => {
-            eprintln!("skipped: cannot make a small filesystem here ({why})");
-            return;
-        }
-    };
+    let Some(disk) = SmallDisk::mount_or_skip("resume", "16m") else { return };
     let prefix = "lcsbot_dres_";
     let s = Scratch::new("disk-full-resume");
     let g = sim_graph(&s.0, prefix, "trials = 60\ngroup_recovery = true");
@@ -142,7 +131,7 @@ fn after_space_is_freed_resume_completes_the_run_with_the_uninterrupted_trial_lo
     assert!(out.status.success(), "the uninterrupted run\n{}", text(&out));
     let run = disk.0.join("run");
     let launcher = Watched::new(spawn_lcsbot(&["run", gs, "--out", run.to_str().unwrap()]));
-    wait_for_complete_checkpoint(&run, Duration::from_secs(60));
+    wait_until("complete group checkpoint", Duration::from_secs(60), || has_complete_checkpoint(&run));
     assert!(disk.fill("filler") > 0, "the filler wrote nothing");
     let out = launcher.finish(Duration::from_secs(60), "the launcher on a full disk");
     let log = text(&out);
