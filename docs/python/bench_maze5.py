@@ -6,6 +6,11 @@ after the other in the same process:
 
     .venv/bin/python docs/python/bench_maze5.py             # 2000 exploit trials each
     .venv/bin/python docs/python/bench_maze5.py --trials 500 --seed 3
+    .venv/bin/python docs/python/bench_maze5.py --world woods1 --n 800 --trials 4000
+    .venv/bin/python docs/python/bench_maze5.py --world maze5em-type1 --n 6400 --trials 1000
+
+(the last two: the other XCS cases of `cargo bench -p lcsbot-lab --bench grid`, with its
+trial counts; Gymnasium's row is Maze5's only).
 
 Protocol (as the lab's grid engine runs XCS, and as `cargo bench -p lcsbot-lab --bench
 grid` times it): explore and exploit trials alternate, explore first; explore trials pick a
@@ -144,9 +149,9 @@ def timed(name: str, body: Callable[[Result], None]) -> Result:
     return res
 
 
-def run_lcsbot(trials: int, seed: int, step_limit: Optional[int]) -> Result:
-    env = lcsbot.GridWorld("maze5", step_limit=step_limit, seed=seed)
-    xcs = lcsbot.Xcs(8, env.perception_len, seed=seed, n=1000)
+def run_lcsbot(trials: int, seed: int, step_limit: Optional[int], world: str = "maze5", n: int = 1000) -> Result:
+    env = lcsbot.GridWorld(world, step_limit=step_limit, seed=seed)
+    xcs = lcsbot.Xcs(8, env.perception_len, seed=seed, n=n)
 
     def body(res: Result) -> None:
         decide, reward, end_trial, step = xcs.decide, xcs.reward, xcs.end_trial, env.step
@@ -190,14 +195,14 @@ def run_lcsbot_gym(trials: int, seed: int, step_limit: Optional[int]) -> Result:
     return res
 
 
-def xcsf_params(x_dim: int, seed: int) -> dict:
+def xcsf_params(x_dim: int, seed: int, n: int = 1000) -> dict:
     return dict(
         x_dim=x_dim,
         y_dim=1,
         n_actions=8,
         omp_num_threads=1,
         random_state=seed,
-        pop_size=1000,
+        pop_size=n,
         loss_func="mae",
         beta=0.2,
         gamma=0.71,
@@ -229,11 +234,11 @@ def xcsf_params(x_dim: int, seed: int) -> dict:
     )
 
 
-def run_xcsf(trials: int, seed: int, step_limit: Optional[int]) -> Result:
+def run_xcsf(trials: int, seed: int, step_limit: Optional[int], world: str = "maze5", n: int = 1000) -> Result:
     import xcsf
 
-    env = lcsbot.GridWorld("maze5", step_limit=step_limit, seed=seed)
-    x = xcsf.XCS(**xcsf_params(env.perception_len, seed))
+    env = lcsbot.GridWorld(world, step_limit=step_limit, seed=seed)
+    x = xcsf.XCS(**xcsf_params(env.perception_len, seed, n))
 
     def body(res: Result) -> None:
         decision, update, init_step, end_step = x.decision, x.update, x.init_step, x.end_step
@@ -266,9 +271,9 @@ def run_xcsf(trials: int, seed: int, step_limit: Optional[int]) -> Result:
     return res
 
 
-def run_world_only(steps_wanted: int, seed: int, step_limit: Optional[int]) -> Result:
+def run_world_only(steps_wanted: int, seed: int, step_limit: Optional[int], world: str = "maze5") -> Result:
     """The same world and the same loop shape, random actions, no learner."""
-    env = lcsbot.GridWorld("maze5", step_limit=step_limit, seed=seed)
+    env = lcsbot.GridWorld(world, step_limit=step_limit, seed=seed)
     rng = random.Random(seed)
     actions = [rng.randrange(8) for _ in range(4096)]
 
@@ -312,42 +317,45 @@ def main(argv: Optional[List[str]] = None) -> int:
     ap.add_argument("--step-limit", default=str(STEP_LIMIT), help="steps per trial, or 'problem' for Maze5's own")
     ap.add_argument("--rust-steps-per-s", type=float, default=None, help="a fresh Rust bench figure (steps/CPU s)")
     ap.add_argument("--skip-xcsf", action="store_true")
+    ap.add_argument("--world", default="maze5", help="the grid world (lcsbot.GridWorld's names); Gymnasium's row is Maze5's only")
+    ap.add_argument("--n", type=int, default=1000, help="population size N (xcsf's pop_size)")
     args = ap.parse_args(argv)
+    world, n = args.world, args.n
     step_limit = None if args.step_limit == "problem" else int(args.step_limit)
 
-    opt = lcsbot.GridWorld("maze5").optimum()["steps_mean"]
+    opt = lcsbot.GridWorld(world).optimum()["steps_mean"]
     print(f"date {time.strftime('%Y-%m-%d %H:%M:%S %Z')}; {platform.processor() or platform.machine()}, "
           f"{os.cpu_count()} cores; python {platform.python_version()}; lcsbot {lcsbot.__version__}")
     print(f"load average before: {loadavg()}; rustc running: {rust_builds_running()}")
-    print(f"maze5, 8 actions, {args.trials} explore + {args.trials} exploit trials, "
-          f"step limit {step_limit or lcsbot.GridWorld('maze5').step_limit}, seed {args.seed}, N = 1000")
+    print(f"{world}, 8 actions, {args.trials} explore + {args.trials} exploit trials, "
+          f"step limit {step_limit or lcsbot.GridWorld(world).step_limit}, seed {args.seed}, N = {n}")
 
-    results = [run_lcsbot(args.trials, args.seed, step_limit)]
-    gym_res = run_lcsbot_gym(args.trials, args.seed, step_limit)
+    results = [run_lcsbot(args.trials, args.seed, step_limit, world, n)]
+    gym_res = run_lcsbot_gym(args.trials, args.seed, step_limit) if world == "maze5" else None
     if not args.skip_xcsf:
         import xcsf
 
         print(f"xcsf {getattr(xcsf, '__version__', '')}".strip())
-        results.append(run_xcsf(args.trials, args.seed, step_limit))
-    world = run_world_only(results[0].steps, args.seed, step_limit)
+        results.append(run_xcsf(args.trials, args.seed, step_limit, world, n))
+    alone = run_world_only(results[0].steps, args.seed, step_limit, world)
     print(f"load average after: {loadavg()}")
 
     w = args.window
     print()
     print(f"{'system':<12} {'trials':>7} {'steps':>9} {'cpu s':>7} {'wall s':>7} {'steps/cpu-s':>12} "
           f"{'trials/cpu-s':>12} {'steps/wall-s':>12} {'us/step':>8} {'exploit steps':>14} {'goal %':>7} {'[P]':>5}")
-    for r in results + [gym_res]:
+    for r in results + ([gym_res] if gym_res else []):
         last = r.exploit_steps[-w:]
         goal = r.exploit_goal[-w:]
         print(f"{r.name:<12} {r.trials:>7} {r.steps:>9} {r.cpu_s:>7.2f} {r.wall_s:>7.2f} "
               f"{r.steps / r.cpu_s:>12,.0f} {r.trials / r.cpu_s:>12,.0f} {r.steps / r.wall_s:>12,.0f} "
               f"{1e6 * r.cpu_s / r.steps:>8.2f} {np.mean(last):>14.2f} {100 * np.mean(goal):>6.0f}% {r.pop_macro:>5}")
-    print(f"{world.name:<12} {world.trials:>7} {world.steps:>9} {world.cpu_s:>7.2f} {world.wall_s:>7.2f} "
-          f"{world.steps / world.cpu_s:>12,.0f} {'':>12} {world.steps / world.wall_s:>12,.0f} "
-          f"{1e6 * world.cpu_s / world.steps:>8.2f}")
+    print(f"{alone.name:<12} {alone.trials:>7} {alone.steps:>9} {alone.cpu_s:>7.2f} {alone.wall_s:>7.2f} "
+          f"{alone.steps / alone.cpu_s:>12,.0f} {'':>12} {alone.steps / alone.wall_s:>12,.0f} "
+          f"{1e6 * alone.cpu_s / alone.steps:>8.2f}")
     print(f"exploit steps to goal: mean of the last {w} exploit trials; computed optimum {opt:.2f}")
 
-    world_us = 1e6 * world.cpu_s / world.steps
+    world_us = 1e6 * alone.cpu_s / alone.steps
     print()
     for r in results:
         print(f"{r.name}: learner alone (run minus world-only loop) {1e6 * r.cpu_s / r.steps - world_us:.2f} us/step")
@@ -389,8 +397,9 @@ def main(argv: Optional[List[str]] = None) -> int:
             probe.reward(0.0)
         cost.append(f"{name} {1e6 * (time.process_time() - c0) / reps:.2f}")
     print("decide+reward on one state, by the state's form (us): " + ", ".join(cost))
-    gym_us = 1e6 * gym_res.cpu_s / gym_res.steps
-    print(f"through gymnasium.make('lcsbot/Maze5-v0') (numpy observations, wrappers): {gym_us:.2f} us/step")
+    if gym_res:
+        gym_us = 1e6 * gym_res.cpu_s / gym_res.steps
+        print(f"through gymnasium.make('lcsbot/Maze5-v0') (numpy observations, wrappers): {gym_us:.2f} us/step")
     return 0
 
 
