@@ -80,6 +80,18 @@ pub trait Condition:
     /// `false` when the condition of this key cannot match `x`; when the key decides, exactly
     /// whether it matches.
     fn key_may_match(key: &Self::Key, x: &Self::Input) -> bool;
+    /// A digest of `x` such that two inputs (of one length) with equal digests are matched
+    /// alike by every key that decides its matches ([`Self::key_decides`]); `None` (the
+    /// default) where there is none. The accuracy-based core remembers the match sets of
+    /// recent inputs by it.
+    fn input_digest(_x: &Self::Input) -> Option<u64> {
+        None
+    }
+    /// A digest of a key: equal keys have equal digests (the default, 0, is one). The
+    /// accuracy-based core looks for an identical classifier among the keys of equal digest.
+    fn key_digest(_key: &Self::Key) -> u64 {
+        0
+    }
     /// A new condition matching `x`.
     fn cover(x: &Self::Input, ops: &OperatorParams, rng: &mut Rng) -> Self;
     /// A random condition of `len` positions (initial populations).
@@ -347,6 +359,15 @@ impl Condition for Ternary {
     #[inline]
     fn key_may_match(key: &TernaryKey, x: &BitInput) -> bool {
         (x.words[0] ^ key.value0) & key.care0 == 0
+    }
+    /// The first word: all that a key reads.
+    #[inline]
+    fn input_digest(x: &BitInput) -> Option<u64> {
+        Some(x.words[0])
+    }
+    #[inline]
+    fn key_digest(key: &TernaryKey) -> u64 {
+        key.care0 ^ key.value0.rotate_left(32) ^ key.long as u64
     }
 
     fn input_len(x: &BitInput) -> usize {

@@ -66,6 +66,7 @@ mod deletion;
 mod discrete;
 #[cfg(test)]
 mod mechanism_tests;
+mod memo;
 pub mod persist;
 mod select;
 mod sets;

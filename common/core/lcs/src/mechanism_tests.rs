@@ -1204,3 +1204,30 @@ fn the_deletion_vote_parts_stay_in_step_with_the_classifiers() {
     }
     assert!(as_subsumed_all > 0 && ga_subsumed_all > 0, "{as_subsumed_all} in [A], {ga_subsumed_all} in the GA");
 }
+
+#[test]
+fn remembered_match_sets_stay_in_step_past_the_memos_capacity() {
+    // [M] of an input seen before comes from a bitset kept in step with every push, removal
+    // and rebuild of the keys. On 10-bit inputs (1024 of them, twice the memo's capacity, so
+    // the oldest are forgotten and their slots reused) with a population held at N by
+    // deletion, every remembered bitset must equal testing every key, after every step; and
+    // the memo must have filled.
+    use crate::system::System as _;
+    let cfg = XcsConfig { n: 100, theta_ga: 5, theta_del: 5, theta_sub: 5, ..Default::default() };
+    let mut x: Xcs = Xcs::new(cfg, 2, 10, 7).unwrap();
+    let mut gen = Rng::seed_from_u64(7);
+    let mut deletions = 0;
+    for step in 0..3000 {
+        x.start_trial();
+        // Inputs drawn from a window that moves, so some recur while they are remembered.
+        let bits = (gen.random_range(0..300u64) + step / 3) % 1024;
+        let a = x.decide(&BitInput::from_u64(bits, 10), Mode::Explore).unwrap();
+        deletions += x.core().rec.deletions;
+        assert!(x.core().cache_agrees(), "step {step}: after a decision");
+        x.reward(if a as u64 == bits & 1 { 1000.0 } else { 0.0 }, true).unwrap();
+        deletions += x.core().rec.deletions;
+        assert!(x.core().cache_agrees(), "step {step}: after a reward");
+    }
+    assert!(deletions > 100, "{deletions} deletions");
+    assert_eq!(x.core().remembered_inputs(), crate::memo::CAPACITY);
+}

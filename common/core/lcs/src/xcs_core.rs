@@ -13,6 +13,7 @@ use crate::checks::{check_args, check_theta_mna};
 use crate::condition::{Condition, CrossoverKind, OperatorParams, Rng};
 use crate::config::{ConfigError, Explore, Mutation, OffspringInit, Selection, XcsConfig, XtcsConfig};
 use crate::deletion::{vote_of, VoteParts, Wheel};
+use crate::memo::MatchMemo;
 use crate::select::{choose, policy, roulette};
 use crate::sets::{remove_at, Set, Sets};
 use crate::system::{core_parts, Core};
@@ -156,17 +157,63 @@ pub(crate) fn deletion_vote<C: Condition>(p: &XcsParams, cl: &XClassifier<C>, me
     vote_of(cl.as_size * cl.n as f64, cl.f / cl.n as f64, cl.exp > p.theta_del, mean_f, p.delta * mean_f)
 }
 
+/// Calls `each` with the index of every element of `xs` for which `test` holds, in order,
+/// until `each` returns false. The tests run 64 at a time into a mask, without a branch on
+/// their outcome (which is data, and would be mispredicted often) and without a store, so
+/// they do not wait on each other; the indices are then taken from the mask.
+#[inline]
+fn for_each_hit<T>(xs: &[T], test: impl Fn(usize, &T) -> bool, mut each: impl FnMut(usize) -> bool) {
+    for (c, chunk) in xs.chunks(64).enumerate() {
+        let mut bits = 0u64;
+        for (j, x) in chunk.iter().enumerate() {
+            bits |= (test(c * 64 + j, x) as u64) << j;
+        }
+        if !for_each_bit(c * 64, bits, &mut each) {
+            return;
+        }
+    }
+}
+
+/// Calls `each` with `base + j` for every set bit `j` of `bits`, in order, until it returns
+/// false (then returns false).
+#[inline]
+fn for_each_bit(base: usize, mut bits: u64, mut each: impl FnMut(usize) -> bool) -> bool {
+    while bits != 0 {
+        if !each(base + bits.trailing_zeros() as usize) {
+            return false;
+        }
+        bits &= bits - 1;
+    }
+    true
+}
+
+/// The digest of a key and action that [`KeyCache`] keeps per classifier: equal for equal
+/// keys and actions, and 32 bits, so looking for an identical classifier compares 32 bits
+/// per classifier (several at a time) before any key.
+#[inline]
+fn digest<C: Condition>(key: &C::Key, action: u32) -> u32 {
+    let h = (C::key_digest(key) ^ action as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+    (h >> 32) as u32
+}
+
 /// Dense copies of what the hot loops read of each classifier, in step with the population
-/// (a structure of arrays beside it): the match key ([`Condition::key`]) and action, which
-/// forming \[M\] and looking for an identical classifier scan instead of the classifiers;
-/// and what a deletion vote is made of (F, as x n, F/n, experienced), which deletion reads
-/// instead of the classifiers. The vote parts are refreshed wherever a classifier's F, n,
-/// as or experience changes, so deletion reads them without a pass over the classifiers.
+/// (a structure of arrays beside it): the match key ([`Condition::key`]) and the action,
+/// which forming \[M\] and \[A\] and looking for an identical classifier scan instead of
+/// the classifiers; p x F and F, which the prediction array adds up; and what a
+/// deletion vote is made of (F, as x n, F/n, experienced), which deletion reads instead of
+/// the classifiers. The parts are refreshed wherever a classifier's p, F, n, as or
+/// experience changes, so these loops read them without touching the classifiers.
 /// It is a cache: not saved, rebuilt whenever it is out of step (after a load, or a test
 /// hook that edits the population), and never part of equality.
 #[derive(Clone, Debug)]
 pub struct KeyCache<K> {
-    keys: Vec<(K, u32)>,
+    keys: Vec<K>,
+    /// The action of each classifier.
+    actions: Vec<u32>,
+    /// A 32-bit digest of each classifier's key and action ([`digest`]).
+    digests: Vec<u32>,
+    /// p x F and F of each classifier, side by side: what the prediction array adds up.
+    pf: Vec<[f64; 2]>,
     /// F of each classifier.
     f: Vec<f64>,
     /// as x n of each classifier (the vote before the low-fitness term).
@@ -193,6 +240,9 @@ impl<K> Default for KeyCache<K> {
     fn default() -> Self {
         Self {
             keys: Vec::new(),
+            actions: Vec::new(),
+            digests: Vec::new(),
+            pf: Vec::new(),
             f: Vec::new(),
             base: Vec::new(),
             micro_f: Vec::new(),
@@ -224,6 +274,7 @@ impl<K> KeyCache<K> {
     fn push_parts<C: Condition>(&mut self, cl: &XClassifier<C>, theta_del: u64) {
         let (f, base, micro_f, ratio, experienced) = Self::parts(cl, theta_del);
         self.wheel.touched(self.f.len());
+        self.pf.push([cl.p * cl.f, cl.f]);
         self.f.push(f);
         self.base.push(base);
         self.micro_f.push(micro_f);
@@ -234,6 +285,7 @@ impl<K> KeyCache<K> {
     fn set_parts<C: Condition>(&mut self, i: usize, cl: &XClassifier<C>, theta_del: u64) {
         let (f, base, micro_f, ratio, experienced) = Self::parts(cl, theta_del);
         self.wheel.touched(i);
+        self.pf[i] = [cl.p * cl.f, cl.f];
         self.f[i] = f;
         self.base[i] = base;
         self.micro_f[i] = micro_f;
@@ -245,6 +297,9 @@ impl<K> KeyCache<K> {
         self.wheel.touched(i);
         self.wheel.touched(self.f.len() - 1);
         self.keys.swap_remove(i);
+        self.actions.swap_remove(i);
+        self.digests.swap_remove(i);
+        self.pf.swap_remove(i);
         self.f.swap_remove(i);
         self.base.swap_remove(i);
         self.micro_f.swap_remove(i);
@@ -254,6 +309,9 @@ impl<K> KeyCache<K> {
     fn clear(&mut self) {
         self.wheel.clear();
         self.keys.clear();
+        self.actions.clear();
+        self.digests.clear();
+        self.pf.clear();
         self.f.clear();
         self.base.clear();
         self.micro_f.clear();
@@ -292,6 +350,8 @@ pub struct XcsCore<C: Condition> {
     pub rec: StepRecord,
     #[serde(skip)]
     keys: KeyCache<C::Key>,
+    #[serde(skip)]
+    memo: MatchMemo<C>,
 }
 
 impl<C: Condition> XcsCore<C> {
@@ -310,6 +370,7 @@ impl<C: Condition> XcsCore<C> {
             present: vec![false; n_actions],
             rec: StepRecord::default(),
             keys: KeyCache::default(),
+            memo: MatchMemo::default(),
         }
     }
 
@@ -331,12 +392,15 @@ impl<C: Condition> XcsCore<C> {
         if !self.keys_in_step() {
             let theta_del = self.p.theta_del;
             self.keys.clear();
+            self.memo.clear();
             for c in &self.pop {
-                self.keys.keys.push((c.cond.key(), c.action));
+                self.keys.keys.push(c.cond.key());
+                self.keys.actions.push(c.action);
+                self.keys.digests.push(digest::<C>(&c.cond.key(), c.action));
                 self.keys.push_parts(c, theta_del);
             }
             self.keys.stale = false;
-            self.keys.all_decide = self.keys.keys.iter().all(|(k, _)| C::key_decides(k));
+            self.keys.all_decide = self.keys.keys.iter().all(C::key_decides);
         }
     }
 
@@ -352,11 +416,20 @@ impl<C: Condition> XcsCore<C> {
         };
         let k = &self.keys;
         k.wheel.agrees(&k.vote_parts())
+            && self.memo.agrees(&k.keys, k.all_decide)
             && self.pop.iter().enumerate().all(|(i, c)| {
-                k.keys[i] == (c.cond.key(), c.action)
+                (k.keys[i], k.actions[i], k.digests[i])
+                    == (c.cond.key(), c.action, digest::<C>(&c.cond.key(), c.action))
+                    && k.pf[i].map(f64::to_bits) == [c.p * c.f, c.f].map(f64::to_bits)
                     && bits((k.f[i], k.base[i], k.micro_f[i], k.ratio[i], k.experienced[i]))
                         == bits(KeyCache::<C::Key>::parts(c, self.p.theta_del))
             })
+    }
+
+    /// How many inputs' match sets are remembered.
+    #[cfg(test)]
+    pub(crate) fn remembered_inputs(&self) -> usize {
+        self.memo.len()
     }
 
     /// Marks the key cache out of step (the population was handed out mutably).
@@ -369,7 +442,14 @@ impl<C: Condition> XcsCore<C> {
         if self.keys_in_step() {
             let key = cl.cond.key();
             self.keys.all_decide &= C::key_decides(&key);
-            self.keys.keys.push((key, cl.action));
+            if self.keys.all_decide {
+                self.memo.pushed(self.keys.keys.len(), &key);
+            } else {
+                self.memo.clear();
+            }
+            self.keys.digests.push(digest::<C>(&key, cl.action));
+            self.keys.keys.push(key);
+            self.keys.actions.push(cl.action);
             self.keys.push_parts(&cl, self.p.theta_del);
         }
         self.pop.push(cl);
@@ -378,6 +458,7 @@ impl<C: Condition> XcsCore<C> {
     /// Removes classifier `i` (the last one takes its index; sets are patched).
     fn remove(&mut self, i: usize) {
         if self.keys_in_step() {
+            self.memo.removed(i, self.pop.len() - 1);
             self.keys.swap_remove(i);
         }
         remove_at(&mut self.pop, &mut self.sets, i);
@@ -409,41 +490,41 @@ impl<C: Condition> XcsCore<C> {
     /// covering).
     pub fn scan(&mut self, x: &C::Input) {
         self.refresh_keys();
-        // Branch-free on the outcome (which is data, and would be mispredicted often):
-        // every index is written, and the length moves on only for a match. The actions
-        // present gather in a register mask (actions 0-63), not in memory, so iterations do
-        // not wait on each other's stores.
-        let (keys, pop) = (&self.keys.keys, &self.pop);
+        // The actions present gather in a register mask (actions 0-63), not in memory.
+        let KeyCache { keys, actions, all_decide, .. } = &self.keys;
+        let pop = &self.pop;
         let m = &mut self.sets.m;
         m.clear();
-        m.resize(keys.len(), 0);
-        let buf = &mut m[..];
-        let mut len = 0;
-        let mut mask = 0u64;
-        if self.keys.all_decide {
-            for (i, (key, action)) in keys.iter().enumerate() {
-                let hit = C::key_may_match(key, x);
-                buf[len] = i as u32;
-                len += hit as usize;
-                mask |= (hit as u64) << (action & 63);
+        let mut present = 0u64;
+        let mut hit = |i: usize| {
+            m.push(i as u32);
+            present |= 1u64 << (actions[i] & 63);
+            true
+        };
+        let digest = if *all_decide { C::input_digest(x) } else { None };
+        if let Some(bits) = digest.and_then(|d| self.memo.get(d)) {
+            // An input seen before: its match set is remembered, in step with the keys.
+            for (w, &word) in bits.iter().enumerate() {
+                for_each_bit(w * 64, word, &mut hit);
+            }
+        } else if *all_decide {
+            for_each_hit(keys, |_, key| C::key_may_match(key, x), &mut hit);
+            if let Some(d) = digest {
+                self.memo.remember(d, x, m, keys.len());
             }
         } else {
-            for (i, (key, action)) in keys.iter().enumerate() {
-                let hit = C::key_may_match(key, x) && (C::key_decides(key) || pop[i].cond.matches(x));
-                buf[len] = i as u32;
-                len += hit as usize;
-                mask |= (hit as u64) << (action & 63);
-            }
+            let test =
+                |i: usize, key: &C::Key| C::key_may_match(key, x) && (C::key_decides(key) || pop[i].cond.matches(x));
+            for_each_hit(keys, test, &mut hit);
         }
-        m.truncate(len);
         if self.n_actions <= 64 {
             for (a, p) in self.present.iter_mut().enumerate() {
-                *p = mask >> a & 1 == 1;
+                *p = present >> a & 1 == 1;
             }
         } else {
             self.present.iter_mut().for_each(|b| *b = false);
             for &i in m.iter() {
-                self.present[self.keys.keys[i as usize].1 as usize] = true;
+                self.present[actions[i as usize] as usize] = true;
             }
         }
     }
@@ -498,12 +579,17 @@ impl<C: Condition> XcsCore<C> {
 
     /// Fills the prediction array from \[M\].
     pub fn prediction_array(&mut self) {
+        // From the key cache's p x F, F and action (the classifiers' own, bit for bit), in the
+        // order of \[M\].
+        self.refresh_keys();
         self.pa.iter_mut().for_each(|v| *v = 0.0);
         self.pa_fit.iter_mut().for_each(|v| *v = 0.0);
+        let KeyCache { actions, pf, .. } = &self.keys;
+        let (pa, pa_fit) = (&mut self.pa[..], &mut self.pa_fit[..]);
         for &i in &self.sets.m {
-            let cl = &self.pop[i as usize];
-            self.pa[cl.action as usize] += cl.p * cl.f;
-            self.pa_fit[cl.action as usize] += cl.f;
+            let (a, [p_f, f]) = (actions[i as usize] as usize, pf[i as usize]);
+            pa[a] += p_f;
+            pa_fit[a] += f;
         }
         for a in 0..self.n_actions {
             if self.pa_fit[a] > 0.0 {
@@ -544,8 +630,9 @@ impl<C: Condition> XcsCore<C> {
     pub fn choose_action(&mut self, mode: Mode) -> usize {
         let pol = policy(&mut self.rng, mode, self.p.explore, self.p.p_explore);
         let a = choose(&mut self.rng, pol, &self.pa, &self.present);
-        let pop = &self.pop;
-        self.sets.form_action_set(|i| pop[i as usize].action as usize == a);
+        self.refresh_keys();
+        let actions = &self.keys.actions;
+        self.sets.form_action_set(|i| actions[i as usize] as usize == a);
         a
     }
 
@@ -799,8 +886,23 @@ impl<C: Condition> XcsCore<C> {
     /// into an identical one (same condition and action) if present.
     pub(crate) fn insert(&mut self, c: XClassifier<C>) {
         self.refresh_keys();
-        let key = (c.cond.key(), c.action);
-        let same = self.keys.keys.iter().enumerate().position(|(i, k)| *k == key && self.pop[i].cond == c.cond);
+        let key = c.cond.key();
+        let d = digest::<C>(&key, c.action);
+        let KeyCache { keys, actions, digests, .. } = &self.keys;
+        // The digests' tests are data (equal for next to none): compared without a branch,
+        // 64 at a time, and only the equal digests' keys, actions and conditions after.
+        let mut same = None;
+        for_each_hit(
+            digests,
+            |_, &e| e == d,
+            |i| {
+                let found = keys[i] == key && actions[i] == c.action && self.pop[i].cond == c.cond;
+                if found {
+                    same = Some(i);
+                }
+                !found
+            },
+        );
         match same {
             Some(i) => {
                 self.pop[i].n += c.n;
