@@ -174,6 +174,22 @@ fn for_each_hit<T>(xs: &[T], test: impl Fn(usize, &T) -> bool, mut each: impl Fn
     }
 }
 
+/// The first index `i` with `xs[i] == d` and `confirm(i)`. Blocks of 64 with no `d` are
+/// passed over by a test that compares several entries at a time (an `or` of equalities,
+/// without a branch), so only a block holding `d` is read entry by entry.
+#[inline]
+fn first_equal(xs: &[u32], d: u32, confirm: impl Fn(usize) -> bool) -> Option<usize> {
+    for (c, chunk) in xs.chunks(64).enumerate() {
+        if chunk.iter().fold(false, |any, &e| any | (e == d)) {
+            let found = chunk.iter().enumerate().find(|&(j, &e)| e == d && confirm(c * 64 + j));
+            if let Some((j, _)) = found {
+                return Some(c * 64 + j);
+            }
+        }
+    }
+    None
+}
+
 /// Calls `each` with `base + j` for every set bit `j` of `bits`, in order, until it returns
 /// false (then returns false).
 #[inline]
@@ -201,7 +217,7 @@ fn digest<C: Condition>(key: &C::Key, action: u32) -> u32 {
 /// which forming \[M\] and \[A\] and looking for an identical classifier scan instead of
 /// the classifiers; p x F and F, which the prediction array adds up; and what a
 /// deletion vote is made of (F, as x n, F/n, experienced), which deletion reads instead of
-/// the classifiers. The parts are refreshed wherever a classifier's p, F, n, as or
+/// the classifiers; and n, which the numerosity of \[M\] adds up. The parts are refreshed wherever a classifier's p, F, n, as or
 /// experience changes, so these loops read them without touching the classifiers.
 /// It is a cache: not saved, rebuilt whenever it is out of step (after a load, or a test
 /// hook that edits the population), and never part of equality.
@@ -224,6 +240,8 @@ pub struct KeyCache<K> {
     ratio: Vec<f64>,
     /// exp > theta_del for each classifier.
     experienced: Vec<bool>,
+    /// n of each classifier.
+    n: Vec<u32>,
     /// Scratch: the accuracy of each member of the set being updated.
     acc: Vec<f64>,
     /// Deletion's figures of blocks of the vote parts, marked wherever a part changes.
@@ -248,6 +266,7 @@ impl<K> Default for KeyCache<K> {
             micro_f: Vec::new(),
             ratio: Vec::new(),
             experienced: Vec::new(),
+            n: Vec::new(),
             acc: Vec::new(),
             wheel: Wheel::default(),
             votes: Vec::new(),
@@ -280,6 +299,7 @@ impl<K> KeyCache<K> {
         self.micro_f.push(micro_f);
         self.ratio.push(ratio);
         self.experienced.push(experienced);
+        self.n.push(cl.n);
     }
     #[inline]
     fn set_parts<C: Condition>(&mut self, i: usize, cl: &XClassifier<C>, theta_del: u64) {
@@ -291,6 +311,7 @@ impl<K> KeyCache<K> {
         self.micro_f[i] = micro_f;
         self.ratio[i] = ratio;
         self.experienced[i] = experienced;
+        self.n[i] = cl.n;
     }
     fn swap_remove(&mut self, i: usize) {
         // The last classifier moves to i, and the last block loses one.
@@ -305,6 +326,7 @@ impl<K> KeyCache<K> {
         self.micro_f.swap_remove(i);
         self.ratio.swap_remove(i);
         self.experienced.swap_remove(i);
+        self.n.swap_remove(i);
     }
     fn clear(&mut self) {
         self.wheel.clear();
@@ -317,6 +339,7 @@ impl<K> KeyCache<K> {
         self.micro_f.clear();
         self.ratio.clear();
         self.experienced.clear();
+        self.n.clear();
     }
     /// The deletion votes' parts.
     fn vote_parts(&self) -> VoteParts<'_> {
@@ -421,6 +444,7 @@ impl<C: Condition> XcsCore<C> {
                 (k.keys[i], k.actions[i], k.digests[i])
                     == (c.cond.key(), c.action, digest::<C>(&c.cond.key(), c.action))
                     && k.pf[i].map(f64::to_bits) == [c.p * c.f, c.f].map(f64::to_bits)
+                    && k.n[i] == c.n
                     && bits((k.f[i], k.base[i], k.micro_f[i], k.ratio[i], k.experienced[i]))
                         == bits(KeyCache::<C::Key>::parts(c, self.p.theta_del))
             })
@@ -889,20 +913,9 @@ impl<C: Condition> XcsCore<C> {
         let key = c.cond.key();
         let d = digest::<C>(&key, c.action);
         let KeyCache { keys, actions, digests, .. } = &self.keys;
-        // The digests' tests are data (equal for next to none): compared without a branch,
-        // 64 at a time, and only the equal digests' keys, actions and conditions after.
-        let mut same = None;
-        for_each_hit(
-            digests,
-            |_, &e| e == d,
-            |i| {
-                let found = keys[i] == key && actions[i] == c.action && self.pop[i].cond == c.cond;
-                if found {
-                    same = Some(i);
-                }
-                !found
-            },
-        );
+        // Only the classifiers of an equal digest (next to none) have their keys, actions and
+        // conditions compared.
+        let same = first_equal(digests, d, |i| keys[i] == key && actions[i] == c.action && self.pop[i].cond == c.cond);
         match same {
             Some(i) => {
                 self.pop[i].n += c.n;
@@ -951,7 +964,12 @@ impl<C: Condition> XcsCore<C> {
 
     /// Numerosity in set `s`.
     pub fn set_micro(&self, s: Set) -> u64 {
-        self.sets.get(s).iter().map(|&i| self.pop[i as usize].n as u64).sum()
+        let set = self.sets.get(s).iter();
+        if self.keys_in_step() {
+            set.map(|&i| self.keys.n[i as usize] as u64).sum()
+        } else {
+            set.map(|&i| self.pop[i as usize].n as u64).sum()
+        }
     }
 }
 
