@@ -19,7 +19,10 @@ use std::collections::HashMap;
 
 use crate::condition::Condition;
 
-/// How many inputs are remembered at most (the oldest remembered is forgotten first).
+/// How many inputs are remembered at most (the one remembered longest is forgotten first).
+/// A choice of speed only, no figure depends on it: room for many times a maze's cells
+/// (each with its state bits), few enough that the upkeep per push or removal (one key
+/// test or one bit move per remembered input) stays well below a scan.
 pub(crate) const CAPACITY: usize = 512;
 
 /// The match sets of recent inputs (see the module docs). A cache: never saved, never part

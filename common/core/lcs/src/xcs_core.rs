@@ -213,12 +213,13 @@ fn digest<C: Condition>(key: &C::Key, action: u32) -> u32 {
 }
 
 /// Dense copies of what the hot loops read of each classifier, in step with the population
-/// (a structure of arrays beside it): the match key ([`Condition::key`]) and the action,
-/// which forming \[M\] and \[A\] and looking for an identical classifier scan instead of
-/// the classifiers; p x F and F, which the prediction array adds up; and what a
-/// deletion vote is made of (F, as x n, F/n, experienced), which deletion reads instead of
-/// the classifiers; and n, which the numerosity of \[M\] adds up. The parts are refreshed wherever a classifier's p, F, n, as or
-/// experience changes, so these loops read them without touching the classifiers.
+/// (a structure of arrays beside it): the match key ([`Condition::key`]), the action and a
+/// digest of both, which forming \[M\] and \[A\] and looking for an identical classifier
+/// scan instead of the classifiers; p x F and F, which the prediction array adds up; n,
+/// which the numerosity of \[M\] adds up; and what a deletion vote is made of (F, as x n,
+/// F/n, experienced), which deletion reads instead of the classifiers. The parts are
+/// refreshed wherever a classifier's p, F, n, as or experience changes, so these loops
+/// read them without touching the classifiers.
 /// It is a cache: not saved, rebuilt whenever it is out of step (after a load, or a test
 /// hook that edits the population), and never part of equality.
 #[derive(Clone, Debug)]
