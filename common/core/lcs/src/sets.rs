@@ -74,11 +74,19 @@ impl Sets {
         dst.extend_from_slice(self.get(from));
         *self.get_mut(to) = dst;
     }
-    /// \[A\] = the members `i` of \[M\] with `in_a(i)`.
+    /// \[A\] = the members `i` of \[M\] with `in_a(i)`, in \[M\]'s order. Without a branch
+    /// on the test (one member in a few passes it, unpredictably): every member is written,
+    /// and the length moves on only for one that passes.
     pub fn form_action_set(&mut self, in_a: impl Fn(u32) -> bool) {
         let Sets { m, a, .. } = self;
         a.clear();
-        a.extend(m.iter().copied().filter(|&i| in_a(i)));
+        a.resize(m.len(), 0);
+        let mut len = 0;
+        for &i in m.iter() {
+            a[len] = i;
+            len += in_a(i) as usize;
+        }
+        a.truncate(len);
     }
     /// Splits \[A\]: the members `i` with `keeps(i)` into S1 (continue), the others into S2
     /// (drop).
