@@ -243,6 +243,10 @@ pub struct KeyCache<K> {
     experienced: Vec<bool>,
     /// n of each classifier.
     n: Vec<u32>,
+    /// Per action, the sums of p x F and of F over the \[M\] of the last scan, in its order;
+    /// fresh until a part or the population changes.
+    sums: Vec<[f64; 2]>,
+    sums_fresh: bool,
     /// Scratch: the accuracy of each member of the set being updated.
     acc: Vec<f64>,
     /// Deletion's figures of blocks of the vote parts, marked wherever a part changes.
@@ -268,6 +272,8 @@ impl<K> Default for KeyCache<K> {
             ratio: Vec::new(),
             experienced: Vec::new(),
             n: Vec::new(),
+            sums: Vec::new(),
+            sums_fresh: false,
             acc: Vec::new(),
             wheel: Wheel::default(),
             votes: Vec::new(),
@@ -294,6 +300,7 @@ impl<K> KeyCache<K> {
     fn push_parts<C: Condition>(&mut self, cl: &XClassifier<C>, theta_del: u64) {
         let (f, base, micro_f, ratio, experienced) = Self::parts(cl, theta_del);
         self.wheel.touched(self.f.len());
+        self.sums_fresh = false;
         self.pf.push([cl.p * cl.f, cl.f]);
         self.f.push(f);
         self.base.push(base);
@@ -306,6 +313,7 @@ impl<K> KeyCache<K> {
     fn set_parts<C: Condition>(&mut self, i: usize, cl: &XClassifier<C>, theta_del: u64) {
         let (f, base, micro_f, ratio, experienced) = Self::parts(cl, theta_del);
         self.wheel.touched(i);
+        self.sums_fresh = false;
         self.pf[i] = [cl.p * cl.f, cl.f];
         self.f[i] = f;
         self.base[i] = base;
@@ -316,6 +324,7 @@ impl<K> KeyCache<K> {
     }
     fn swap_remove(&mut self, i: usize) {
         // The last classifier moves to i, and the last block loses one.
+        self.sums_fresh = false;
         self.wheel.touched(i);
         self.wheel.touched(self.f.len() - 1);
         self.keys.swap_remove(i);
@@ -330,6 +339,7 @@ impl<K> KeyCache<K> {
         self.n.swap_remove(i);
     }
     fn clear(&mut self) {
+        self.sums_fresh = false;
         self.wheel.clear();
         self.keys.clear();
         self.actions.clear();
@@ -439,7 +449,17 @@ impl<C: Condition> XcsCore<C> {
             (f.to_bits(), base.to_bits(), micro_f.to_bits(), ratio.to_bits(), experienced)
         };
         let k = &self.keys;
-        k.wheel.agrees(&k.vote_parts())
+        let sums_agree = !k.sums_fresh || {
+            let mut sums = vec![[0.0f64; 2]; self.n_actions];
+            for &i in &self.sets.m {
+                let (s, [p_f, f]) = (&mut sums[k.actions[i as usize] as usize], k.pf[i as usize]);
+                (s[0], s[1]) = (s[0] + p_f, s[1] + f);
+            }
+            let bits = |v: &[[f64; 2]]| v.iter().map(|s| s.map(f64::to_bits)).collect::<Vec<_>>();
+            bits(&sums) == bits(&k.sums)
+        };
+        sums_agree
+            && k.wheel.agrees(&k.vote_parts())
             && self.memo.agrees(&k.keys, k.all_decide)
             && self.pop.iter().enumerate().all(|(i, c)| {
                 (k.keys[i], k.actions[i], k.digests[i])
@@ -515,15 +535,22 @@ impl<C: Condition> XcsCore<C> {
     /// covering).
     pub fn scan(&mut self, x: &C::Input) {
         self.refresh_keys();
-        // The actions present gather in a register mask (actions 0-63), not in memory.
-        let KeyCache { keys, actions, all_decide, .. } = &self.keys;
+        // The actions present gather in a register mask (actions 0-63), not in memory; the
+        // prediction array's sums are made on the way, in [M]'s order.
+        let KeyCache { keys, actions, all_decide, pf, sums, .. } = &mut self.keys;
         let pop = &self.pop;
         let m = &mut self.sets.m;
         m.clear();
+        sums.clear();
+        sums.resize(self.n_actions, [0.0; 2]);
         let mut present = 0u64;
         let mut hit = |i: usize| {
             m.push(i as u32);
-            present |= 1u64 << (actions[i] & 63);
+            let a = actions[i];
+            present |= 1u64 << (a & 63);
+            let (s, [p_f, f]) = (&mut sums[a as usize], pf[i]);
+            s[0] += p_f;
+            s[1] += f;
             true
         };
         let digest = if *all_decide { C::input_digest(x) } else { None };
@@ -552,6 +579,7 @@ impl<C: Condition> XcsCore<C> {
                 self.present[actions[i as usize] as usize] = true;
             }
         }
+        self.keys.sums_fresh = true;
     }
 
     /// Forms \[M\] for `x`, covering until `theta_mna` actions are present.
@@ -606,15 +634,23 @@ impl<C: Condition> XcsCore<C> {
     pub fn prediction_array(&mut self) {
         // From the key cache's p x F, F and action (the classifiers' own, bit for bit), in the
         // order of \[M\].
+        // The last scan's sums when nothing changed since (the same additions in the same
+        // order), else made here.
         self.refresh_keys();
-        self.pa.iter_mut().for_each(|v| *v = 0.0);
-        self.pa_fit.iter_mut().for_each(|v| *v = 0.0);
-        let KeyCache { actions, pf, .. } = &self.keys;
+        let KeyCache { actions, pf, sums, sums_fresh, .. } = &self.keys;
         let (pa, pa_fit) = (&mut self.pa[..], &mut self.pa_fit[..]);
-        for &i in &self.sets.m {
-            let (a, [p_f, f]) = (actions[i as usize] as usize, pf[i as usize]);
-            pa[a] += p_f;
-            pa_fit[a] += f;
+        if *sums_fresh {
+            for (a, &[p_f, f]) in sums.iter().enumerate() {
+                (pa[a], pa_fit[a]) = (p_f, f);
+            }
+        } else {
+            pa.iter_mut().for_each(|v| *v = 0.0);
+            pa_fit.iter_mut().for_each(|v| *v = 0.0);
+            for &i in &self.sets.m {
+                let (a, [p_f, f]) = (actions[i as usize] as usize, pf[i as usize]);
+                pa[a] += p_f;
+                pa_fit[a] += f;
+            }
         }
         for a in 0..self.n_actions {
             if self.pa_fit[a] > 0.0 {
