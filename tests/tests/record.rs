@@ -186,6 +186,13 @@ fn a_truncated_recording_is_refused_naming_the_file() {
         assert_eq!(out.status.code(), Some(2), "{args:?}\n{}", text(&out));
         assert!(err.contains("unknown topic 'sensorz'") && err.contains("sensors"), "{args:?}: {err}");
     }
+    // The recorder ran on this prefix with no graph, so no launcher removed what iceoryx2
+    // keeps per prefix (its global management file): the test removes its own, and the
+    // failed replay's prefix (run by a launcher) must have been left clean.
+    for f in shm_files("lcsbot_tr3_") {
+        let _ = std::fs::remove_file(f);
+    }
+    assert!(shm_files("lcsbot_tr4_").is_empty(), "stale shared memory: {:?}", shm_files("lcsbot_tr4_"));
 }
 
 /// Runs `lcsbot topic ...` to completion and returns its stdout.
